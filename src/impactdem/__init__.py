@@ -1,0 +1,20 @@
+"""impactdem: bonded DEM with meshless strain recovery for impact and fragmentation."""
+
+__version__ = "0.1.0"
+
+
+def open_run(path, *, lazy: bool = False):
+    """Open a run's netCDF file as an xarray Dataset (see :mod:`impactdem.io.netcdf`)."""
+    from .io.netcdf import open_run as _open
+
+    return _open(path, lazy=lazy)
+
+
+def load_scene(path, overrides=()):
+    """Read and validate a scene TOML file (see :mod:`impactdem.config`)."""
+    from .config import load_scene as _load
+
+    return _load(path, overrides)
+
+
+__all__ = ["__version__", "load_scene", "open_run"]

@@ -1,0 +1,235 @@
+"""Load and validate a scene: every key, type, range and model name is checked before anything
+is compiled; errors name the file, the dotted key, the bad value and the allowed values."""
+
+from __future__ import annotations
+
+import difflib
+import tomllib
+import types
+import typing
+from pathlib import Path
+
+import attrs
+
+from ..errors import SceneError
+from ..params import ParamError
+from .scene import Health, Initial, Output, Scene, Time
+
+#: Model sections: scene key -> (registry kind, selector key, default model name or None).
+MODEL_SECTIONS = {
+    "body": ("shape", "shape", None),
+    "lattice": ("lattice", "model", "hexagonal"),
+    "material": ("material", "model", None),
+    "link_law": ("link_law", "model", "elastic"),
+    "strain_recovery": ("strain_recovery", "model", ""),
+    "failure": ("failure", "model", ""),
+    "contact": ("contact", "model", ""),
+}
+PLAIN_SECTIONS = {"initial": Initial, "time": Time, "output": Output, "health": Health}
+TOP_KEYS = {"name": str, "description": str, "plugins": tuple[str, ...], "allow_unstable": bool}
+ALL_KEYS = sorted([*MODEL_SECTIONS, *PLAIN_SECTIONS, *TOP_KEYS, "boundary"])
+
+
+def _typename(tp) -> str:
+    return getattr(tp, "__name__", str(tp))
+
+
+def coerce(value, tp, key: str):
+    """Check ``value`` against the annotation ``tp`` (TOML ints are accepted as floats)."""
+    origin = typing.get_origin(tp)
+    if origin in (typing.Union, types.UnionType):
+        errors = []
+        for alt in typing.get_args(tp):
+            if alt is type(None):
+                if value is None:
+                    return None
+                continue
+            try:
+                return coerce(value, alt, key)
+            except SceneError as e:
+                errors.append(e)
+        raise SceneError(key, "has the wrong type, expected "
+                         + " or ".join(_typename(a) for a in typing.get_args(tp)
+                                       if a is not type(None)), value=value)
+    if origin is tuple:
+        args = typing.get_args(tp)
+        if not isinstance(value, list | tuple):
+            raise SceneError(key, "must be a list", value=value)
+        if len(args) == 2 and args[1] is Ellipsis:
+            return tuple(coerce(v, args[0], f"{key}[{i}]") for i, v in enumerate(value))
+        if len(value) != len(args):
+            raise SceneError(key, f"must be a list of {len(args)} values", value=value)
+        return tuple(coerce(v, a, f"{key}[{i}]") for i, (v, a) in enumerate(zip(value, args,
+                                                                                 strict=True)))
+    if tp is float:
+        if isinstance(value, bool) or not isinstance(value, int | float):
+            raise SceneError(key, "must be a number", value=value)
+        return float(value)
+    if tp is int:
+        if isinstance(value, bool) or not isinstance(value, int):
+            raise SceneError(key, "must be an integer", value=value)
+        return value
+    if tp is bool:
+        if not isinstance(value, bool):
+            raise SceneError(key, "must be true or false", value=value)
+        return value
+    if tp is str:
+        if not isinstance(value, str):
+            raise SceneError(key, "must be a string", value=value)
+        return value
+    return value
+
+
+def structure(cls, data, key: str, *, skip=()):
+    """Build the frozen attrs ``cls`` from a TOML table, validating every key."""
+    if not isinstance(data, dict):
+        raise SceneError(key, "must be a table", value=data)
+    hints = typing.get_type_hints(cls)
+    fields = {f.name: f for f in attrs.fields(cls) if f.init and not f.name.startswith("_")}
+    for k in data:
+        if k in skip:
+            continue
+        if k not in fields:
+            close = difflib.get_close_matches(k, list(fields), n=1)
+            hint = f". Did you mean {close[0]!r}?" if close else ""
+            raise SceneError(f"{key}.{k}" if key else k, "unknown key"
+                             + (f" for {getattr(cls, 'name', cls.__name__)}" if key else "")
+                             + f"; allowed: {', '.join(sorted(fields))}{hint}")
+    kwargs = {}
+    for name, f in fields.items():
+        sub = f"{key}.{name}" if key else name
+        if name in data:
+            kwargs[name] = coerce(data[name], hints.get(name, typing.Any), sub)
+        elif f.default is attrs.NOTHING:
+            raise SceneError(sub, "required key is missing"
+                             + (f" ({f.metadata.get('doc')}, [{f.metadata.get('units')}])"
+                                if f.metadata.get("doc") else ""))
+    try:
+        return cls(**kwargs)
+    except ParamError as e:
+        raise SceneError(f"{key}.{e.name}" if key else e.name, e.problem, value=e.value,
+                         allowed=e.allowed) from None
+
+
+def _model(registry, section: str, data, default):
+    kind, selector, _ = MODEL_SECTIONS[section]
+    if data is None:
+        data = {}
+    if not isinstance(data, dict):
+        raise SceneError(section, "must be a table", value=data)
+    name = data.get(selector, default)
+    if name is None:
+        raise SceneError(f"{section}.{selector}", "required key is missing",
+                         allowed=registry.names(kind))
+    entry = registry.get(kind, name, f"{section}.{selector}")
+    return structure(entry.cls, data, section, skip=(selector,))
+
+
+def set_dotted(data: dict, dotted: str, value) -> None:
+    """Set ``a.b.0.c = value`` in nested dicts/lists (list indices as integers)."""
+    parts = dotted.split(".")
+    node = data
+    for i, part in enumerate(parts[:-1]):
+        nxt_is_index = parts[i + 1].isdigit()
+        if isinstance(node, list):
+            idx = int(part)
+            if idx >= len(node):
+                raise SceneError(dotted, f"index {idx} is out of range (the list has {len(node)})")
+            node = node[idx]
+            continue
+        if part not in node:
+            node[part] = [] if nxt_is_index else {}
+        node = node[part]
+    last = parts[-1]
+    if isinstance(node, list):
+        if not last.isdigit() or int(last) >= len(node):
+            raise SceneError(dotted, "is not a valid list index")
+        node[int(last)] = value
+    else:
+        node[last] = value
+
+
+def parse_override(text: str) -> tuple[str, object]:
+    """``key.path=value``; the value is read as TOML, or as a bare string if that fails."""
+    if "=" not in text:
+        raise SceneError(text, "an override must look like dotted.key=value")
+    key, raw = text.split("=", 1)
+    key, raw = key.strip(), raw.strip()
+    try:
+        value = tomllib.loads(f"v = {raw}")["v"]
+    except tomllib.TOMLDecodeError:
+        value = raw
+    return key, value
+
+
+def scene_from_dict(data: dict, registry, *, source: str = "", base_dir: Path | None = None) -> Scene:
+    """Validate a scene dictionary into a :class:`Scene` (raises :class:`SceneError`)."""
+    try:
+        return _scene_from_dict(data, registry, source, base_dir)
+    except SceneError as e:
+        raise e.with_source(source) from None
+
+
+def _scene_from_dict(data, registry, source, base_dir):
+    for k in data:
+        if k not in ALL_KEYS:
+            raise SceneError(k, "unknown top-level key", value=k, allowed=ALL_KEYS)
+    top = {k: coerce(data[k], tp, k) for k, tp in TOP_KEYS.items() if k in data}
+    if "body" not in data:
+        raise SceneError("body", "required section is missing (e.g. shape = \"cylinder\")",
+                         allowed=registry.names("shape"))
+    if "material" not in data:
+        raise SceneError("material", "required section is missing",
+                         allowed=registry.names("material"))
+    if "time" not in data:
+        raise SceneError("time", "required section is missing (at least time.end [s])")
+    models = {}
+    for section, (_, _, default) in MODEL_SECTIONS.items():
+        if default == "" and section not in data:
+            models[section] = None
+            continue
+        models[section] = _model(registry, section, data.get(section), default)
+    boundary = data.get("boundary", [])
+    if isinstance(boundary, dict):
+        boundary = [boundary]
+    if not isinstance(boundary, list):
+        raise SceneError("boundary", "must be an array of tables ([[boundary]])", value=boundary)
+    bcs = []
+    for i, b in enumerate(boundary):
+        if not isinstance(b, dict) or "model" not in b:
+            raise SceneError(f"boundary.{i}.model", "required key is missing",
+                             allowed=registry.names("boundary"))
+        entry = registry.get("boundary", b["model"], f"boundary.{i}.model")
+        bcs.append(structure(entry.cls, b, f"boundary.{i}", skip=("model",)))
+    plain = {k: structure(cls, data[k], k) for k, cls in PLAIN_SECTIONS.items() if k in data}
+    plugins = tuple(str((base_dir / p) if base_dir and not Path(p).is_absolute() else p)
+                    for p in top.pop("plugins", ()))
+    name = top.pop("name", Path(source).stem if source else "scene")
+    return Scene(name=name, shape=models.pop("body"), boundary=tuple(bcs), plugins=plugins,
+                 source=source, raw=data, **models, **plain, **top)
+
+
+def load_scene(path, overrides=(), plugins=None) -> Scene:
+    """Read ``path`` (TOML), apply ``overrides`` (``key=value`` strings) and validate."""
+    from ..plugins import get_plugins
+
+    path = Path(path)
+    source = str(path)
+    try:
+        text = path.read_text()
+    except OSError as e:
+        raise SceneError("scene", f"cannot read the scene file: {e.strerror}", value=source) from None
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as e:
+        raise SceneError("scene", f"not valid TOML: {e}", source=source) from None
+    for text_override in overrides:
+        try:
+            key, value = parse_override(text_override)
+            set_dotted(data, key, value)
+        except SceneError as e:
+            raise e.with_source(f"{source} (--set)") from None
+    local = [str(path.parent / p) for p in data.get("plugins", []) if isinstance(p, str)]
+    if plugins is None:
+        plugins = get_plugins(local)
+    return scene_from_dict(data, plugins.registry, source=source, base_dir=path.parent)

@@ -1,0 +1,203 @@
+"""Simulation: set a scene up (lattice, models, arrays, generated step) and run it in chunks."""
+
+from __future__ import annotations
+
+import math
+import time as _time
+
+import numpy as np
+
+from ..errors import HealthError, ModelError
+from ..interfaces import ENERGY_BUCKETS, PHASES, SetupContext
+from . import codegen, timestep
+
+
+class Simulation:
+    """A scene ready to run. ``arrays`` holds the whole state as structure-of-arrays."""
+
+    def __init__(self, scene, plugins=None):
+        from ..plugins import get_plugins
+
+        self.scene = scene
+        self.plugins = plugins or get_plugins(scene.plugins)
+        self.lattice = lat = scene.lattice.build(scene.shape)
+        mat = scene.material
+        n = lat.n_elements
+        X = lat.positions
+        v = np.zeros((n, 2))
+        v[:] = scene.initial.velocity
+        self.arrays = a = {
+            "x": X.copy(), "X": X.copy(), "v": v, "f": np.zeros((n, 2)),
+            "mass": mat.density * lat.volume, "volume": lat.volume.copy(),
+            "links": lat.links.copy(), "energy": np.zeros(len(ENERGY_BUCKETS)),
+        }
+        self.notes: list[str] = []
+        strain = scene.strain_recovery
+        needs = getattr(scene.link_law, "needs_strain_recovery", lambda space: False)
+        if strain is None and needs(lat.space):
+            strain = self.plugins.registry.get("strain_recovery", "least-squares").cls()
+            self.notes.append(f"link law {scene.link_law.name!r} needs a strain recovery in "
+                              f"{lat.space}; using 'least-squares'")
+        self.models = [("strain_recovery", "strain_recovery", strain),
+                       ("link_law", "link_law", scene.link_law),
+                       ("failure", "failure", scene.failure),
+                       ("contact", "contact", scene.contact)]
+        self.models += [(f"boundary{i}", f"boundary.{i}", b) for i, b in enumerate(scene.boundary)]
+        self.models = [m for m in self.models if m[2] is not None]
+        models_by_kind = {p: m for p, _, m in self.models}
+        kernels, self.derived, omega2_extra = [], {}, 0.0
+        for prefix, key, model in self.models:
+            model.validate(scene)
+            ctx = SetupContext(scene=scene, lattice=lat, material=mat, arrays=a,
+                               models=models_by_kind, key=key)
+            setup = model.setup(ctx)
+            a.update(setup.shared)
+            for name, arr in setup.arrays.items():
+                a[f"{prefix}.{name}"] = arr
+            kernels += [(prefix, k) for k in setup.kernels]
+            for k, val in setup.derived.items():
+                self.derived[f"{key} ({model.name}): {k}"] = val
+            omega2_extra += setup.omega2_bound
+        kernels.sort(key=lambda pk: PHASES.index(pk[1].phase))
+        names = set(codegen.CORE_ARRAYS)
+        for prefix, k in kernels:
+            for s in k.args:
+                if s in codegen.SCALARS:
+                    continue
+                full = f"{prefix}.{s[5:]}" if s.startswith("self.") else s
+                if full not in a:
+                    raise ModelError(prefix, f"kernel {k.module}.{k.name} asks for array "
+                                     f"{s!r}, which no model of this scene provides")
+                names.add(full)
+        self.arg_names = sorted(names)
+        self.kernels = kernels
+        self.module = codegen.build(kernels, self.arg_names)
+        self.time = 0.0
+        self._setup_time_step(omega2_extra)
+
+    # -- state access -------------------------------------------------------------------------
+    def args(self) -> list[np.ndarray]:
+        return [self.arrays[k] for k in self.arg_names]
+
+    def compute_forces(self) -> np.ndarray:
+        """Evaluate all forces at the current state; returns the force array (n, 2) [N]."""
+        self.module.forces(self.time, self.dt, *self.args())
+        return self.arrays["f"]
+
+    def energies(self) -> dict[str, float]:
+        e = self.arrays["energy"]
+        a = self.arrays
+        e[0] = 0.5 * float(np.sum(a["mass"][:, None] * a["v"] ** 2))
+        out = {b: float(e[i]) for i, b in enumerate(ENERGY_BUCKETS) if not b.startswith("spare")}
+        out["total"] = (out["kinetic"] + out["elastic"] + out["boundary_potential"]
+                        + out["plastic_work"] + out["dissipated"] - out["boundary_work"])
+        return out
+
+    # -- time step ----------------------------------------------------------------------------
+    def _apply_k(self, u: np.ndarray) -> np.ndarray:
+        a = self.arrays
+        x_saved = a["x"].copy()
+        scale = 1e-7 * self.lattice.section_radius / max(float(np.abs(u).max()), 1e-300)
+        a["x"][:] = a["X"] + scale * u
+        self.module.internal_forces(0.0, 0.0, *self.args())
+        ku = -a["f"] / scale
+        a["x"][:] = x_saved
+        return ku.copy()
+
+    def _setup_time_step(self, omega2_extra: float) -> None:
+        mat = self.scene.material
+        w_int = timestep.omega_max(self._apply_k, self.arrays["mass"])
+        w = math.sqrt(w_int ** 2 + omega2_extra * timestep.MARGIN ** 2)
+        self.dt_crit = 2.0 / w if w > 0 else math.inf
+        self.dt_crit_lattice = timestep.lattice_estimate(self.lattice.section_radius,
+                                                         mat.p_wave_speed)
+        tcfg = self.scene.time
+        if tcfg.dt == "auto":
+            self.dt = tcfg.safety_factor * self.dt_crit
+        else:
+            self.dt = float(tcfg.dt)
+            if self.dt > self.dt_crit:
+                raise ModelError("time.dt", f"exceeds the stable limit dt_crit = "
+                                 f"{self.dt_crit:.4g} s of this lattice; use dt = \"auto\" or a "
+                                 f"value below it", value=self.dt)
+        self.arrays["f"][:] = 0.0
+
+    # -- running ------------------------------------------------------------------------------
+    def frame_plan(self) -> tuple[np.ndarray, int, float]:
+        """(frame times, steps per frame, dt): dt is lowered so frames fall on whole steps."""
+        out, end = self.scene.output, self.scene.time.end
+        interval = out.interval if out.interval > 0 else end / out.frames
+        n_frames = max(1, int(round(end / interval)))
+        interval = end / n_frames
+        steps = max(1, math.ceil(interval / self.dt - 1e-9))
+        return np.linspace(0.0, end, n_frames + 1), steps, interval / steps
+
+    def run(self, writer=None, progress=None) -> dict:
+        """Run to ``time.end``; write every frame to ``writer``; returns a summary dict."""
+        times, steps, dt = self.frame_plan()
+        self.dt = dt
+        self.compute_forces()
+        health = HealthMonitor(self.scene.health.energy_growth)
+        e = self.energies()
+        health.check(self, e, 0.0)
+        if writer is not None:
+            writer.write_frame(self, e)
+        t0 = _time.perf_counter()
+        for k in range(1, times.size):
+            self.time = float(self.module.run(steps, self.time, dt, *self.args()))
+            self.time = float(times[k])
+            e = self.energies()
+            health.check(self, e, self.time)
+            if writer is not None:
+                writer.write_frame(self, e)
+            if progress is not None:
+                progress(self.time, steps)
+        wall = _time.perf_counter() - t0
+        n_steps = steps * (times.size - 1)
+        summary = {"steps": n_steps, "dt": dt, "wall_time_s": wall,
+                   "element_steps_per_s": n_steps * self.lattice.n_elements / max(wall, 1e-12),
+                   "energy": e, "energy_balance_error": health.balance_error(e)}
+        summary.update(self.observables())
+        return summary
+
+    def observables(self) -> dict:
+        """Scene observables: length and maximum radius (element centre ± its extent, R6)."""
+        x = self.arrays["x"]
+        lat = self.lattice
+        off = lat.surface_offset
+        return {"length_m": float(np.max(x[:, 1] + off) - np.min(x[:, 1] - off)),
+                "max_radius_m": float(np.max(x[:, 0]) + lat.section_radius),
+                "strain_fallback_elements": int(np.sum(self.arrays.get("strain.flag", 0)))}
+
+
+class HealthMonitor:
+    """NaN/Inf and energy-growth checks at every frame (stop instead of writing garbage)."""
+
+    def __init__(self, growth: float):
+        self.growth = growth
+        self.e0 = None
+        self.scale = 0.0
+
+    def balance_error(self, e: dict) -> float:
+        return (e["total"] - self.e0) / self.scale if self.scale > 0 else 0.0
+
+    def check(self, sim: Simulation, e: dict, t: float) -> None:
+        a = sim.arrays
+        for name in ("x", "v"):
+            bad = ~np.isfinite(a[name]).all(axis=1)
+            if bad.any():
+                i = int(np.flatnonzero(bad)[0])
+                raise HealthError(f"t = {t:.6g} s: {'position' if name == 'x' else 'velocity'} of "
+                                  f"element {i} (reference {a['X'][i].tolist()} m) is not finite; "
+                                  f"{int(bad.sum())} elements affected. The step is unstable: "
+                                  f"lower time.safety_factor or check the model combination.")
+        if self.e0 is None:
+            self.e0 = e["total"]
+        self.scale = max(self.scale, e["kinetic"] + e["elastic"] + e["boundary_potential"],
+                         abs(e["boundary_work"]), abs(e["plastic_work"]))
+        err = self.balance_error(e)
+        if err > self.growth:
+            raise HealthError(f"t = {t:.6g} s: total energy grew by {100 * err:.3g} % of the "
+                              f"largest energy in the run (limit health.energy_growth = "
+                              f"{self.growth:g}); the run is unstable. Lower time.safety_factor "
+                              f"or use a formulation that is stable for this material.")

@@ -1,0 +1,158 @@
+"""Boundary conditions: rigid planar wall (frictionless penalty), fixed face, prescribed velocity."""
+
+from __future__ import annotations
+
+import math
+
+import attrs
+import numpy as np
+from numba import njit
+
+from ..errors import SceneError
+from ..interfaces import Kernel, Model, Setup, SetupContext
+from ..params import finite, non_negative, param, positive
+from .links.elastic import half_link_stiffness
+
+
+def _face_elements(ctx: SetupContext, face: str, key: str) -> np.ndarray:
+    faces = ctx.lattice.faces
+    if face not in faces:
+        raise SceneError(f"{key}.face", "unknown face of this lattice", value=face,
+                         allowed=sorted(faces))
+    return faces[face].astype(np.int64)
+
+
+def _axis_index(ctx: SetupContext, axis: str, key: str) -> int:
+    names = ctx.lattice.axis_names
+    if axis not in names:
+        raise SceneError(f"{key}.axis", "unknown axis", value=axis, allowed=names)
+    return names.index(axis)
+
+
+@njit(cache=True)
+def wall_forces(x, f, offset, stiffness, params):
+    """Penalty f = k (gap deficit) along the wall normal; params: axis, position, normal sign."""
+    axis = int(params[0])
+    pos = params[1]
+    sign = params[2]
+    e = 0.0
+    total = 0.0
+    for i in range(x.shape[0]):
+        pen = sign * (pos - x[i, axis]) + offset[i]
+        if pen > 0.0:
+            fi = stiffness[i] * pen
+            f[i, axis] += sign * fi
+            total += fi
+            e += 0.5 * stiffness[i] * pen * pen
+    params[3] = total
+    return e
+
+
+@attrs.frozen
+class RigidWall(Model):
+    """Fixed rigid planar wall normal to ``axis``; frictionless, penalty contact.
+
+    An element touches the wall when its surface (centre minus its offset to the body's end face,
+    R for a full cell) reaches the wall. The penalty stiffness is ``stiffness_factor`` times the
+    element's eq. (1) half-link stiffness: the wall acts like the other half of a link.
+    """
+
+    kind = "boundary"
+    name = "rigid-wall"
+
+    axis: str = param("z", doc="axis the wall is normal to (r/z or x/y)")
+    position: float = param(0.0, units="m", doc="coordinate of the wall plane", validator=finite)
+    side: str = param("below", doc="side of the plane the wall occupies", choices=("below", "above"))
+    stiffness_factor: float = param(1.0, doc="penalty stiffness / element half-link stiffness",
+                                    validator=positive)
+
+    def setup(self, ctx: SetupContext) -> Setup:
+        key = ctx.key
+        lat, mat = ctx.lattice, ctx.material
+        axis = _axis_index(ctx, self.axis, key)
+        R = lat.section_radius
+        area = np.full(lat.n_elements, 2.0 * math.sqrt(3.0) * R * R)
+        kappa = half_link_stiffness(mat.youngs_modulus, mat.poisson_ratio, area, R)
+        measure = 2.0 * math.pi * lat.positions[:, 0] if lat.axisymmetric else lat.thickness
+        # an element on a face carries the face area of half a hexagon side per cell
+        stiffness = self.stiffness_factor * kappa * measure
+        offset = lat.surface_offset if axis == 1 else np.full(lat.n_elements, R)
+        sign = 1.0 if self.side == "below" else -1.0
+        params = np.array([axis, self.position, sign, 0.0])
+        kernel = Kernel("boundary", wall_forces,
+                        ("x", "f", "self.offset", "self.stiffness", "self.params"),
+                        energy="boundary_potential")
+        omega2 = float(np.max(stiffness / (ctx.arrays["mass"])))
+        return Setup(arrays={"offset": offset.astype(float), "stiffness": stiffness,
+                             "params": params}, kernels=[kernel], omega2_bound=omega2,
+                     derived={"wall penalty stiffness (max) [N/m]": float(stiffness.max())})
+
+
+@njit(cache=True)
+def constrain_velocity(t, v, mass, elements, params):
+    """Set v[e, c] = ramp(t) * value_c for constrained components; return the constraint's work.
+
+    params: mask0, mask1, value0, value1, ramp_time. Work = sum m (v_c - v_free) . v_c (the
+    reaction impulse times the prescribed velocity).
+    """
+    ramp = params[4]
+    s = 1.0 if ramp <= 0.0 else min(1.0, t / ramp)
+    w = 0.0
+    for k in range(elements.shape[0]):
+        i = elements[k]
+        for c in range(2):
+            if params[c] > 0.0:
+                vc = s * params[2 + c]
+                w += mass[i] * (vc - v[i, c]) * vc
+                v[i, c] = vc
+    return w
+
+
+def _mask(ctx, components, key) -> tuple[float, float]:
+    names = ctx.lattice.axis_names
+    if "all" in components:
+        return 1.0, 1.0
+    for c in components:
+        if c not in names:
+            raise SceneError(f"{key}.components", "unknown component", value=c,
+                             allowed=(*names, "all"))
+    return tuple(1.0 if n in components else 0.0 for n in names)
+
+
+@attrs.frozen
+class PrescribedVelocity(Model):
+    """Elements of a face move with a prescribed velocity (optionally ramped up from zero)."""
+
+    kind = "boundary"
+    name = "velocity"
+
+    face: str = param(doc="lattice face: bottom, top, axis/left, outer/right")
+    velocity: tuple[float, float] = param((0.0, 0.0), units="m/s",
+                                          doc="prescribed velocity (axis 0, axis 1)")
+    components: tuple[str, ...] = param(("all",), doc="constrained components: names or 'all'")
+    ramp_time: float = param(0.0, units="s", doc="linear ramp from rest; 0 = immediate",
+                             validator=non_negative)
+
+    def _values(self):
+        return self.velocity
+
+    def setup(self, ctx: SetupContext) -> Setup:
+        key = ctx.key
+        elements = _face_elements(ctx, self.face, key)
+        m0, m1 = _mask(ctx, self.components, key)
+        v0, v1 = self._values()
+        params = np.array([m0, m1, v0, v1, self.ramp_time])
+        kernel = Kernel("constrain", constrain_velocity,
+                        ("t", "v", "mass", "self.elements", "self.params"), energy="boundary_work")
+        return Setup(arrays={"elements": elements, "params": params}, kernels=[kernel])
+
+
+@attrs.frozen
+class FixedFace(PrescribedVelocity):
+    """Elements of a face do not move (in the constrained components)."""
+
+    name = "fixed"
+
+    velocity: tuple[float, float] = attrs.field(default=(0.0, 0.0), init=False,
+                                                metadata={"units": "m/s", "doc": "always zero"})
+    ramp_time: float = attrs.field(default=0.0, init=False, metadata={"units": "s", "doc": "n/a"})

@@ -1,0 +1,136 @@
+"""Link law ``elastic``: the paper's eq. (1) half-link springs in series (docs/theory.md §2).
+
+Half-link of element i (centre to contact point): kappa_i = E A_i / (3 R^2 (1+nu)(1-2nu)) per unit
+out-of-plane measure, A_i the cell area (eq. (1) with V_i = A_i t). The link is the two halves in
+series, k = kappa_i kappa_j / (kappa_i + kappa_j), times the out-of-plane measure of the link: the
+thickness in plane strain, the circumference 2 pi r_mid at the contact point for rings. Tangential
+k_s = (1 - 4 nu) k_n. Normal force on the objective stretch |x_j - x_i| - L0, tangential force on the
+relative displacement along the reference link normal s0.
+
+In axisymmetry the links carry only the in-plane (plane-strain) energy; the element adds the hoop
+energy V_i [(lambda/2 + mu) eps_tt^2 + lambda eps_tt tr2(eps)] with eps_tt = r/r0 - 1 and tr2(eps) from
+the strain recovery operator, differentiated exactly (hoop force plus hoop/in-plane coupling),
+so that uniform radial expansion is force-free (theory.md §3).
+"""
+
+from __future__ import annotations
+
+import math
+
+import attrs
+import numpy as np
+from numba import njit
+
+from ...errors import ModelError
+from ...interfaces import Kernel, Model, Setup, SetupContext
+
+
+def half_link_stiffness(E: float, nu: float, cell_area, R: float):
+    """Eq. (1) per unit out-of-plane measure: E A / (3 R^2 (1+nu)(1-2nu)) [N/m per m]."""
+    return E * np.asarray(cell_area) / (3.0 * R * R * (1.0 + nu) * (1.0 - 2.0 * nu))
+
+
+def link_stiffness(lattice, E: float, nu: float, *, full_cells: bool = True) -> np.ndarray:
+    """Series normal stiffness k_n of every link [N/m]."""
+    area = np.full(lattice.n_elements, 2.0 * math.sqrt(3.0) * lattice.section_radius ** 2)
+    if not full_cells:
+        area = lattice.cell_area
+    kappa = half_link_stiffness(E, nu, area, lattice.section_radius)
+    ki, kj = kappa[lattice.links[:, 0]], kappa[lattice.links[:, 1]]
+    return ki * kj / (ki + kj) * lattice.link_ring_factor()
+
+
+@njit(cache=True)
+def link_forces(x, X, f, links, table):
+    """Normal + tangential spring forces; table columns: k_n, k_s, L0, s0x, s0y."""
+    e = 0.0
+    for l in range(links.shape[0]):
+        i = links[l, 0]
+        j = links[l, 1]
+        dx = x[j, 0] - x[i, 0]
+        dy = x[j, 1] - x[i, 1]
+        d = math.sqrt(dx * dx + dy * dy)
+        kn = table[l, 0]
+        ks = table[l, 1]
+        dn = d - table[l, 2]
+        us = ((dx - (X[j, 0] - X[i, 0])) * table[l, 3] + (dy - (X[j, 1] - X[i, 1])) * table[l, 4])
+        fn = kn * dn / d
+        fs = ks * us
+        fx = fn * dx + fs * table[l, 3]
+        fy = fn * dy + fs * table[l, 4]
+        f[i, 0] += fx
+        f[i, 1] += fy
+        f[j, 0] -= fx
+        f[j, 1] -= fy
+        e += 0.5 * (kn * dn * dn + ks * us * us)
+    return e
+
+
+@njit(cache=True)
+def hoop_forces(x, X, f, volume, F, ptr, idx, grad, params):
+    """Hoop energy of ring elements and its exact gradient; params: lambda, mu [Pa]."""
+    lam = params[0]
+    mu = params[1]
+    e = 0.0
+    for i in range(x.shape[0]):
+        r0 = X[i, 0]
+        eth = x[i, 0] / r0 - 1.0
+        tr = F[i, 0, 0] + F[i, 1, 1] - 2.0
+        V = volume[i]
+        e += V * ((0.5 * lam + mu) * eth * eth + lam * eth * tr)
+        f[i, 0] -= V * ((lam + 2.0 * mu) * eth + lam * tr) / r0
+        c = lam * V * eth
+        sx = 0.0
+        sy = 0.0
+        for k in range(ptr[i], ptr[i + 1]):
+            j = idx[k]
+            f[j, 0] -= c * grad[k, 0]
+            f[j, 1] -= c * grad[k, 1]
+            sx += grad[k, 0]
+            sy += grad[k, 1]
+        f[i, 0] += c * sx
+        f[i, 1] += c * sy
+    return e
+
+
+@attrs.frozen
+class ElasticLinks(Model):
+    """Paper eq. (1) normal + tangential springs (series half-links); stable only for nu <= 1/4."""
+
+    kind = "link_law"
+    name = "elastic"
+    #: Stable range of Poisson's ratio with free surfaces (docs/theory.md §2.2).
+    stable_nu = (-1.0, 0.25)
+
+    def needs_strain_recovery(self, space: str) -> bool:
+        return space == "axisymmetric"
+
+    def validate(self, scene) -> None:
+        nu = scene.material.poisson_ratio
+        lo, hi = self.stable_nu
+        if not (lo < nu <= hi) and not scene.allow_unstable:
+            raise ModelError(
+                "material.poisson_ratio",
+                f"link law 'elastic' uses pairwise shear springs k_s = (1 - 4 nu) k_n, which are "
+                f"negative for nu > 1/4 and make any body with a free surface unstable "
+                f"(docs/theory.md §2.2); use a formulation stable at nu = {nu}, or set "
+                f"allow_unstable = true to run it anyway", value=nu)
+
+    def setup(self, ctx: SetupContext) -> Setup:
+        lat, mat = ctx.lattice, ctx.material
+        E, nu = mat.youngs_modulus, mat.poisson_ratio
+        X, links = lat.positions, lat.links
+        d = X[links[:, 1]] - X[links[:, 0]]
+        L0 = np.linalg.norm(d, axis=1)
+        kn = link_stiffness(lat, E, nu)
+        table = np.column_stack([kn, (1.0 - 4.0 * nu) * kn, L0, -d[:, 1] / L0, d[:, 0] / L0])
+        kernels = [Kernel("internal", link_forces, ("x", "X", "f", "links", "self.table"))]
+        arrays = {"table": table}
+        if lat.axisymmetric:
+            arrays["params"] = np.array([mat.lame_lambda, mat.shear_modulus])
+            kernels.append(Kernel("internal", hoop_forces,
+                                  ("x", "X", "f", "volume", "F", "strain.ptr", "strain.idx",
+                                   "strain.grad", "self.params")))
+        derived = {"k_n (link, min/max) [N/m]": (float(kn.min()), float(kn.max())),
+                   "k_s/k_n": 1.0 - 4.0 * nu}
+        return Setup(arrays=arrays, kernels=kernels, derived=derived)

@@ -1,0 +1,82 @@
+"""Strain recovery ``least-squares``: a linear fit of the link neighbours' displacements.
+
+The weighted least-squares gradient at element i minimises sum_j w_ij |u_j - u_i - H d_ij|^2 over the
+intact-link neighbours, so H = sum_j (u_j - u_i) (x) g_ij with g_ij = w_ij M_i^-1 d_ij and
+M_i = sum_j w_ij d_ij d_ij^T (docs/theory.md §4). It reproduces any affine field exactly.
+
+Weights: ``uniform`` (w = 1), or ``ring`` (w_ij = mean radius of the link, r_bar_ij). In axisymmetry the
+ring weight makes the operator *integration consistent*: sum_k V_k dtr(eps_k)/du_i = -V_i/r_i e_r at
+every element off the free surface, including the column next to the axis, which is what makes a
+uniform radial expansion force-free in the energy-consistent hoop coupling (theory.md §3.3).
+"""
+
+from __future__ import annotations
+
+import attrs
+import numpy as np
+
+from ...interfaces import Kernel, Model, Setup, SetupContext
+from ...params import param
+from .operator import apply_gradient, neighbour_csr
+
+#: Elements whose moment matrix has a condition number above this are flagged.
+COND_LIMIT = 1e8
+
+
+def least_squares_operator(X: np.ndarray, links: np.ndarray, weight: np.ndarray | None = None):
+    """(ptr, idx, grad, flag) for the weighted least-squares gradient over link neighbours.
+
+    ``weight`` is per link (None: uniform). ``flag`` is 1 where the fit is singular or badly
+    conditioned (cond > COND_LIMIT); those elements get zero weights (no strain recovered).
+    """
+    n = X.shape[0]
+    ptr, idx = neighbour_csr(n, links)
+    owner = np.repeat(np.arange(n), np.diff(ptr))
+    d = X[idx] - X[owner]
+    if weight is None:
+        w = np.ones(idx.size)
+    else:
+        lookup = {(int(a), int(b)): float(c) for (a, b), c in zip(links, weight, strict=True)}
+        w = np.array([lookup[(min(a, b), max(a, b))] for a, b in zip(owner, idx, strict=True)])
+    M = np.zeros((n, 2, 2))
+    np.add.at(M, owner, w[:, None, None] * d[:, :, None] * d[:, None, :])
+    flag = np.zeros(n, dtype=np.int8)
+    Minv = np.zeros_like(M)
+    for i in range(n):
+        if ptr[i + 1] - ptr[i] < 2 or np.linalg.cond(M[i]) > COND_LIMIT:
+            flag[i] = 1
+        else:
+            Minv[i] = np.linalg.inv(M[i])
+    grad = w[:, None] * np.einsum("kab,kb->ka", Minv[owner], d)
+    return ptr, idx, grad, flag
+
+
+@attrs.frozen
+class LeastSquares(Model):
+    """Linear least-squares fit of the link neighbours (exact for affine fields)."""
+
+    kind = "strain_recovery"
+    name = "least-squares"
+
+    weighting: str = param("auto", doc="neighbour weights: ring (mean link radius, "
+                           "integration-consistent in axisymmetry), uniform, or auto (ring in "
+                           "axisymmetry, uniform in plane strain)",
+                           choices=("auto", "ring", "uniform"))
+
+    def setup(self, ctx: SetupContext) -> Setup:
+        lat = ctx.lattice
+        mode = self.weighting
+        if mode == "auto":
+            mode = "ring" if lat.axisymmetric else "uniform"
+        weight = None
+        if mode == "ring" and lat.axisymmetric:
+            r = lat.positions[:, 0]
+            weight = 0.5 * (r[lat.links[:, 0]] + r[lat.links[:, 1]])
+        ptr, idx, grad, flag = least_squares_operator(lat.positions, lat.links, weight)
+        shared = {"strain.ptr": ptr, "strain.idx": idx, "strain.grad": grad,
+                  "strain.flag": flag, "F": np.tile(np.eye(3), (lat.n_elements, 1, 1))}
+        params = np.array([1.0 if lat.axisymmetric else 0.0])
+        kernel = Kernel("strain", apply_gradient,
+                        ("x", "X", "F", "strain.ptr", "strain.idx", "strain.grad", "self.params"))
+        return Setup(arrays={"params": params}, shared=shared, kernels=[kernel],
+                     derived={"flagged elements": int(flag.sum())})

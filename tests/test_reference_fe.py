@@ -31,7 +31,7 @@ def test_lumped_mass_is_exact_volume():
 
 @pytest.mark.parametrize("r0", [0.0, 1e-3])
 def test_uniform_radial_expansion_elastic_then_plastic(r0):
-    """v_r = rate * r, v_z = 0 gives D = rate * diag(1, 0, 1) exactly (rr, zz, tt) at every Gauss point.
+    """v_r = rate r, v_z = 0 gives D = rate diag(1, 0, 1) (rr, zz, tt) exactly at each Gauss point.
 
     Elastic: sigma_rr = sigma_tt = 2(lam+mu) eps, sigma_zz = 2 lam eps (eps = log strain).
     Plastic: proportional deviatoric path, so radial return is exact:
@@ -67,7 +67,7 @@ def test_uniform_radial_expansion_elastic_then_plastic(r0):
 
 
 def test_internal_force_is_work_conjugate_to_mean_dilatation_rate():
-    """-sum_a f_a.v_a must equal sum_g sigma:D_bar dV (hoop term and mean-dilatation B-bar consistent).
+    """-sum_a f_a.v_a = sum_g sigma:D_bar dV (hoop term and mean-dilatation B-bar are consistent).
 
     Random stresses/velocities on a distorted 3x3 mesh touching the axis; _stress_update with
     zero moduli and tiny dt returns sum sigma:D_bar dV dt. Agreement to round-off expected.
@@ -83,8 +83,21 @@ def test_internal_force_is_work_conjugate_to_mean_dilatation_rate():
     fr, fz = np.zeros_like(r), np.zeros_like(r)
     fe._forces(r, z, conn, sig, *_kernels_args(), fr, fz)
     dt = 1e-15
-    _, wint = fe._stress_update(r, z, vr, vz, conn, sig.copy(), np.zeros((conn.shape[0], 4)),
-                                *_kernels_args(), dt, 0.0, 0.0, np.inf, 0.0)
+    _, wint = fe._stress_update(
+        r,
+        z,
+        vr,
+        vz,
+        conn,
+        sig.copy(),
+        np.zeros((conn.shape[0], 4)),
+        *_kernels_args(),
+        dt,
+        0.0,
+        0.0,
+        np.inf,
+        0.0,
+    )
     assert -(fr @ vr + fz @ vz) == pytest.approx(wint / dt, rel=1e-9)
 
 
@@ -99,8 +112,16 @@ def test_elastic_bar_impact_contact_time_and_rebound():
     (exactly 1/(2 n_axial) = 0.625 % of KE0) is a known lumped-mass artefact, so KE + W_e alone
     is still within 1 %.
     """
-    cfg = FEConfig(radius_m=1e-3, length_m=40e-3, velocity_m_s=10.0, poisson_ratio=0.2,
-                   elastic=True, n_radial=2, n_axial=80, end_time=35e-6)
+    cfg = FEConfig(
+        radius_m=1e-3,
+        length_m=40e-3,
+        velocity_m_s=10.0,
+        poisson_ratio=0.2,
+        elastic=True,
+        n_radial=2,
+        n_axial=80,
+        end_time=35e-6,
+    )
     res = run_taylor_fe(cfg, n_frames=35)
     t_c = 2 * cfg.length_m / cfg.bar_wave_speed
     assert res.last_contact_time == pytest.approx(t_c, rel=0.03)

@@ -1,17 +1,21 @@
-"""The built-in models: a plugin like any third-party one, registered through the same hook."""
+"""The built-in models: a plugin like any third-party one, registered through the same hook.
+
+Each module listed in ``BUILTIN_MODULES`` exposes ``MODELS``, a tuple of model classes.
+"""
+
+import importlib
 
 from ..hookspecs import hookimpl
+
+BUILTIN_MODULES = (
+    "shapes", "lattices.hexagonal", "materials", "strain.least_squares", "strain.mls",
+    "links.elastic", "boundaries",
+)
 
 
 @hookimpl
 def impactdem_register(registry):
-    from .boundaries import FixedFace, PrescribedVelocity, RigidWall
-    from .lattices.hexagonal import Hexagonal
-    from .links.elastic import ElasticLinks
-    from .materials import Elastic
-    from .shapes import Cylinder, Rectangle
-    from .strain.least_squares import LeastSquares
-
-    for cls in (Cylinder, Rectangle, Hexagonal, Elastic, LeastSquares, ElasticLinks, RigidWall,
-                FixedFace, PrescribedVelocity):
-        registry.add(cls)
+    for name in BUILTIN_MODULES:
+        module = importlib.import_module(f"{__name__}.{name}")
+        for cls in module.MODELS:
+            registry.add(cls)

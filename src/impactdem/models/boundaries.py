@@ -156,3 +156,4 @@ class FixedFace(PrescribedVelocity):
     velocity: tuple[float, float] = attrs.field(default=(0.0, 0.0), init=False,
                                                 metadata={"units": "m/s", "doc": "always zero"})
     ramp_time: float = attrs.field(default=0.0, init=False, metadata={"units": "s", "doc": "n/a"})
+MODELS = (RigidWall, FixedFace, PrescribedVelocity)

@@ -46,3 +46,4 @@ class Elastic(Model):
     @property
     def shear_wave_speed(self) -> float:
         return (self.shear_modulus / self.density) ** 0.5
+MODELS = (Elastic,)

@@ -51,3 +51,4 @@ class Rectangle(Model):
     @property
     def origin(self) -> tuple[float, float]:
         return self.x0, self.y0
+MODELS = (Cylinder, Rectangle)

@@ -129,7 +129,9 @@ class FEResult:
     @property
     def energy_error(self) -> np.ndarray:
         """(KE0 - KE - W_e - W_p - W_wall)/KE0 per frame (constitutive energies)."""
-        return (self.kinetic0 - self.kinetic - self.elastic - self.plastic - self.wall_loss) / self.kinetic0
+        return (
+            self.kinetic0 - self.kinetic - self.elastic - self.plastic - self.wall_loss
+        ) / self.kinetic0
 
     @property
     def work_error(self) -> np.ndarray:
@@ -148,7 +150,7 @@ def build_mesh(radius, length, nr, nz, z0=0.0):
 
 @njit(cache=True, fastmath=_FM)
 def _elem_geom(re, ze, Ng, dNxi, dNeta, dNdr, dNdz, rg, dv):
-    """Fill dN/dr, dN/dz [gauss, node], Gauss radii rg and volumes dv = 2 pi r detJ; return min detJ."""
+    """Fill dN/dr, dN/dz [gauss, node], Gauss radii rg, volumes dv = 2 pi r detJ; return min detJ."""
     detmin = np.inf
     for g in range(4):
         rx = ry = zx = zy = rr = 0.0
@@ -174,15 +176,17 @@ def _forces(r, z, conn, sig, Ng, dNxi, dNeta, fr, fz):
     """Internal forces (stored as -f_int in fr, fz); returns min A_e/d_max (<0 if inverted)."""
     fr[:] = 0.0
     fz[:] = 0.0
-    re = np.empty(4); ze = np.empty(4); dNdr = np.empty((4, 4)); dNdz = np.empty((4, 4))
-    dv = np.empty(4); rg = np.empty(4)
+    re, ze, rg, dv = np.empty(4), np.empty(4), np.empty(4), np.empty(4)
+    dNdr, dNdz = np.empty((4, 4)), np.empty((4, 4))
     lmin = np.inf
     for e in range(conn.shape[0]):
         for a in range(4):
             re[a] = r[conn[e, a]]
             ze[a] = z[conn[e, a]]
         area = 0.5 * ((re[2] - re[0]) * (ze[3] - ze[1]) - (re[3] - re[1]) * (ze[2] - ze[0]))
-        dmax = max(math.hypot(re[2] - re[0], ze[2] - ze[0]), math.hypot(re[3] - re[1], ze[3] - ze[1]))
+        dmax = max(
+            math.hypot(re[2] - re[0], ze[2] - ze[0]), math.hypot(re[3] - re[1], ze[3] - ze[1])
+        )
         lmin = min(lmin, area / dmax)
         if _elem_geom(re, ze, Ng, dNxi, dNeta, dNdr, dNdz, rg, dv) <= 0.0:
             return -1.0
@@ -208,9 +212,9 @@ def _forces(r, z, conn, sig, Ng, dNxi, dNeta, fr, fz):
 @njit(cache=True, fastmath=_FM)
 def _stress_update(r, z, vr, vz, conn, sig, eps_p, Ng, dNxi, dNeta, dt, lam, mu, sy0, hard):
     """Jaumann/J2 update of sig, eps_p over dt on geometry (r, z); returns (dW_p, dW_int) [J]."""
-    re = np.empty(4); ze = np.empty(4); dNdr = np.empty((4, 4)); dNdz = np.empty((4, 4))
-    ve = np.empty(4); we = np.empty(4); rg = np.empty(4)
-    d = np.empty((4, 4)); w = np.empty(4); dv = np.empty(4)
+    re, ze, rg, dv = np.empty(4), np.empty(4), np.empty(4), np.empty(4)
+    ve, we, w = np.empty(4), np.empty(4), np.empty(4)
+    dNdr, dNdz, d = np.empty((4, 4)), np.empty((4, 4)), np.empty((4, 4))
     wp = 0.0
     wint = 0.0
     for e in range(conn.shape[0]):
@@ -269,7 +273,10 @@ def _stress_update(r, z, vr, vz, conn, sig, eps_p, Ng, dNxi, dNeta, dt, lam, mu,
             if fy > 0.0:
                 dep = fy / (3 * mu + hard)
                 k = 1.0 - 3 * mu * dep / q
-                xr *= k; xz *= k; xt *= k; srz *= k
+                xr *= k
+                xz *= k
+                xt *= k
+                srz *= k
                 srr, szz, stt = xr + p, xz + p, xt + p
                 wp += (sy0 + hard * (eps_p[e, g] + 0.5 * dep)) * dep * dv[g]
                 eps_p[e, g] += dep
@@ -283,15 +290,26 @@ def _stress_update(r, z, vr, vz, conn, sig, eps_p, Ng, dNxi, dNeta, dt, lam, mu,
 
 
 @njit(cache=True, fastmath=_FM)
-def _advance(r, z, vr, vz, mass, axis, fr, fz, conn, sig, eps_p, Ng, dNxi, dNeta,
-             lam, mu, sy0, hard, c_l, safety, t, t_target, dt_old, lmin, acc, max_steps):
-    """Central-difference steps until t >= t_target.
+def _advance(r, z, vr, vz, mass, axis, fr, fz, conn, sig, eps_p, par, t_target, clock, acc):
+    """Central-difference steps until t >= t_target (node and element arrays updated in place).
 
-    acc (in/out): [W_p, W_int, W_wall, last_contact_time, n_steps, status(0 ok, 1 inverted, 2 max steps)].
-    Returns (t, dt_old, lmin) for the next call.
+    par = [lambda, mu, sigma_y (inf: elastic), H, c_L, dt_safety, max_steps];
+    clock (in/out) = [t, previous dt, min_e A_e/d_max at current geometry];
+    acc (in/out) = [W_p, W_int, W_wall, last_contact_time, n_steps, status], status 0 ok,
+    1 element inverted, 2 max_steps exceeded.
     """
+    lam, mu, sy0, hard, c_l, safety, max_steps = (
+        par[0],
+        par[1],
+        par[2],
+        par[3],
+        par[4],
+        par[5],
+        par[6],
+    )
+    t, dt_old, lmin = clock[0], clock[1], clock[2]
     nn = r.shape[0]
-    rm = np.empty(nn); zm = np.empty(nn)
+    rm, zm = np.empty(nn), np.empty(nn)
     while t < t_target:
         if acc[4] >= max_steps:
             acc[5] = 2.0
@@ -317,10 +335,12 @@ def _advance(r, z, vr, vz, mass, axis, fr, fz, conn, sig, eps_p, Ng, dNxi, dNeta
             z[n] += dt * vz[n]
             if z[n] < 0.0:
                 z[n] = 0.0
-        wp, wint = _stress_update(rm, zm, vr, vz, conn, sig, eps_p, Ng, dNxi, dNeta, dt, lam, mu, sy0, hard)
+        wp, wint = _stress_update(
+            rm, zm, vr, vz, conn, sig, eps_p, _N, _DN_XI, _DN_ETA, dt, lam, mu, sy0, hard
+        )
         acc[0] += wp
         acc[1] += wint
-        lmin = _forces(r, z, conn, sig, Ng, dNxi, dNeta, fr, fz)
+        lmin = _forces(r, z, conn, sig, _N, _DN_XI, _DN_ETA, fr, fz)
         t += dt
         dt_old = dt
         acc[4] += 1.0
@@ -329,14 +349,14 @@ def _advance(r, z, vr, vz, mass, axis, fr, fz, conn, sig, eps_p, Ng, dNxi, dNeta
         if lmin <= 0.0:
             acc[5] = 1.0
             break
-    return t, dt_old, lmin
+    clock[0], clock[1], clock[2] = t, dt_old, lmin
 
 
 @njit(cache=True, fastmath=_FM)
 def _elastic_energy(r, z, conn, sig, Ng, dNxi, dNeta, lam, mu):
     """Sum over Gauss points of (p^2/(2K) + s:s/(4 mu)) dV [J]."""
-    re = np.empty(4); ze = np.empty(4); dNdr = np.empty((4, 4)); dNdz = np.empty((4, 4))
-    dv = np.empty(4); rg = np.empty(4)
+    re, ze, rg, dv = np.empty(4), np.empty(4), np.empty(4), np.empty(4)
+    dNdr, dNdz = np.empty((4, 4)), np.empty((4, 4))
     bulk = lam + 2.0 * mu / 3.0
     tot = 0.0
     for e in range(conn.shape[0]):
@@ -386,18 +406,19 @@ def run_taylor_fe(config: FEConfig = FEConfig(), n_frames: int = 40) -> FEResult
     acc = np.zeros(6)
     ke0 = 0.5 * np.sum(mass * vz**2)
 
-    lmin = _forces(r, z, conn, sig, _N, _DN_XI, _DN_ETA, fr, fz)
-    t, dt_old = 0.0, 0.0
+    par = np.array([lam, mu, sy0, hard, c.dilatational_wave_speed, c.dt_safety, c.max_steps])
+    clock = np.array([0.0, 0.0, _forces(r, z, conn, sig, _N, _DN_XI, _DN_ETA, fr, fz)])
     targets = np.linspace(0.0, c.end_time, n_frames + 1)
     rows = []
     t0 = time.perf_counter()
     for tt in targets:
-        t, dt_old, lmin = _advance(r, z, vr, vz, mass, axis, fr, fz, conn, sig, eps_p, _N, _DN_XI,
-                                   _DN_ETA, lam, mu, sy0, hard, c.dilatational_wave_speed, c.dt_safety,
-                                   t, tt, dt_old, lmin, acc, c.max_steps)
+        _advance(r, z, vr, vz, mass, axis, fr, fz, conn, sig, eps_p, par, tt, clock, acc)
+        t, dt_old = clock[0], clock[1]
         if acc[5] != 0.0:
-            raise RuntimeError(f"FE run aborted at t={t:.3e} s: "
-                               + ("element inverted" if acc[5] == 1.0 else "max_steps exceeded"))
+            raise RuntimeError(
+                f"FE run aborted at t={t:.3e} s: "
+                + ("element inverted" if acc[5] == 1.0 else "max_steps exceeded")
+            )
         # Full-step velocity v^n = v^(n-1/2) + dt/2 a^n, with the axis and wall constraints.
         hdt = 0.5 * dt_old
         ur = np.where(axis, 0.0, vr + hdt * fr / mass)
@@ -405,14 +426,31 @@ def run_taylor_fe(config: FEConfig = FEConfig(), n_frames: int = 40) -> FEResult
         if acc[4] > 0:  # nodes held by the wall have no downward velocity (not at t = 0)
             uz = np.where((z <= 0.0) & (uz < 0.0), 0.0, uz)
         we = _elastic_energy(r, z, conn, sig, _N, _DN_XI, _DN_ETA, lam, mu)
-        rows.append((t, 0.5 * np.sum(mass * (ur**2 + uz**2)), we, acc[0], acc[1], acc[2],
-                     np.sum(mass * uz) / mass.sum()))
+        ke = 0.5 * np.sum(mass * (ur**2 + uz**2))
+        rows.append((t, ke, we, acc[0], acc[1], acc[2], np.sum(mass * uz) / mass.sum()))
     wall = time.perf_counter() - t0
     cols = np.array(rows).T
     R, Z = r.reshape(nz + 1, nr + 1), z.reshape(nz + 1, nr + 1)
-    return FEResult(config=c, r=R, z=Z, length_m=float(z.max()), bottom_z_m=float(z.min()),
-                    max_radius_m=float(r.max()), profile_r=R[:, -1].copy(), profile_z=Z[:, -1].copy(),
-                    eps_p=eps_p, max_plastic_strain=float(eps_p.max()), times=cols[0], kinetic=cols[1],
-                    elastic=cols[2], plastic=cols[3], internal_work=cols[4], wall_loss=cols[5],
-                    mean_velocity_z=cols[6], last_contact_time=float(acc[3]), n_steps=int(acc[4]),
-                    wall_time_s=wall, kinetic0=float(ke0))
+    return FEResult(
+        config=c,
+        r=R,
+        z=Z,
+        length_m=float(z.max()),
+        bottom_z_m=float(z.min()),
+        max_radius_m=float(r.max()),
+        profile_r=R[:, -1].copy(),
+        profile_z=Z[:, -1].copy(),
+        eps_p=eps_p,
+        max_plastic_strain=float(eps_p.max()),
+        times=cols[0],
+        kinetic=cols[1],
+        elastic=cols[2],
+        plastic=cols[3],
+        internal_work=cols[4],
+        wall_loss=cols[5],
+        mean_velocity_z=cols[6],
+        last_contact_time=float(acc[3]),
+        n_steps=int(acc[4]),
+        wall_time_s=wall,
+        kinetic0=float(ke0),
+    )

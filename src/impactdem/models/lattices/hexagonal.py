@@ -109,3 +109,4 @@ def _column_ends(cols, rows, *, first: bool) -> np.ndarray:
         idx = np.flatnonzero(cols == c)
         out.append(idx[np.argmin(rows[idx])] if first else idx[np.argmax(rows[idx])])
     return np.asarray(out, dtype=np.int64)
+MODELS = (Hexagonal,)

@@ -67,7 +67,7 @@ def link_forces(x, X, f, links, table):
 
 
 @njit(cache=True)
-def hoop_forces(x, X, f, volume, F, ptr, idx, grad, params):
+def hoop_forces(x, X, f, volume, F, ptr, idx, grad, sign, params):
     """Hoop energy of ring elements and its exact gradient; params: lambda, mu [Pa]."""
     lam = params[0]
     mu = params[1]
@@ -84,7 +84,7 @@ def hoop_forces(x, X, f, volume, F, ptr, idx, grad, params):
         sy = 0.0
         for k in range(ptr[i], ptr[i + 1]):
             j = idx[k]
-            f[j, 0] -= c * grad[k, 0]
+            f[j, 0] -= c * sign[k] * grad[k, 0]
             f[j, 1] -= c * grad[k, 1]
             sx += grad[k, 0]
             sy += grad[k, 1]
@@ -130,7 +130,8 @@ class ElasticLinks(Model):
             arrays["params"] = np.array([mat.lame_lambda, mat.shear_modulus])
             kernels.append(Kernel("internal", hoop_forces,
                                   ("x", "X", "f", "volume", "F", "strain.ptr", "strain.idx",
-                                   "strain.grad", "self.params")))
+                                   "strain.grad", "strain.sign", "self.params")))
         derived = {"k_n (link, min/max) [N/m]": (float(kn.min()), float(kn.max())),
                    "k_s/k_n": 1.0 - 4.0 * nu}
         return Setup(arrays=arrays, kernels=kernels, derived=derived)
+MODELS = (ElasticLinks,)

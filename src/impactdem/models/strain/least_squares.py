@@ -74,9 +74,12 @@ class LeastSquares(Model):
             weight = 0.5 * (r[lat.links[:, 0]] + r[lat.links[:, 1]])
         ptr, idx, grad, flag = least_squares_operator(lat.positions, lat.links, weight)
         shared = {"strain.ptr": ptr, "strain.idx": idx, "strain.grad": grad,
+                  "strain.sign": np.ones(idx.size),
                   "strain.flag": flag, "F": np.tile(np.eye(3), (lat.n_elements, 1, 1))}
         params = np.array([1.0 if lat.axisymmetric else 0.0])
         kernel = Kernel("strain", apply_gradient,
-                        ("x", "X", "F", "strain.ptr", "strain.idx", "strain.grad", "self.params"))
+                        ("x", "X", "F", "strain.ptr", "strain.idx", "strain.grad", "strain.sign",
+                         "self.params"))
         return Setup(arrays={"params": params}, shared=shared, kernels=[kernel],
                      derived={"flagged elements": int(flag.sum())})
+MODELS = (LeastSquares,)

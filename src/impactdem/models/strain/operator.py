@@ -1,8 +1,10 @@
 """Linear gradient operators in CSR form and the kernel that applies them (docs/theory.md §4).
 
-For element i with neighbours j = idx[ptr[i]:ptr[i+1]] and weight vectors g_ij = grad[k],
+For element i with entries k = ptr[i]..ptr[i+1]-1, neighbour j = idx[k], weight vector
+g_k = grad[k] and mirror sign s_k = sign[k] (+1; -1 for a mirror ghost of j across the axis, whose
+displacement is (-u_r,j, u_z,j)), with S_k = diag(s_k, 1):
 
-    grad_X u (X_i) = sum_j (u_j - u_i) (x) g_ij,     F_i = I + grad_X u (X_i)
+    grad_X u (X_i) = sum_k (S_k u_j - u_i) (x) g_k,     F_i = I + grad_X u (X_i)
 
 (total Lagrangian: the g_ij are computed once in the reference configuration). In axisymmetry the
 third diagonal component is the ring's own hoop stretch F_tt = r_i / r0_i.
@@ -26,7 +28,7 @@ def neighbour_csr(n: int, links: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 
 @njit(cache=True)
-def apply_gradient(x, X, F, ptr, idx, grad, params):
+def apply_gradient(x, X, F, ptr, idx, grad, sign, params):
     """Write F (n, 3, 3) from positions x; params[0] > 0 in axisymmetry (phase ``strain``)."""
     axisymmetric = params[0] > 0.0
     n = x.shape[0]
@@ -39,7 +41,7 @@ def apply_gradient(x, X, F, ptr, idx, grad, params):
         g11 = 0.0
         for k in range(ptr[i], ptr[i + 1]):
             j = idx[k]
-            dux = x[j, 0] - X[j, 0] - uix
+            dux = sign[k] * (x[j, 0] - X[j, 0]) - uix
             duy = x[j, 1] - X[j, 1] - uiy
             g00 += dux * grad[k, 0]
             g01 += dux * grad[k, 1]

@@ -1,0 +1,3 @@
+"""Strain recovery ``mls`` (moving least squares). Placeholder until implemented."""
+
+MODELS = ()

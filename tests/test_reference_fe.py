@@ -22,7 +22,7 @@ def _kernels_args():
 
 
 def test_lumped_mass_is_exact_volume():
-    """Row-sum mass with 2 pi r weighting integrates rho * pi R^2 L exactly (2x2 Gauss, bilinear)."""
+    """Row-sum 2 pi r-weighted mass integrates rho pi R^2 L exactly (2x2 Gauss, bilinear)."""
     r, z, conn = build_mesh(2e-3, 10e-3, 3, 7)
     m = lumped_mass(r, z, conn, 7800.0)
     assert m.sum() == pytest.approx(7800.0 * math.pi * 2e-3**2 * 10e-3, rel=1e-12)

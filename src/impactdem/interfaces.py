@@ -17,8 +17,9 @@ strain recovery; ``"strain.ptr"``, ``"strain.idx"``, ``"strain.grad"`` the linea
 grad_X u_i = sum_k (u_j - u_i) (x) grad[k], docs/theory.md §4); ``"energy"`` (8,) the energy buckets.
 A name starting with ``"self."`` is one of the model's own arrays (``Setup.arrays``).
 
-Kernel phases, in the order the step calls them: ``strain`` (recover F), ``internal`` (link and
-element forces), ``boundary`` (wall and other boundary forces), and ``constrain`` (velocity
+Kernel phases, in the order the step calls them: ``strain`` (recover F), ``stress`` (material
+stress update from F, writes ``"P"`` and ``"sigma"``; only when the link law asks for it with
+``needs_stress = True``), ``internal`` (link and element forces), ``boundary`` (wall and other boundary forces), and ``constrain`` (velocity
 constraints after each half kick; returns the work done by the constraint).
 Force kernels return the potential energy they hold, added to the bucket named by ``energy``.
 """
@@ -38,7 +39,7 @@ KIND_TITLES = {
     "strain_recovery": "strain recovery", "link_law": "link law",
     "failure": "failure criterion", "contact": "contact law", "boundary": "boundary condition",
 }
-PHASES = ("strain", "internal", "boundary", "constrain")
+PHASES = ("strain", "stress", "internal", "boundary", "constrain")
 ENERGY_BUCKETS = ("kinetic", "elastic", "boundary_potential", "boundary_work", "plastic_work",
                   "dissipated", "spare0", "spare1")
 

@@ -56,7 +56,7 @@ def render(kernels: list[tuple[str, Kernel]], arg_names: list[str]) -> str:
             constrain_lines.append(line)
         else:
             force_lines.append(line)
-            if kern.phase in ("strain", "internal"):
+            if kern.phase in ("strain", "stress", "internal"):
                 internal_lines.append(f"    {call}")
     args = ", ".join(ident(a) for a in arg_names)
     zero = "\n".join(f"    energy[{ENERGY_BUCKETS.index(b)}] = 0.0"
@@ -77,7 +77,7 @@ def render(kernels: list[tuple[str, Kernel]], arg_names: list[str]) -> str:
         "",
         "@njit(cache=True)",
         f"def internal_forces(t, dt, {args}):",
-        '    """Strain and internal phases only (used for the stable time step)."""',
+        '    """Strain, stress and internal phases only (used for the stable time step)."""',
         "    f[:, :] = 0.0",
         *(internal_lines or ["    pass"]),
         "",

@@ -5,6 +5,7 @@ from __future__ import annotations
 import math
 import time as _time
 
+import attrs
 import numpy as np
 
 from ..errors import HealthError, ModelError
@@ -43,6 +44,8 @@ class Simulation:
                        ("failure", "failure", scene.failure),
                        ("contact", "contact", scene.contact)]
         self.models += [(f"boundary{i}", f"boundary.{i}", b) for i, b in enumerate(scene.boundary)]
+        if getattr(scene.link_law, "needs_stress", False):
+            self.models.insert(1, ("material", "material", _StressOf(mat)))
         self.models = [m for m in self.models if m[2] is not None]
         models_by_kind = {p: m for p, _, m in self.models}
         kernels, self.derived, omega2_extra = [], {}, 0.0
@@ -106,7 +109,10 @@ class Simulation:
 
     def _setup_time_step(self, omega2_extra: float) -> None:
         mat = self.scene.material
+        saved = {k: v.copy() for k, v in self.arrays.items()}
         w_int = timestep.omega_max(self._apply_k, self.arrays["mass"])
+        for k, v in saved.items():
+            self.arrays[k][...] = v
         w = math.sqrt(w_int ** 2 + omega2_extra * timestep.MARGIN ** 2)
         self.dt_crit = 2.0 / w if w > 0 else math.inf
         self.dt_crit_lattice = timestep.lattice_estimate(self.lattice.section_radius,
@@ -120,11 +126,10 @@ class Simulation:
                 raise ModelError("time.dt", f"exceeds the stable limit dt_crit = "
                                  f"{self.dt_crit:.4g} s of this lattice; use dt = \"auto\" or a "
                                  f"value below it", value=self.dt)
-        self.arrays["f"][:] = 0.0
 
     # -- running ------------------------------------------------------------------------------
     def frame_plan(self) -> tuple[np.ndarray, int, float]:
-        """(frame times, steps per frame, dt): dt is lowered so frames fall on whole steps."""
+        """(frame times, steps per frame at the initial dt, initial dt)."""
         out, end = self.scene.output, self.scene.time.end
         interval = out.interval if out.interval > 0 else end / out.frames
         n_frames = max(1, int(round(end / interval)))
@@ -132,10 +137,34 @@ class Simulation:
         steps = max(1, math.ceil(interval / self.dt - 1e-9))
         return np.linspace(0.0, end, n_frames + 1), steps, interval / steps
 
-    def run(self, writer=None, progress=None) -> dict:
-        """Run to ``time.end``; write every frame to ``writer``; returns a summary dict."""
-        times, steps, dt = self.frame_plan()
-        self.dt = dt
+    def stable_dt(self) -> float:
+        """Current step: the reference dt scaled by the lattice compression (adaptive when
+        time.dt = "auto"; a fixed dt is checked against the current limit instead)."""
+        a = self.arrays
+        has_F = "F" in a
+        s = timestep.compression_ratio(a["x"], a["links"], self._L0,
+                                       a["F"] if has_F else np.zeros((1, 3, 3)), has_F)
+        s = min(s, 1.0)
+        self.dt_crit_now = self.dt_crit * s
+        if self.scene.time.dt == "auto":
+            return self.scene.time.safety_factor * self.dt_crit_now
+        if self.dt > self.dt_crit_now:
+            raise HealthError(f"t = {self.time:.6g} s: the fixed time step {self.dt:.4g} s is "
+                              f"above the current stable limit {self.dt_crit_now:.4g} s (the "
+                              f"lattice has compressed to {s:.3g} of its spacing); use "
+                              f'dt = "auto"')
+        return self.dt
+
+    def run(self, writer=None, progress=None, chunk: int = 200) -> dict:
+        """Run to ``time.end``; write every frame to ``writer``; returns a summary dict.
+
+        Steps are taken in compiled chunks of at most ``chunk`` steps; between chunks the step is
+        adapted to the lattice compression, and the last step of a frame is shortened so frames
+        fall exactly on their times.
+        """
+        times, _, _ = self.frame_plan()
+        X, links = self.arrays["X"], self.arrays["links"]
+        self._L0 = np.linalg.norm(X[links[:, 1]] - X[links[:, 0]], axis=1)
         self.compute_forces()
         health = HealthMonitor(self.scene.health.energy_growth)
         e = self.energies()
@@ -143,18 +172,29 @@ class Simulation:
         if writer is not None:
             writer.write_frame(self, e)
         t0 = _time.perf_counter()
+        n_steps, dt_min = 0, math.inf
         for k in range(1, times.size):
-            self.time = float(self.module.run(steps, self.time, dt, *self.args()))
+            frame_steps = 0
+            while self.time < times[k] * (1.0 - 1e-12):
+                dt = self.stable_dt()
+                remaining = times[k] - self.time
+                n = min(chunk, max(1, math.ceil(remaining / dt - 1e-9)))
+                if n * dt >= remaining * (1.0 - 1e-12):
+                    dt = remaining / n
+                self.dt = dt
+                dt_min = min(dt_min, dt)
+                self.time = float(self.module.run(n, self.time, dt, *self.args()))
+                frame_steps += n
             self.time = float(times[k])
+            n_steps += frame_steps
             e = self.energies()
             health.check(self, e, self.time)
             if writer is not None:
                 writer.write_frame(self, e)
             if progress is not None:
-                progress(self.time, steps)
+                progress(self.time, frame_steps)
         wall = _time.perf_counter() - t0
-        n_steps = steps * (times.size - 1)
-        summary = {"steps": n_steps, "dt": dt, "wall_time_s": wall,
+        summary = {"steps": n_steps, "dt": self.dt, "dt_min": dt_min, "wall_time_s": wall,
                    "element_steps_per_s": n_steps * self.lattice.n_elements / max(wall, 1e-12),
                    "energy": e, "energy_balance_error": health.balance_error(e)}
         summary.update(self.observables())
@@ -168,6 +208,26 @@ class Simulation:
         return {"length_m": float(np.max(x[:, 1] + off) - np.min(x[:, 1] - off)),
                 "max_radius_m": float(np.max(x[:, 0]) + lat.section_radius),
                 "strain_fallback_elements": int(np.sum(self.arrays.get("strain.flag", 0)))}
+
+
+@attrs.frozen
+class _StressOf:
+    """Adapter: the material's stress update as a model of the step (only when asked for)."""
+
+    material: object
+
+    @property
+    def name(self) -> str:
+        return self.material.name
+
+    def validate(self, scene) -> None:
+        if not hasattr(self.material, "stress_setup"):
+            raise ModelError("material.model", f"link law {scene.link_law.name!r} needs a "
+                             f"material with a stress update; {self.material.name!r} has none",
+                             value=self.material.name)
+
+    def setup(self, ctx):
+        return self.material.stress_setup(ctx)
 
 
 class HealthMonitor:

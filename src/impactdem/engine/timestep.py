@@ -11,6 +11,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+from numba import njit
 
 MARGIN = 1.05
 
@@ -33,3 +34,27 @@ def omega_max(apply_k, mass: np.ndarray, n_iter: int = 80, seed: int = 1) -> flo
 def lattice_estimate(section_radius: float, p_wave_speed: float) -> float:
     """Pairwise-lattice estimate dt_crit = (sqrt(3)/2) d / c_p with d = 2R [s]."""
     return 0.5 * math.sqrt(3.0) * 2.0 * section_radius / p_wave_speed
+
+
+@njit(cache=True)
+def compression_ratio(x, links, L0, F, has_F):
+    """min over links of |x_ij|/L0 and, with F, over elements of the smallest in-plane singular
+    value of F: how much finer the lattice has become since the reference state. The stable
+    step scales with it (the stiffness of a link, or of nodal integration, grows as 1/s^2)."""
+    s = 1.0e300
+    for l in range(links.shape[0]):
+        i = links[l, 0]
+        j = links[l, 1]
+        d = math.sqrt((x[j, 0] - x[i, 0]) ** 2 + (x[j, 1] - x[i, 1]) ** 2)
+        s = min(s, d / L0[l])
+    if has_F:
+        for i in range(F.shape[0]):
+            a = F[i, 0, 0]
+            b = F[i, 0, 1]
+            c = F[i, 1, 0]
+            d = F[i, 1, 1]
+            q = 0.5 * (a * a + b * b + c * c + d * d)
+            det = abs(a * d - b * c)
+            smin = math.sqrt(max(q - math.sqrt(max(q * q - det * det, 0.0)), 0.0))
+            s = min(s, smin)
+    return s

@@ -3,9 +3,11 @@
 from __future__ import annotations
 
 import attrs
+import numpy as np
 
-from ..interfaces import Model
-from ..params import in_range, param, positive
+from ..interfaces import Kernel, Model, Setup, SetupContext
+from ..params import ParamError, in_range, non_negative, param, positive
+from .plasticity import INF_YIELD, j2_hencky_stress
 
 
 @attrs.frozen
@@ -46,4 +48,64 @@ class Elastic(Model):
     @property
     def shear_wave_speed(self) -> float:
         return (self.shear_modulus / self.density) ** 0.5
-MODELS = (Elastic,)
+
+    def yield_parameters(self) -> tuple[float, float]:
+        """(initial yield stress, plastic modulus H) [Pa]; elastic: no yield."""
+        return INF_YIELD, 0.0
+
+    def stress_setup(self, ctx: SetupContext) -> Setup:
+        """Element stress from F (phase ``stress``): Hencky hyperelasticity + J2 return."""
+        n = ctx.lattice.n_elements
+        state = np.zeros((n, 5))
+        state[:, :4] = 1.0
+        state[:, 2] = 0.0
+        y0, H = self.yield_parameters()
+        params = np.array([self.bulk_modulus, self.shear_modulus, y0, H])
+        kernel = Kernel("stress", j2_hencky_stress,
+                        ("F", "P", "sigma", "self.state", "volume", "energy", "self.params"))
+        return Setup(arrays={"state": state, "params": params},
+                     shared={"P": np.zeros((n, 3, 3)), "sigma": np.zeros((n, 4))},
+                     kernels=[kernel])
+
+
+def _tangent_below_E(inst, attribute, value):
+    if value is not None and value >= inst.youngs_modulus:
+        raise ParamError(attribute.name, value, "must be below youngs_modulus")
+
+
+@attrs.frozen
+class J2LinearHardening(Elastic):
+    """Von Mises (J2) elastoplastic solid with linear isotropic hardening, finite strain.
+
+    Give the hardening as ``tangent_modulus`` E_t (slope of the uniaxial stress-strain curve) or
+    ``plastic_modulus`` H (slope against plastic strain); H = E E_t / (E - E_t).
+    """
+
+    name = "j2-linear-hardening"
+
+    yield_stress: float = param(units="Pa", doc="initial uniaxial yield stress", validator=positive)
+    tangent_modulus: float | None = param(None, units="Pa", doc="tangent modulus E_t",
+                                          validator=[_tangent_below_E])
+    plastic_modulus: float | None = param(None, units="Pa", doc="plastic modulus H (instead of E_t)")
+
+    def __attrs_post_init__(self):
+        if self.tangent_modulus is not None and self.plastic_modulus is not None:
+            raise ParamError("plastic_modulus", self.plastic_modulus,
+                             "give tangent_modulus or plastic_modulus, not both")
+        if self.plastic_modulus is not None and self.plastic_modulus < 0:
+            raise ParamError("plastic_modulus", self.plastic_modulus, "must be >= 0")
+
+    @property
+    def hardening_modulus(self) -> float:
+        if self.plastic_modulus is not None:
+            return float(self.plastic_modulus)
+        if self.tangent_modulus is not None:
+            E, Et = self.youngs_modulus, self.tangent_modulus
+            return E * Et / (E - Et)
+        return 0.0
+
+    def yield_parameters(self) -> tuple[float, float]:
+        return self.yield_stress, self.hardening_modulus
+
+
+MODELS = (Elastic, J2LinearHardening)

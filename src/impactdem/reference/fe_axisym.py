@@ -21,7 +21,8 @@ Method (SI units throughout)
 * Internal force ``f = int B^T sigma 2 pi r dA`` including the hoop term
   ``(N_a/r) sigma_tt``; row-sum lumped mass with ``2 pi r`` weighting.
 * Central differences with ``dt = safety * min_e(A_e/d_max)/c_L`` recomputed each
-  step from the current geometry (``d_max`` = longest element diagonal).
+  step from the current geometry (``d_max`` = longest element diagonal); the
+  rate of deformation uses the mid-step geometry, forces the end-of-step one.
 * Axis: ``v_r = 0``. Rigid frictionless wall at ``z=0`` imposed kinematically:
   after the velocity update ``v_z >= -z/dt``. The kinetic energy the clamp removes
   (a lumped-mass artefact, ~``1/(2 n_axial)`` of KE0 at first touch) is booked as
@@ -33,7 +34,7 @@ from __future__ import annotations
 
 import math
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 from numba import njit
@@ -124,7 +125,7 @@ class FEResult:
     last_contact_time: float  #: last time any node was held by the wall [s]
     n_steps: int
     wall_time_s: float
-    kinetic0: float = field(default=0.0)
+    kinetic0: float  #: initial kinetic energy KE0 [J]
 
     @property
     def energy_error(self) -> np.ndarray:
@@ -132,6 +133,11 @@ class FEResult:
         return (
             self.kinetic0 - self.kinetic - self.elastic - self.plastic - self.wall_loss
         ) / self.kinetic0
+
+    @property
+    def raw_energy_error(self) -> np.ndarray:
+        """(KE0 - KE - W_e - W_p)/KE0 per frame: includes the wall-clamp loss (~1/(2 n_axial))."""
+        return (self.kinetic0 - self.kinetic - self.elastic - self.plastic) / self.kinetic0
 
     @property
     def work_error(self) -> np.ndarray:
@@ -150,7 +156,7 @@ def build_mesh(radius, length, nr, nz, z0=0.0):
 
 @njit(cache=True, fastmath=_FM)
 def _elem_geom(re, ze, Ng, dNxi, dNeta, dNdr, dNdz, rg, dv):
-    """Fill dN/dr, dN/dz [gauss, node], Gauss radii rg, volumes dv = 2 pi r detJ; return min detJ."""
+    """Fill dN/dr, dN/dz [gauss, node], Gauss radii rg, volumes 2 pi r detJ; return min detJ."""
     detmin = np.inf
     for g in range(4):
         rx = ry = zx = zy = rr = 0.0
@@ -298,15 +304,8 @@ def _advance(r, z, vr, vz, mass, axis, fr, fz, conn, sig, eps_p, par, t_target, 
     acc (in/out) = [W_p, W_int, W_wall, last_contact_time, n_steps, status], status 0 ok,
     1 element inverted, 2 max_steps exceeded.
     """
-    lam, mu, sy0, hard, c_l, safety, max_steps = (
-        par[0],
-        par[1],
-        par[2],
-        par[3],
-        par[4],
-        par[5],
-        par[6],
-    )
+    lam, mu, sy0, hard = par[0], par[1], par[2], par[3]
+    c_l, safety, max_steps = par[4], par[5], par[6]
     t, dt_old, lmin = clock[0], clock[1], clock[2]
     nn = r.shape[0]
     rm, zm = np.empty(nn), np.empty(nn)

@@ -1,0 +1,122 @@
+"""Link law ``mls-stress`` ("Mode H", the default formulation; docs/theory.md §7).
+
+The element stress comes from the recovered deformation gradient through the material (3D, hoop
+stress included); nodal forces are energy consistent, f_j = -sum_i V0_i P_i . grad phi_j(X_i) plus
+the hoop term -V0_i P_tt,i / r0_i on ring i. The lattice links only resist *non-affine* motion:
+E_l = ½ alpha k_l (|x_ij| - |F_bar X_ij|)^2 with F_bar = ½(F_i + F_j), zero for any affine motion (so
+the moduli and the plastic flow are the continuum ones) and positive for the zero-energy (hourglass)
+modes of nodal integration. Its exact gradient, including the part through F, is taken: the
+derivative with respect to F_i is folded into the element's V0 P_i before the force scatter.
+k_l is the eq. (1) series link stiffness evaluated with E -> 2 mu, nu -> 0, so the stabilisation
+scales with the shear modulus and does not stiffen as nu -> 1/2.
+"""
+
+from __future__ import annotations
+
+import math
+
+import attrs
+import numpy as np
+from numba import njit
+
+from ...errors import ModelError
+from ...interfaces import Kernel, Model, Setup, SetupContext
+from ...params import in_range, param
+from .elastic import link_stiffness
+
+
+@njit(cache=True)
+def mls_stress_forces(x, X, f, links, F, P, volume, ptr, idx, grad, sign, dEdF, table, params):
+    """Stabilisation links + energy-consistent scatter of the element stresses.
+
+    table columns: k_stab [N/m]; params: axisymmetric flag. Returns the stabilisation energy [J].
+    """
+    axisym = params[0] > 0.0
+    n = x.shape[0]
+    dEdF[:, :, :] = 0.0
+    e = 0.0
+    for l in range(links.shape[0]):
+        i = links[l, 0]
+        j = links[l, 1]
+        dx = x[j, 0] - x[i, 0]
+        dy = x[j, 1] - x[i, 1]
+        d = math.sqrt(dx * dx + dy * dy)
+        X0 = X[j, 0] - X[i, 0]
+        X1 = X[j, 1] - X[i, 1]
+        y0 = 0.5 * ((F[i, 0, 0] + F[j, 0, 0]) * X0 + (F[i, 0, 1] + F[j, 0, 1]) * X1)
+        y1 = 0.5 * ((F[i, 1, 0] + F[j, 1, 0]) * X0 + (F[i, 1, 1] + F[j, 1, 1]) * X1)
+        ly = math.sqrt(y0 * y0 + y1 * y1)
+        k = table[l, 0]
+        fl = k * (d - ly)
+        e += 0.5 * fl * (d - ly)
+        fx = fl * dx / d
+        fy = fl * dy / d
+        f[i, 0] += fx
+        f[i, 1] += fy
+        f[j, 0] -= fx
+        f[j, 1] -= fy
+        h = -0.5 * fl / ly
+        for a in range(2):
+            ya = y0 if a == 0 else y1
+            dEdF[i, a, 0] += h * ya * X0
+            dEdF[i, a, 1] += h * ya * X1
+            dEdF[j, a, 0] += h * ya * X0
+            dEdF[j, a, 1] += h * ya * X1
+    for i in range(n):
+        V = volume[i]
+        t00 = V * P[i, 0, 0] + dEdF[i, 0, 0]
+        t01 = V * P[i, 0, 1] + dEdF[i, 0, 1]
+        t10 = V * P[i, 1, 0] + dEdF[i, 1, 0]
+        t11 = V * P[i, 1, 1] + dEdF[i, 1, 1]
+        sx = 0.0
+        sy = 0.0
+        for k in range(ptr[i], ptr[i + 1]):
+            j = idx[k]
+            gx = t00 * grad[k, 0] + t01 * grad[k, 1]
+            gy = t10 * grad[k, 0] + t11 * grad[k, 1]
+            f[j, 0] -= sign[k] * gx
+            f[j, 1] -= gy
+            sx += gx
+            sy += gy
+        f[i, 0] += sx
+        f[i, 1] += sy
+        if axisym:
+            f[i, 0] -= V * P[i, 2, 2] / X[i, 0]
+    return e
+
+
+@attrs.frozen
+class MLSStress(Model):
+    """Mode H: element stress from the recovered F, energy-consistent forces, stabilising links."""
+
+    kind = "link_law"
+    name = "mls-stress"
+    needs_stress = True
+    stable_nu = (-1.0, 0.5)
+
+    alpha: float = param(0.1, doc="stabilisation link stiffness / eq. (1) link stiffness at nu=0",
+                         validator=in_range(0.0, 2.0))
+
+    def needs_strain_recovery(self, space: str) -> bool:
+        return True
+
+    def validate(self, scene) -> None:
+        if self.alpha == 0.0 and not scene.allow_unstable:
+            raise ModelError("link_law.alpha", "alpha = 0 leaves the zero-energy (hourglass) "
+                             "modes of nodal integration free (docs/theory.md §7); use alpha > 0 "
+                             "or set allow_unstable = true", value=self.alpha)
+
+    def setup(self, ctx: SetupContext) -> Setup:
+        lat, mat = ctx.lattice, ctx.material
+        k = self.alpha * link_stiffness(lat, 2.0 * mat.shear_modulus, 0.0)
+        n = lat.n_elements
+        arrays = {"table": k[:, None].copy(), "dEdF": np.zeros((n, 2, 2)),
+                  "params": np.array([1.0 if lat.axisymmetric else 0.0])}
+        kernel = Kernel("internal", mls_stress_forces,
+                        ("x", "X", "f", "links", "F", "P", "volume", "strain.ptr", "strain.idx",
+                         "strain.grad", "strain.sign", "self.dEdF", "self.table", "self.params"))
+        return Setup(arrays=arrays, kernels=[kernel],
+                     derived={"stabilisation k (min/max) [N/m]": (float(k.min()), float(k.max()))})
+
+
+MODELS = (MLSStress,)

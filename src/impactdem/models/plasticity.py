@@ -1,0 +1,125 @@
+"""Finite-strain J2 plasticity on the logarithmic elastic strain (docs/theory.md §6).
+
+Hyperelastic-based multiplicative plasticity (Simo 1992 type): the trial elastic left Cauchy-Green
+tensor b_e = F C_p^-1 F^T, Hencky strain e = ½ ln b_e, Kirchhoff stress tau = K tr(e) I + 2 mu dev(e),
+radial return of dev(tau) on the von Mises surface sqrt(3/2)|dev tau| = sigma_y + H eps_p in the
+principal frame (exact exponential-map return for isotropic J2), then C_p^-1 = F^-1 b_e F^-T.
+Chosen over a hypoelastic Jaumann rate because it is objective by construction, has no rate
+integration error at the 4-5 plastic strain of a Taylor impact face, and gives a stored energy
+W = mu |dev e|^2 + K/2 tr(e)^2 for the energy balance.
+
+Per element: F (3,3) with the hoop/out-of-plane stretch in [2,2]; P first Piola-Kirchhoff (same
+layout); sigma (4,) Cauchy (a0a0, a1a1, a0a1, out-of-plane); state (5,) = C_p^-1 (00, 11, 01, 22),
+eps_p.
+"""
+
+from __future__ import annotations
+
+import math
+
+from numba import njit
+
+INF_YIELD = 1e300
+
+
+@njit(cache=True)
+def j2_hencky_stress(F, P, sigma, state, volume, energy, params):
+    """Stress update of every element; returns the stored elastic energy [J].
+
+    params: bulk modulus K, shear modulus mu, yield stress, plastic modulus H [Pa].
+    Adds the plastic work of this update to energy[4].
+    """
+    K = params[0]
+    mu = params[1]
+    y0 = params[2]
+    H = params[3]
+    e_total = 0.0
+    wp = 0.0
+    for i in range(F.shape[0]):
+        f00 = F[i, 0, 0]
+        f01 = F[i, 0, 1]
+        f10 = F[i, 1, 0]
+        f11 = F[i, 1, 1]
+        ftt = F[i, 2, 2]
+        c00 = state[i, 0]
+        c11 = state[i, 1]
+        c01 = state[i, 2]
+        ctt = state[i, 3]
+        eps_p = state[i, 4]
+        # trial b_e = F Cp^-1 F^T (in-plane) and hoop component
+        a00 = f00 * c00 + f01 * c01
+        a01 = f00 * c01 + f01 * c11
+        a10 = f10 * c00 + f11 * c01
+        a11 = f10 * c01 + f11 * c11
+        b00 = a00 * f00 + a01 * f01
+        b11 = a10 * f10 + a11 * f11
+        b01 = a00 * f10 + a01 * f11
+        btt = ftt * ftt * ctt
+        # principal frame of the in-plane part
+        m = 0.5 * (b00 + b11)
+        d = math.sqrt(0.25 * (b00 - b11) ** 2 + b01 * b01)
+        lam1 = m + d
+        lam2 = m - d
+        th = 0.5 * math.atan2(2.0 * b01, b00 - b11)
+        cs = math.cos(th)
+        sn = math.sin(th)
+        e1 = 0.5 * math.log(lam1)
+        e2 = 0.5 * math.log(lam2)
+        e3 = 0.5 * math.log(btt)
+        tr = e1 + e2 + e3
+        mean = tr / 3.0
+        d1 = e1 - mean
+        d2 = e2 - mean
+        d3 = e3 - mean
+        q = 2.0 * mu * math.sqrt(1.5 * (d1 * d1 + d2 * d2 + d3 * d3))
+        yld = y0 + H * eps_p
+        if q > yld:
+            dg = (q - yld) / (3.0 * mu + H)
+            s = 1.0 - 3.0 * mu * dg / q
+            d1 *= s
+            d2 *= s
+            d3 *= s
+            wp += volume[i] * dg * (yld + 0.5 * H * dg)
+            eps_p += dg
+            # updated elastic b_e and Cp^-1 = F^-1 b_e F^-T
+            l1 = math.exp(2.0 * (mean + d1))
+            l2 = math.exp(2.0 * (mean + d2))
+            n00 = l1 * cs * cs + l2 * sn * sn
+            n11 = l1 * sn * sn + l2 * cs * cs
+            n01 = (l1 - l2) * cs * sn
+            det = f00 * f11 - f01 * f10
+            i00 = f11 / det
+            i01 = -f01 / det
+            i10 = -f10 / det
+            i11 = f00 / det
+            g00 = i00 * n00 + i01 * n01
+            g01 = i00 * n01 + i01 * n11
+            g10 = i10 * n00 + i11 * n01
+            g11 = i10 * n01 + i11 * n11
+            state[i, 0] = g00 * i00 + g01 * i01
+            state[i, 1] = g10 * i10 + g11 * i11
+            state[i, 2] = g00 * i10 + g01 * i11
+            state[i, 3] = math.exp(2.0 * (mean + d3)) / (ftt * ftt)
+            state[i, 4] = eps_p
+        p = K * tr
+        t1 = p + 2.0 * mu * d1
+        t2 = p + 2.0 * mu * d2
+        t3 = p + 2.0 * mu * d3
+        t00 = t1 * cs * cs + t2 * sn * sn
+        t11 = t1 * sn * sn + t2 * cs * cs
+        t01 = (t1 - t2) * cs * sn
+        det = f00 * f11 - f01 * f10
+        # P = tau F^-T
+        P[i, 0, 0] = (t00 * f11 - t01 * f01) / det
+        P[i, 0, 1] = (-t00 * f10 + t01 * f00) / det
+        P[i, 1, 0] = (t01 * f11 - t11 * f01) / det
+        P[i, 1, 1] = (-t01 * f10 + t11 * f00) / det
+        P[i, 2, 2] = t3 / ftt
+        J = det * ftt
+        sigma[i, 0] = t00 / J
+        sigma[i, 1] = t11 / J
+        sigma[i, 2] = t01 / J
+        sigma[i, 3] = t3 / J
+        e_total += volume[i] * (mu * (d1 * d1 + d2 * d2 + d3 * d3) + 0.5 * K * tr * tr)
+    energy[4] += wp
+    return e_total

@@ -98,25 +98,41 @@ class Simulation:
 
     # -- time step ----------------------------------------------------------------------------
     def _apply_k(self, u: np.ndarray) -> np.ndarray:
+        """K u about the current state by a finite difference of the internal forces; the
+        state (including plastic variables) is restored afterwards."""
         a = self.arrays
-        x_saved = a["x"].copy()
         scale = 1e-7 * self.lattice.section_radius / max(float(np.abs(u).max()), 1e-300)
-        a["x"][:] = a["X"] + scale * u
+        a["x"][:] = self._x_base + scale * u
         self.module.internal_forces(0.0, 0.0, *self.args())
-        ku = -a["f"] / scale
-        a["x"][:] = x_saved
-        return ku.copy()
+        ku = -(a["f"] - self._f_base) / scale
+        for k, v in self._saved.items():
+            a[k][...] = v
+        return ku
+
+    def calibrate_time_step(self, n_iter: int = 80) -> float:
+        """Power iteration for dt_crit at the current state [s] (docs/theory.md §5)."""
+        a = self.arrays
+        self._saved = {k: v.copy() for k, v in a.items()}
+        self._x_base = a["x"].copy()
+        self.module.internal_forces(0.0, 0.0, *self.args())
+        self._f_base = a["f"].copy()
+        for k, v in self._saved.items():
+            a[k][...] = v
+        w_int, self._mode = timestep.omega_max(self._apply_k, a["mass"], n_iter=n_iter,
+                                               start=getattr(self, "_mode", None))
+        del self._saved, self._x_base, self._f_base
+        w = math.sqrt(w_int ** 2 + self._omega2_extra * timestep.MARGIN ** 2)
+        return 2.0 / w if w > 0 else math.inf
 
     def _setup_time_step(self, omega2_extra: float) -> None:
         mat = self.scene.material
-        saved = {k: v.copy() for k, v in self.arrays.items()}
-        w_int = timestep.omega_max(self._apply_k, self.arrays["mass"])
-        for k, v in saved.items():
-            self.arrays[k][...] = v
-        w = math.sqrt(w_int ** 2 + omega2_extra * timestep.MARGIN ** 2)
-        self.dt_crit = 2.0 / w if w > 0 else math.inf
+        self._omega2_extra = omega2_extra
+        self.dt_crit = self.calibrate_time_step()
         self.dt_crit_lattice = timestep.lattice_estimate(self.lattice.section_radius,
                                                          mat.p_wave_speed)
+        X, links = self.arrays["X"], self.arrays["links"]
+        self._L0 = np.linalg.norm(X[links[:, 1]] - X[links[:, 0]], axis=1)
+        self._dt_cal, self._s_cal = self.dt_crit, 1.0
         tcfg = self.scene.time
         if tcfg.dt == "auto":
             self.dt = tcfg.safety_factor * self.dt_crit
@@ -137,15 +153,21 @@ class Simulation:
         steps = max(1, math.ceil(interval / self.dt - 1e-9))
         return np.linspace(0.0, end, n_frames + 1), steps, interval / steps
 
-    def stable_dt(self) -> float:
-        """Current step: the reference dt scaled by the lattice compression (adaptive when
-        time.dt = "auto"; a fixed dt is checked against the current limit instead)."""
+    def _compression(self) -> float:
         a = self.arrays
         has_F = "F" in a
-        s = timestep.compression_ratio(a["x"], a["links"], self._L0,
-                                       a["F"] if has_F else np.zeros((1, 3, 3)), has_F)
-        s = min(s, 1.0)
-        self.dt_crit_now = self.dt_crit * s
+        return timestep.compression_ratio(a["x"], a["links"], self._L0,
+                                          a["F"] if has_F else np.zeros((1, 3, 3)), has_F)
+
+    def stable_dt(self, recalibrate: bool = False) -> float:
+        """Current step. dt_crit is recalibrated by power iteration at every frame (and whenever
+        the lattice has compressed by 10 % since), and scaled by the compression in between:
+        dt_crit(t) = dt_cal * s(t) / s_cal with s the smallest link stretch / singular value of F.
+        A fixed time.dt is checked against the current limit instead."""
+        s = self._compression()
+        if recalibrate or s < 0.9 * self._s_cal:
+            self._dt_cal, self._s_cal = self.calibrate_time_step(n_iter=30), s
+        self.dt_crit_now = self._dt_cal * min(1.0, s / self._s_cal)
         if self.scene.time.dt == "auto":
             return self.scene.time.safety_factor * self.dt_crit_now
         if self.dt > self.dt_crit_now:
@@ -163,8 +185,6 @@ class Simulation:
         fall exactly on their times.
         """
         times, _, _ = self.frame_plan()
-        X, links = self.arrays["X"], self.arrays["links"]
-        self._L0 = np.linalg.norm(X[links[:, 1]] - X[links[:, 0]], axis=1)
         self.compute_forces()
         health = HealthMonitor(self.scene.health.energy_growth)
         e = self.energies()
@@ -175,8 +195,10 @@ class Simulation:
         n_steps, dt_min = 0, math.inf
         for k in range(1, times.size):
             frame_steps = 0
+            first = k > 1
             while self.time < times[k] * (1.0 - 1e-12):
-                dt = self.stable_dt()
+                dt = self.stable_dt(recalibrate=first)
+                first = False
                 remaining = times[k] - self.time
                 n = min(chunk, max(1, math.ceil(remaining / dt - 1e-9)))
                 if n * dt >= remaining * (1.0 - 1e-12):

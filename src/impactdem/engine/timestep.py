@@ -16,10 +16,12 @@ from numba import njit
 MARGIN = 1.05
 
 
-def omega_max(apply_k, mass: np.ndarray, n_iter: int = 80, seed: int = 1) -> float:
-    """Largest sqrt(eigenvalue) of M^-1 K, where ``apply_k(u)`` returns K u (n, 2)."""
+def omega_max(apply_k, mass: np.ndarray, n_iter: int = 80, seed: int = 1,
+              start: np.ndarray | None = None) -> tuple[float, np.ndarray]:
+    """Largest sqrt(eigenvalue) of M^-1 K (with the margin) and the last iterate, where
+    ``apply_k(u)`` returns K u (n, 2); ``start`` warm-starts the iteration."""
     rng = np.random.default_rng(seed)
-    y = rng.standard_normal((mass.size, 2))
+    y = rng.standard_normal((mass.size, 2)) if start is None else start.copy()
     lam = 0.0
     for _ in range(n_iter):
         y /= math.sqrt(float(np.sum(mass[:, None] * y * y)))
@@ -28,7 +30,7 @@ def omega_max(apply_k, mass: np.ndarray, n_iter: int = 80, seed: int = 1) -> flo
         y = ky / mass[:, None]
         if not np.all(np.isfinite(y)):
             break
-    return math.sqrt(max(lam, 0.0)) * MARGIN
+    return math.sqrt(max(lam, 0.0)) * MARGIN, y
 
 
 def lattice_estimate(section_radius: float, p_wave_speed: float) -> float:

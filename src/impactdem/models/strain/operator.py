@@ -8,6 +8,20 @@ displacement is (-u_r,j, u_z,j)), with S_k = diag(s_k, 1):
 
 (total Lagrangian: the g_ij are computed once in the reference configuration). In axisymmetry the
 third diagonal component is the ring's own hoop stretch F_tt = r_i / r0_i.
+
+Every recovery (least squares, MLS with any basis, weight, derivative type or axis treatment) is
+one such operator, so one kernel applies them all and its cost depends only on nnz per element.
+Because the operator is linear, g_k = d(grad u_i)/d(S_k u_j) is also what an energy-consistent
+formulation needs for the nodal forces f_j = -sum_i V_i P_i . grad phi_j(X_i) (the adjoint).
+
+``strain.flag`` is an int8 level code: 0 = the requested fit, 1 = degraded fit (MLS quadratic fell
+back to linear), 2 = no fit (too few visible neighbours or a singular/badly conditioned moment
+matrix: zero weights, so the in-plane gradient is zero there). ``flag > 0`` means "fell back".
+
+This module also holds the pieces shared by the recoveries: the intact-link adjacency, the
+*visible* neighbour sets (intact-link neighbourhood within the support, with optional mirror
+ghosts), the rows a set of broken links invalidates, row splicing, and Python helpers
+(:func:`gradient`, :func:`recover`, :func:`gradient_operator`) for tests and post-processing.
 """
 
 from __future__ import annotations
@@ -15,16 +29,169 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
+#: Neighbours closer than (1 - SUPPORT_EPS) * radius are inside the support. Nodes on the support
+#: boundary have zero weight for every weight function offered; leaving them out keeps nnz (and
+#: the kernel cost) minimal and the stencil independent of rounding at q = 1.
+SUPPORT_EPS = 1e-9
+
+#: Level codes of ``strain.flag``.
+FLAG_OK, FLAG_DEGRADED, FLAG_NONE = 0, 1, 2
+
 
 def neighbour_csr(n: int, links: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """CSR (ptr, idx) of the link neighbours of every element, sorted by neighbour index."""
+    ptr, idx, _ = neighbour_csr_links(n, links)
+    return ptr, idx
+
+
+def neighbour_csr_links(n: int, links: np.ndarray, intact: np.ndarray | None = None):
+    """(ptr, idx, link_id): CSR link neighbours sorted by neighbour index, with the link number.
+
+    ``intact`` (n_links,) bool keeps only the intact links (None: all).
+    """
+    links = np.asarray(links, dtype=np.int64).reshape(-1, 2)
+    lid = np.arange(links.shape[0], dtype=np.int64)
+    if intact is not None:
+        keep = np.asarray(intact, dtype=bool)
+        links, lid = links[keep], lid[keep]
     both = np.concatenate([links, links[:, ::-1]])
+    lid2 = np.concatenate([lid, lid])
     order = np.lexsort((both[:, 1], both[:, 0]))
-    both = both[order]
+    both, lid2 = both[order], lid2[order]
     counts = np.bincount(both[:, 0], minlength=n)
     ptr = np.zeros(n + 1, dtype=np.int64)
     np.cumsum(counts, out=ptr[1:])
-    return ptr, both[:, 1].astype(np.int64)
+    return ptr, both[:, 1].astype(np.int64), lid2
+
+
+@njit(cache=True)
+def _stencil_pass(X, aptr, aidx, radius, mirror, rows, ptr, idx, sign, stamp, queue, fill):
+    """BFS over intact links inside each row's support disk; count (fill=False) or fill entries."""
+    for r in range(rows.size):
+        i = rows[r]
+        cut2 = (radius[i] * (1.0 - SUPPORT_EPS)) ** 2
+        xi = X[i, 0]
+        yi = X[i, 1]
+        stamp[i] = r
+        queue[0] = i
+        head = 0
+        tail = 1
+        while head < tail:
+            a = queue[head]
+            head += 1
+            for e in range(aptr[a], aptr[a + 1]):
+                b = aidx[e]
+                if stamp[b] != r:
+                    dx = X[b, 0] - xi
+                    dy = X[b, 1] - yi
+                    if dx * dx + dy * dy < cut2:
+                        stamp[b] = r
+                        queue[tail] = b
+                        tail += 1
+        nreal = tail - 1
+        ng = 0
+        if mirror:
+            for t in range(tail):
+                b = queue[t]
+                dx = X[b, 0] + xi
+                dy = X[b, 1] - yi
+                if dx * dx + dy * dy < cut2:
+                    ng += 1
+        if not fill:
+            ptr[r + 1] = nreal + ng
+            for t in range(tail):
+                stamp[queue[t]] = -1
+            continue
+        k = ptr[r]
+        real = np.sort(queue[1:tail])
+        for t in range(nreal):
+            idx[k] = real[t]
+            sign[k] = 1.0
+            k += 1
+        if mirror:
+            allv = np.sort(queue[0:tail])
+            for t in range(tail):
+                b = allv[t]
+                dx = X[b, 0] + xi
+                dy = X[b, 1] - yi
+                if dx * dx + dy * dy < cut2:
+                    idx[k] = b
+                    sign[k] = -1.0
+                    k += 1
+        for t in range(tail):  # reset the stamps this row used
+            stamp[queue[t]] = -1
+
+
+def visible_neighbours(X: np.ndarray, links: np.ndarray, radius, *, intact=None,
+                       mirror: bool = False, elements=None):
+    """Visible neighbour sets: (ptr, idx, sign) CSR over ``elements`` (default: all, in order).
+
+    The set of element i is every element reachable from i through intact links without leaving
+    the support disk |X - X_i| < radius_i [m] (``radius`` scalar or (n,)), so a broken link (a
+    crack) hides the elements on its far side. With ``mirror`` (axisymmetry) the mirror ghost
+    (-r_j, z_j) of every visible element j (including i itself) that lies inside the disk is added
+    with sign -1 (the axis is a symmetry line, not a crack). Rows are sorted: real neighbours by
+    index, then ghosts by index. The failure issue calls this again with the new ``intact`` mask
+    and ``elements = affected_elements(...)``, then :func:`splice_rows`.
+    """
+    X = np.ascontiguousarray(X, dtype=np.float64)
+    n = X.shape[0]
+    radius = np.broadcast_to(np.asarray(radius, dtype=np.float64), (n,)).copy()
+    rows = np.arange(n, dtype=np.int64) if elements is None else np.asarray(elements, np.int64)
+    aptr, aidx, _ = neighbour_csr_links(n, links, intact)
+    stamp = np.full(n, -1, dtype=np.int64)
+    queue = np.empty(n, dtype=np.int64)
+    ptr = np.zeros(rows.size + 1, dtype=np.int64)
+    dummy_i, dummy_s = np.empty(0, np.int64), np.empty(0)
+    _stencil_pass(X, aptr, aidx, radius, mirror, rows, ptr, dummy_i, dummy_s, stamp, queue, False)
+    np.cumsum(ptr[1:], out=ptr[1:])
+    idx = np.empty(ptr[-1], dtype=np.int64)
+    sign = np.empty(ptr[-1])
+    _stencil_pass(X, aptr, aidx, radius, mirror, rows, ptr, idx, sign, stamp, queue, True)
+    return ptr, idx, sign
+
+
+def affected_elements(X: np.ndarray, radius, broken_links: np.ndarray) -> np.ndarray:
+    """Elements whose visible set may change when ``broken_links`` (m, 2) break.
+
+    A link can only matter to element i if both its ends lie in i's support disk (the BFS never
+    leaves the disk), so only those rows need recomputing. Cost O(n m) (m small per step).
+    """
+    X = np.asarray(X, dtype=np.float64)
+    n = X.shape[0]
+    cut2 = (np.broadcast_to(np.asarray(radius, dtype=np.float64), (n,)) * (1 - SUPPORT_EPS)) ** 2
+    hit = np.zeros(n, dtype=bool)
+    for a, b in np.asarray(broken_links, dtype=np.int64).reshape(-1, 2):
+        da = np.sum((X - X[a]) ** 2, axis=1)
+        db = np.sum((X - X[b]) ** 2, axis=1)
+        hit |= (da < cut2) & (db < cut2)
+    return np.flatnonzero(hit)
+
+
+def splice_rows(ptr, idx, grad, sign, rows, sub_ptr, sub_idx, sub_grad, sub_sign):
+    """Replace the CSR rows ``rows`` by the sub-operator (sub_ptr over ``rows``); new arrays."""
+    n = ptr.size - 1
+    counts = np.diff(ptr).copy()
+    counts[rows] = np.diff(sub_ptr)
+    new_ptr = np.zeros(n + 1, dtype=np.int64)
+    np.cumsum(counts, out=new_ptr[1:])
+    keep = np.ones(n, dtype=bool)
+    keep[rows] = False
+    old_owner = np.repeat(np.arange(n), np.diff(ptr))
+    sel = keep[old_owner]
+    new_owner = np.repeat(np.arange(n), counts)
+    dst_keep = keep[new_owner]
+    out_idx = np.empty(new_ptr[-1], dtype=np.int64)
+    out_grad = np.empty((new_ptr[-1], 2))
+    out_sign = np.empty(new_ptr[-1])
+    out_idx[dst_keep], out_grad[dst_keep], out_sign[dst_keep] = idx[sel], grad[sel], sign[sel]
+    # the replaced rows, in the order of the new layout (rows may be unsorted)
+    order = np.argsort(rows, kind="stable")
+    seg = np.concatenate([np.arange(sub_ptr[r], sub_ptr[r + 1]) for r in order] or
+                         [np.empty(0, np.int64)])
+    dst = ~dst_keep
+    out_idx[dst], out_grad[dst], out_sign[dst] = sub_idx[seg], sub_grad[seg], sub_sign[seg]
+    return new_ptr, out_idx, out_grad, out_sign
 
 
 @njit(cache=True)
@@ -57,3 +224,42 @@ def apply_gradient(x, X, F, ptr, idx, grad, sign, params):
         F[i, 2, 1] = 0.0
         F[i, 2, 2] = x[i, 0] / X[i, 0] if axisymmetric else 1.0
     return 0.0
+
+
+def gradient(ptr, idx, grad, sign, u: np.ndarray) -> np.ndarray:
+    """(n, 2, 2) displacement gradient grad_X u from nodal displacements u (n, 2) (numpy)."""
+    n = ptr.size - 1
+    owner = np.repeat(np.arange(n), np.diff(ptr))
+    du = u[idx] * np.column_stack([sign, np.ones_like(sign)]) - u[owner]
+    H = np.zeros((n, 2, 2))
+    np.add.at(H, owner, du[:, :, None] * grad[:, None, :])
+    return H
+
+
+def _context(lattice):
+    from ...interfaces import SetupContext
+
+    X = lattice.positions.copy()
+    arrays = {"x": X.copy(), "X": X, "links": lattice.links.copy(), "volume": lattice.volume}
+    return SetupContext(scene=None, lattice=lattice, material=None, arrays=arrays, models={})
+
+
+def gradient_operator(model, lattice) -> dict[str, np.ndarray]:
+    """The shared ``strain.*`` arrays (CSR operator, sign, flag) that ``model.setup`` returns."""
+    setup = model.setup(_context(lattice))
+    return {k: v for k, v in setup.shared.items() if k.startswith("strain.")}
+
+
+def recover(model, lattice, u: np.ndarray, *, setup=None) -> np.ndarray:
+    """F (n, 3, 3) for displacements u (n, 2) [m], through the model's own ``strain`` kernel."""
+    ctx = _context(lattice)
+    setup = setup if setup is not None else model.setup(ctx)
+    arrays = dict(ctx.arrays)
+    arrays.update(setup.shared)
+    arrays.update({f"self.{k}": v for k, v in setup.arrays.items()})
+    arrays["x"] = lattice.positions + np.asarray(u, dtype=np.float64)
+    arrays["F"] = np.tile(np.eye(3), (lattice.n_elements, 1, 1))
+    for kern in setup.kernels:
+        if kern.phase == "strain":
+            kern.function(*(arrays[a] for a in kern.args))
+    return arrays["F"]

@@ -23,6 +23,7 @@ from ...errors import ModelError
 from ...interfaces import Kernel, Model, Setup, SetupContext
 from ...params import in_range, param
 from .elastic import link_stiffness
+from .scatter import scatter_dEdF
 
 
 @njit(cache=True)
@@ -64,24 +65,12 @@ def mls_stress_forces(x, X, f, links, F, P, volume, ptr, idx, grad, sign, dEdF, 
             dEdF[j, a, 1] += h * ya * X1
     for i in range(n):
         V = volume[i]
-        t00 = V * P[i, 0, 0] + dEdF[i, 0, 0]
-        t01 = V * P[i, 0, 1] + dEdF[i, 0, 1]
-        t10 = V * P[i, 1, 0] + dEdF[i, 1, 0]
-        t11 = V * P[i, 1, 1] + dEdF[i, 1, 1]
-        sx = 0.0
-        sy = 0.0
-        for k in range(ptr[i], ptr[i + 1]):
-            j = idx[k]
-            gx = t00 * grad[k, 0] + t01 * grad[k, 1]
-            gy = t10 * grad[k, 0] + t11 * grad[k, 1]
-            f[j, 0] -= sign[k] * gx
-            f[j, 1] -= gy
-            sx += gx
-            sy += gy
-        f[i, 0] += sx
-        f[i, 1] += sy
+        for a in range(2):
+            for b in range(2):
+                dEdF[i, a, b] += V * P[i, a, b]
         if axisym:
             f[i, 0] -= V * P[i, 2, 2] / X[i, 0]
+    scatter_dEdF(f, dEdF, ptr, idx, grad, sign)
     return e
 
 

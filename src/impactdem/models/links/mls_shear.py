@@ -1,0 +1,177 @@
+"""Link law ``mls-shear`` ("Mode Z", paper-consistent; docs/theory.md §2.4).
+
+Eq. (1) normal links (series half-links) on the objective stretch, with the tangential link
+deformation taken from the recovered strain instead of the relative displacement (Zhao's MLS
+lattice-spring idea): u_s = L0 s0 . E_bar . n0, E_bar = ½(E_i + E_j) Green-Lagrange, so rigid
+rotation costs nothing and k_s = (1 - 4 nu) k_n < 0 is harmless in the bulk. Energy consistent:
+dE/dF is scattered through the recovery operator. In axisymmetry the hoop energy
+V [(lambda/2 + mu) e_t^2 + lambda e_t tr2(e)] is added as in link law ``elastic``.
+
+Plasticity (when the material yields): element-level J2 on the small strain sym(F) - I (radial return
+with linear hardening) gives a plastic strain e_p per element; links and hoop see only the
+elastic part (bond plastic stretch L0 n0.e_p.n0, bond plastic shear L0 s0.e_p.n0), so plastic flow
+is isochoric and the hydrostatic response stays elastic. Stable up to nu ~ 0.45 (free patches).
+"""
+
+from __future__ import annotations
+
+import math
+
+import attrs
+import numpy as np
+from numba import njit
+
+from ...errors import ModelError
+from ...interfaces import Kernel, Model, Setup, SetupContext
+from ..plasticity import INF_YIELD
+from .elastic import link_stiffness
+from .scatter import scatter_dEdF
+
+
+@njit(cache=True)
+def _element_plasticity(F, ep, mparams, volume, energy):
+    """Radial return on the small strain minus e_p (the measure the links and the hoop term
+    use); ep (n, 5): e_p 00, 11, 01, 22 and eps_p."""
+    K = mparams[0]
+    mu = mparams[1]
+    y0 = mparams[2]
+    H = mparams[3]
+    if y0 >= 1e299:
+        return
+    wp = 0.0
+    for i in range(F.shape[0]):
+        e00 = F[i, 0, 0] - 1.0 - ep[i, 0]
+        e11 = F[i, 1, 1] - 1.0 - ep[i, 1]
+        e01 = 0.5 * (F[i, 0, 1] + F[i, 1, 0]) - ep[i, 2]
+        e22 = F[i, 2, 2] - 1.0 - ep[i, 3]
+        mean = (e00 + e11 + e22) / 3.0
+        d00 = e00 - mean
+        d11 = e11 - mean
+        d22 = e22 - mean
+        nrm = math.sqrt(d00 * d00 + d11 * d11 + d22 * d22 + 2.0 * e01 * e01)
+        q = 2.0 * mu * math.sqrt(1.5) * nrm
+        yld = y0 + H * ep[i, 4]
+        if q > yld:
+            dg = (q - yld) / (3.0 * mu + H)
+            c = 1.5 * dg * 2.0 * mu / q
+            ep[i, 0] += c * d00
+            ep[i, 1] += c * d11
+            ep[i, 2] += c * e01
+            ep[i, 3] += c * d22
+            ep[i, 4] += dg
+            wp += volume[i] * dg * (yld + 0.5 * H * dg)
+    energy[4] += wp
+
+
+@njit(cache=True)
+def mls_shear_forces(x, X, f, links, F, volume, ptr, idx, grad, sign, dEdF, table, ep, mparams,
+                     params, energy):
+    """Normal links + MLS-strain shear links + hoop energy; table: k_n, k_s, L0, n0x, n0y."""
+    axisym = params[0] > 0.0
+    lam = params[1]
+    mu = params[2]
+    _element_plasticity(F, ep, mparams, volume, energy)
+    dEdF[:, :, :] = 0.0
+    e = 0.0
+    for l in range(links.shape[0]):
+        i = links[l, 0]
+        j = links[l, 1]
+        dx = x[j, 0] - x[i, 0]
+        dy = x[j, 1] - x[i, 1]
+        d = math.sqrt(dx * dx + dy * dy)
+        kn = table[l, 0]
+        ks = table[l, 1]
+        L0 = table[l, 2]
+        nx = table[l, 3]
+        ny = table[l, 4]
+        sx = -ny
+        sy = nx
+        pe00 = 0.5 * (ep[i, 0] + ep[j, 0])
+        pe11 = 0.5 * (ep[i, 1] + ep[j, 1])
+        pe01 = 0.5 * (ep[i, 2] + ep[j, 2])
+        dn = d - L0 - L0 * (nx * nx * pe00 + 2.0 * nx * ny * pe01 + ny * ny * pe11)
+        fn = kn * dn
+        fx = fn * dx / d
+        fy = fn * dy / d
+        f[i, 0] += fx
+        f[i, 1] += fy
+        f[j, 0] -= fx
+        f[j, 1] -= fy
+        # shear from the Green-Lagrange strain: s.E.n = ½ (F s).(F n) per element
+        us = 0.0
+        for q in (i, j):
+            fs0 = F[q, 0, 0] * sx + F[q, 0, 1] * sy
+            fs1 = F[q, 1, 0] * sx + F[q, 1, 1] * sy
+            fn0 = F[q, 0, 0] * nx + F[q, 0, 1] * ny
+            fn1 = F[q, 1, 0] * nx + F[q, 1, 1] * ny
+            us += 0.25 * L0 * (fs0 * fn0 + fs1 * fn1)
+        us -= L0 * (sx * nx * pe00 + (sx * ny + sy * nx) * pe01 + sy * ny * pe11)
+        fs = ks * us
+        e += 0.5 * (kn * dn * dn + ks * us * us)
+        h = 0.25 * L0 * fs
+        for q in (i, j):
+            fs0 = F[q, 0, 0] * sx + F[q, 0, 1] * sy
+            fs1 = F[q, 1, 0] * sx + F[q, 1, 1] * sy
+            fn0 = F[q, 0, 0] * nx + F[q, 0, 1] * ny
+            fn1 = F[q, 1, 0] * nx + F[q, 1, 1] * ny
+            dEdF[q, 0, 0] += h * (fn0 * sx + fs0 * nx)
+            dEdF[q, 0, 1] += h * (fn0 * sy + fs0 * ny)
+            dEdF[q, 1, 0] += h * (fn1 * sx + fs1 * nx)
+            dEdF[q, 1, 1] += h * (fn1 * sy + fs1 * ny)
+    if axisym:
+        for i in range(x.shape[0]):
+            r0 = X[i, 0]
+            eth = x[i, 0] / r0 - 1.0 - ep[i, 3]
+            tr = F[i, 0, 0] + F[i, 1, 1] - 2.0 - ep[i, 0] - ep[i, 1]
+            V = volume[i]
+            e += V * ((0.5 * lam + mu) * eth * eth + lam * eth * tr)
+            f[i, 0] -= V * ((lam + 2.0 * mu) * eth + lam * tr) / r0
+            c = lam * V * eth
+            dEdF[i, 0, 0] += c
+            dEdF[i, 1, 1] += c
+    scatter_dEdF(f, dEdF, ptr, idx, grad, sign)
+    return e
+
+
+@attrs.frozen
+class MLSShear(Model):
+    """Mode Z: eq. (1) normal links, shear link deformation from the recovered strain."""
+
+    kind = "link_law"
+    name = "mls-shear"
+    stable_nu = (-1.0, 0.45)
+
+    def needs_strain_recovery(self, space: str) -> bool:
+        return True
+
+    def validate(self, scene) -> None:
+        nu = scene.material.poisson_ratio
+        if nu > self.stable_nu[1] and not scene.allow_unstable:
+            raise ModelError("material.poisson_ratio", "link law 'mls-shear' has negative "
+                             "stiffness modes on free surfaces above nu = 0.45 (docs/theory.md "
+                             "§2.4); use 'mls-stress' or set allow_unstable = true", value=nu)
+
+    def setup(self, ctx: SetupContext) -> Setup:
+        lat, mat = ctx.lattice, ctx.material
+        E, nu = mat.youngs_modulus, mat.poisson_ratio
+        X, links = lat.positions, lat.links
+        d = X[links[:, 1]] - X[links[:, 0]]
+        L0 = np.linalg.norm(d, axis=1)
+        kn = link_stiffness(lat, E, nu)
+        table = np.column_stack([kn, (1.0 - 4.0 * nu) * kn, L0, d[:, 0] / L0, d[:, 1] / L0])
+        y0, H = mat.yield_parameters() if hasattr(mat, "yield_parameters") else (INF_YIELD, 0.0)
+        n = lat.n_elements
+        arrays = {"table": table, "dEdF": np.zeros((n, 2, 2)), "ep": np.zeros((n, 5)),
+                  "material": np.array([mat.bulk_modulus, mat.shear_modulus, y0, H]),
+                  "params": np.array([1.0 if lat.axisymmetric else 0.0, mat.lame_lambda,
+                                      mat.shear_modulus])}
+        kernel = Kernel("internal", mls_shear_forces,
+                        ("x", "X", "f", "links", "F", "volume", "strain.ptr", "strain.idx",
+                         "strain.grad", "strain.sign", "self.dEdF", "self.table", "self.ep",
+                         "self.material", "self.params", "energy"))
+        return Setup(arrays=arrays, kernels=[kernel],
+                     derived={"k_n (link, min/max) [N/m]": (float(kn.min()), float(kn.max())),
+                              "k_s/k_n": 1.0 - 4.0 * nu})
+
+
+MODELS = (MLSShear,)

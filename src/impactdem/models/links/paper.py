@@ -1,0 +1,111 @@
+"""Link law ``paper``: the paper's links as printed, eq. (1)-(3) (docs/theory.md §2).
+
+Eq. (1) half-link springs in series (as link law ``elastic``), each link a spring plus a plastic
+link with the von Mises criterion in link-force space and loading/unloading per eq. (3)
+(:mod:`.link_plasticity`). The tangential deformation is the relative displacement (not
+objective) and the yield criterion omits the hoop stress, as in the paper. Stable only for
+nu <= 1/4 with free surfaces; kept for regression against the paper.
+"""
+
+from __future__ import annotations
+
+import math
+
+import attrs
+import numpy as np
+from numba import njit
+
+from ...interfaces import Kernel, Setup, SetupContext
+from ...params import param
+from .elastic import ElasticLinks
+from .link_plasticity import return_map
+
+
+def plastic_link_parameters(nu: float) -> tuple[float, float]:
+    """lambda_n, lambda_s of eq. (1)."""
+    lam_n = 1.0 / (3.0 * (1.0 - 2.0 * nu))
+    lam_s = (5.0 - 24.0 * nu + 24.0 * nu * nu) / (3.0 * (1.0 - 6.0 * nu + 8.0 * nu * nu))
+    return lam_n, lam_s
+
+
+@njit(cache=True)
+def plastic_link_forces(x, X, f, links, table, state, params, energy):
+    """Paper links with plasticity. table: k_n, k_s, L0, s0x, s0y, V_l; state: u_n^p, u_s^p,
+    eps_l; params: lambda_n, lambda_s, sigma_0, H, G, variant factor. Returns elastic energy."""
+    lam_n = params[0]
+    lam_s = params[1]
+    s0 = params[2]
+    H = params[3]
+    G = params[4]
+    fac = params[5]
+    e = 0.0
+    wp = 0.0
+    for l in range(links.shape[0]):
+        i = links[l, 0]
+        j = links[l, 1]
+        dx = x[j, 0] - x[i, 0]
+        dy = x[j, 1] - x[i, 1]
+        d = math.sqrt(dx * dx + dy * dy)
+        kn = table[l, 0]
+        ks = table[l, 1]
+        un = d - table[l, 2]
+        us = ((dx - (X[j, 0] - X[i, 0])) * table[l, 3] + (dy - (X[j, 1] - X[i, 1])) * table[l, 4])
+        Vl = table[l, 5]
+        sy = s0 + H * state[l, 2]
+        cap = fac * Vl * sy * sy / (18.0 * G)
+        fn_tr = kn * (un - state[l, 0])
+        fs_tr = ks * (us - state[l, 1])
+        fn, fs, g = return_map(fn_tr, fs_tr, kn, ks, lam_n, lam_s, cap)
+        if g > 0.0:
+            dun = (fn_tr - fn) / kn
+            dus = (fs_tr - fs) / ks
+            state[l, 0] += dun
+            state[l, 1] += dus
+            dw = fn * dun + fs * dus
+            wp += dw
+            state[l, 2] += 3.0 * dw / (Vl * sy)
+        fx = fn * dx / d + fs * table[l, 3]
+        fy = fn * dy / d + fs * table[l, 4]
+        f[i, 0] += fx
+        f[i, 1] += fy
+        f[j, 0] -= fx
+        f[j, 1] -= fy
+        e += 0.5 * (fn * fn / kn + fs * fs / ks)
+    energy[4] += wp
+    return e
+
+
+@attrs.frozen
+class PaperLinks(ElasticLinks):
+    """The paper's links as printed: eq. (1) springs + plastic links, von Mises in force space."""
+
+    name = "paper"
+
+    yield_threshold: str = param("consistent", doc="consistent: k in eq. (2) is the series link "
+                                 "stiffness (yield at sigma_y in a uniform state); printed: eq. "
+                                 "(1) half-link k (yields at sqrt(2) sigma_y)",
+                                 choices=("consistent", "printed"))
+
+    def setup(self, ctx: SetupContext) -> Setup:
+        base = super().setup(ctx)
+        mat = ctx.material
+        y0, H = mat.yield_parameters() if hasattr(mat, "yield_parameters") else (1e300, 0.0)
+        if y0 >= 1e300:
+            return base
+        lat = ctx.lattice
+        vol = lat.volume
+        Vl = 0.5 * (vol[lat.links[:, 0]] + vol[lat.links[:, 1]])
+        table = np.column_stack([base.arrays["table"], Vl])
+        lam_n, lam_s = plastic_link_parameters(mat.poisson_ratio)
+        fac = 1.0 if self.yield_threshold == "consistent" else 2.0
+        params = np.array([lam_n, lam_s, y0, H, mat.shear_modulus, fac])
+        kernels = [Kernel("internal", plastic_link_forces,
+                          ("x", "X", "f", "links", "self.table", "self.state", "self.plastic",
+                           "energy"))]
+        kernels += [k for k in base.kernels if k.function is not base.kernels[0].function]
+        arrays = dict(base.arrays, table=table, state=np.zeros((lat.n_links, 3)), plastic=params)
+        base.derived["lambda_n, lambda_s"] = (lam_n, lam_s)
+        return Setup(arrays=arrays, kernels=kernels, derived=base.derived)
+
+
+MODELS = (PaperLinks,)

@@ -1,0 +1,28 @@
+"""Energy-consistent scatter of per-element dE/dF through the strain-recovery operator."""
+
+from numba import njit
+
+
+@njit(cache=True)
+def scatter_dEdF(f, T, ptr, idx, grad, sign):
+    """f -= dE/du for E depending on u through F_i: T_i = dE/dF_i (in-plane 2x2 block).
+
+    With grad u_i = sum_k (S_k u_j - u_i) (x) g_k: f_j -= S_k T_i g_k, f_i += sum_k T_i g_k.
+    """
+    for i in range(f.shape[0]):
+        t00 = T[i, 0, 0]
+        t01 = T[i, 0, 1]
+        t10 = T[i, 1, 0]
+        t11 = T[i, 1, 1]
+        sx = 0.0
+        sy = 0.0
+        for k in range(ptr[i], ptr[i + 1]):
+            j = idx[k]
+            gx = t00 * grad[k, 0] + t01 * grad[k, 1]
+            gy = t10 * grad[k, 0] + t11 * grad[k, 1]
+            f[j, 0] -= sign[k] * gx
+            f[j, 1] -= gy
+            sx += gx
+            sy += gy
+        f[i, 0] += sx
+        f[i, 1] += sy

@@ -223,13 +223,22 @@ class Simulation:
         return summary
 
     def observables(self) -> dict:
-        """Scene observables: length and maximum radius (element centre ± its extent, R6)."""
+        """Scene observables (docs/theory.md §8): length L_f = max(z + c) - min(z - c) with c the
+        centre-to-end-face offset, and the maximum radius two ways: element centre + R (the
+        convention of the paper's Table 1 comparison) and the reconstructed surface, where the
+        outer ring's own hoop stretch r/r0 carries the cell's outer edge r0 + sqrt(3)R/2."""
         x = self.arrays["x"]
         lat = self.lattice
         off = lat.surface_offset
-        return {"length_m": float(np.max(x[:, 1] + off) - np.min(x[:, 1] - off)),
-                "max_radius_m": float(np.max(x[:, 0]) + lat.section_radius),
-                "strain_fallback_elements": int(np.sum(self.arrays.get("strain.flag", 0)))}
+        out = {"length_m": float(np.max(x[:, 1] + off) - np.min(x[:, 1] - off)),
+               "strain_fallback_elements": int(np.sum(self.arrays.get("strain.flag", 0)))}
+        if lat.axisymmetric:
+            outer = lat.faces["outer"]
+            r0 = lat.positions[outer, 0]
+            edge = r0 + 0.5 * math.sqrt(3.0) * lat.section_radius
+            out["max_radius_m"] = float(np.max(x[:, 0]) + lat.section_radius)
+            out["max_radius_surface_m"] = float(np.max(x[outer, 0] * edge / r0))
+        return out
 
 
 @attrs.frozen

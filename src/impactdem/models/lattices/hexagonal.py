@@ -42,6 +42,8 @@ class Hexagonal(Model):
         0.0, units="1", doc="random jitter of centres as a fraction of R (breaks lattice symmetry)",
         validator=in_range(0.0, 0.3))
     seed: int = param(0, units="1", doc="random seed for the perturbation")
+    fit_length: bool = param(True, doc="stretch the lattice along axis 1 (by < 1/(4M)) so the "
+                             "body length is exact instead of rounded to 2R steps")
 
     def section_radius_for(self, shape) -> float:
         across, _ = shape.extent
@@ -69,7 +71,8 @@ class Hexagonal(Model):
         n = cols.size
         X = np.empty((n, 2))
         X[:, 0] = a0 + (cols + 0.5) * math.sqrt(3.0) * R
-        X[:, 1] = b0 + rows * R
+        stretch = along / (2.0 * M * R) if self.fit_length else 1.0
+        X[:, 1] = b0 + rows * R * stretch
         index = {(int(c), int(z)): i for i, (c, z) in enumerate(zip(cols, rows, strict=True))}
         links = []
         for i, (c, z) in enumerate(zip(cols.tolist(), rows.tolist(), strict=True)):
@@ -81,7 +84,8 @@ class Hexagonal(Model):
         end = (rows == 0) | (rows == 2 * M)
         cell_area = np.full(n, 2.0 * math.sqrt(3.0) * R * R)
         cell_area[end] *= 0.5
-        surface_offset = np.where(end, 0.0, R)
+        cell_area *= stretch
+        surface_offset = np.where(end, 0.0, R * stretch)
         axisym = shape.space == "axisymmetric"
         thickness = getattr(shape, "thickness", 1.0)
         if self.perturbation > 0:

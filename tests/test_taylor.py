@@ -1,0 +1,57 @@
+"""Taylor bar (docs/validation.md, "Taylor bar"): the CI runs a coarse bar and compares it with
+the independent axisymmetric FE reference (impactdem.reference) at the same coarse resolution."""
+
+import pytest
+
+from impactdem.config import load_scene
+from impactdem.engine import Simulation
+from impactdem.reference import FEConfig, run_taylor_fe
+
+K = 6  # columns across the radius (321 rings); the FE uses the same 6 x 60 resolution
+
+
+@pytest.fixture(scope="module")
+def coarse():
+    sim = Simulation(load_scene("examples/taylor_bar.toml",
+                                [f"lattice.elements_across={K}", "output.frames=20"]))
+    return sim, sim.run()
+
+
+@pytest.fixture(scope="module")
+def fe():
+    return run_taylor_fe(FEConfig(n_radial=K, n_axial=10 * K))
+
+
+def test_coarse_taylor_bar_against_reference_fe(coarse, fe):
+    """Final length within 1.5 % and maximum radius (reconstructed surface) within 5 % of the FE
+    at the same resolution. Both methods converge as the lattice is refined (validation.md:
+    the DEM radius approaches from below, at first order in R); at K = 6 the measured
+    differences are +1.0 % (length) and -3.5 % (radius)."""
+    _, s = coarse
+    assert s["length_m"] == pytest.approx(fe.length_m, rel=0.015)
+    assert s["max_radius_surface_m"] == pytest.approx(fe.max_radius_m, rel=0.05)
+    # the centre + R convention lies below the reconstructed surface (outer ring stretched ~2x)
+    assert s["max_radius_m"] < s["max_radius_surface_m"]
+
+
+def test_taylor_energy_budget(coarse):
+    """Initial kinetic energy -> plastic work + stored elastic + wall penalty + residual kinetic,
+    balance error < 1 % (measured 0.08 %). Most of it is dissipated plastically: the bar ends
+    nearly at rest (residual kinetic < 10 %, plastic work > 85 % of the initial energy)."""
+    sim, s = coarse
+    e = s["energy"]
+    ke0 = 0.5 * float((sim.arrays["mass"]).sum()) * 227.0 ** 2
+    assert abs(s["energy_balance_error"]) < 0.01
+    assert e["plastic_work"] > 0.85 * ke0
+    assert e["kinetic"] < 0.10 * ke0
+    assert e["boundary_work"] == 0.0  # a fixed wall does no work
+
+
+def test_taylor_bar_deforms_like_a_mushroom(coarse):
+    """Plastic strain is largest at the impact face (> 1) and small in the rear quarter (< 2 %:
+    only the reflections of the elastic precursor, capped at yield, reach it)."""
+    sim, _ = coarse
+    eps_p = sim.arrays["material.state"][:, 4]
+    z0 = sim.arrays["X"][:, 1]
+    assert eps_p[z0 < 2e-3].max() > 1.0
+    assert eps_p[z0 > 24e-3].max() < 0.02

@@ -72,6 +72,9 @@ class Setup:
     derived: dict[str, Any] = attrs.field(factory=dict)
     omega2_bound: float = 0.0
     """Extra (rad/s)^2 the model adds to the largest eigenfrequency (e.g. a penalty wall)."""
+    outputs: dict[str, tuple] = attrs.field(factory=dict)
+    """Per-element fields written every frame: name -> (array name, column or None, units,
+    long_name); the array name is resolved like a kernel argument ("self." allowed)."""
 
 
 @attrs.define

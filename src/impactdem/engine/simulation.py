@@ -49,6 +49,7 @@ class Simulation:
         self.models = [m for m in self.models if m[2] is not None]
         models_by_kind = {p: m for p, _, m in self.models}
         kernels, self.derived, omega2_extra = [], {}, 0.0
+        self.outputs: dict[str, tuple] = {}
         for prefix, key, model in self.models:
             model.validate(scene)
             ctx = SetupContext(scene=scene, lattice=lat, material=mat, arrays=a,
@@ -61,6 +62,9 @@ class Simulation:
             for k, val in setup.derived.items():
                 self.derived[f"{key} ({model.name}): {k}"] = val
             omega2_extra += setup.omega2_bound
+            for name, (arr, col, units, long_name) in setup.outputs.items():
+                full = f"{prefix}.{arr[5:]}" if arr.startswith("self.") else arr
+                self.outputs[name] = (full, col, units, long_name)
         kernels.sort(key=lambda pk: PHASES.index(pk[1].phase))
         names = set(codegen.CORE_ARRAYS)
         for prefix, k in kernels:
@@ -86,6 +90,12 @@ class Simulation:
         """Evaluate all forces at the current state; returns the force array (n, 2) [N]."""
         self.module.forces(self.time, self.dt, *self.args())
         return self.arrays["f"]
+
+    def output_field(self, name: str) -> np.ndarray:
+        """Current values of a model-declared output field (see ``Setup.outputs``)."""
+        arr, col, _, _ = self.outputs[name]
+        a = self.arrays[arr]
+        return a if col is None else a[:, col]
 
     def energies(self) -> dict[str, float]:
         e = self.arrays["energy"]

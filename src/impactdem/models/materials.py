@@ -65,7 +65,10 @@ class Elastic(Model):
                         ("F", "P", "sigma", "self.state", "volume", "energy", "self.params"))
         return Setup(arrays={"state": state, "params": params},
                      shared={"P": np.zeros((n, 3, 3)), "sigma": np.zeros((n, 4))},
-                     kernels=[kernel])
+                     kernels=[kernel],
+                     outputs={"plastic_strain": ("self.state", 4, "1",
+                                                 "equivalent plastic strain"),
+                              "stress": ("sigma", None, "Pa", "Cauchy stress")})
 
 
 def _tangent_below_E(inst, attribute, value):

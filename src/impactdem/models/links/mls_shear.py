@@ -169,7 +169,9 @@ class MLSShear(Model):
                         ("x", "X", "f", "links", "F", "volume", "strain.ptr", "strain.idx",
                          "strain.grad", "strain.sign", "self.dEdF", "self.table", "self.ep",
                          "self.material", "self.params", "energy"))
-        return Setup(arrays=arrays, kernels=[kernel],
+        outputs = {"plastic_strain": ("self.ep", 4, "1", "equivalent plastic strain")} \
+            if y0 < INF_YIELD else {}
+        return Setup(arrays=arrays, kernels=[kernel], outputs=outputs,
                      derived={"k_n (link, min/max) [N/m]": (float(kn.min()), float(kn.max())),
                               "k_s/k_n": 1.0 - 4.0 * nu})
 

@@ -1,0 +1,99 @@
+"""Figures from a run file (``impactdem plot RUN.nc``): deformed shape and outer profile."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+
+def outer_profile(x: np.ndarray, radius: float) -> tuple[np.ndarray, np.ndarray]:
+    """Outer envelope r(z) of the element centres plus the section radius [m], in bins of 4R
+    (two rows of the outer column, which alternate between the two column parities)."""
+    z = x[:, 1]
+    bins = max(4, int((z.max() - z.min()) / (4.0 * radius)))
+    edges = np.linspace(z.min(), z.max(), bins + 1)
+    k = np.clip(np.digitize(z, edges) - 1, 0, bins - 1)
+    r = np.full(bins, np.nan)
+    for b in range(bins):
+        sel = k == b
+        if sel.any():
+            r[b] = x[sel, 0].max() + radius
+    zc = 0.5 * (edges[1:] + edges[:-1])
+    ok = np.isfinite(r)
+    return r[ok], zc[ok]
+
+
+def plot_run(path, out=None, *, frame: int = -1, fe_resolution: int | None = None) -> Path:
+    """Write a PNG: the deformed section coloured by plastic strain (or speed) beside the FE
+    outline when ``fe_resolution`` is given (the reference solver is run for the same bar), and
+    the outer profile r(z). Returns the PNG path."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    from matplotlib.collections import EllipseCollection
+
+    from .io.netcdf import open_run
+
+    ds = open_run(path)
+    x = ds["position"].values[frame]
+    R = float(ds["section_radius"].values[0])
+    t = float(ds["time"].values[frame])
+    if "plastic_strain" in ds:
+        c, label = ds["plastic_strain"].values[frame], "equivalent plastic strain"
+    else:
+        c, label = np.linalg.norm(ds["velocity"].values[frame], axis=1), "speed [m/s]"
+    fig, (ax, ax2) = plt.subplots(1, 2, figsize=(10, 5.5),
+                                  gridspec_kw={"width_ratios": [1.4, 1]})
+    mm = 1e3
+    for sign in (1, -1):
+        coll = EllipseCollection(2 * R * mm, 2 * R * mm, 0.0, units="xy",
+                                 offsets=np.c_[sign * x[:, 0] * mm, x[:, 1] * mm],
+                                 transOffset=ax.transData, array=c, cmap="viridis")
+        ax.add_collection(coll)
+    fig.colorbar(coll, ax=ax, label=label)
+    prof_r, prof_z = outer_profile(x, R)
+    ax2.plot(prof_r * mm, prof_z * mm, "o-", ms=3, label="DEM (centre + R)")
+    fe = None
+    if fe_resolution:
+        from .reference import FEConfig, run_taylor_fe
+
+        import tomllib
+
+        resolved = tomllib.loads(ds.attrs.get("scene_toml", ""))
+        body, init = resolved.get("body", {}), resolved.get("initial", {})
+        mat = resolved.get("material", {})
+        cfg = FEConfig(radius_m=body.get("radius", 3.2e-3), length_m=body.get("length", 32.4e-3),
+                       velocity_m_s=abs(init.get("velocity", [0, -227.0])[1]),
+                       density=mat.get("density", 8930.0),
+                       youngs_modulus=mat.get("youngs_modulus", 117e9),
+                       poisson_ratio=mat.get("poisson_ratio", 0.35),
+                       yield_stress=mat.get("yield_stress", 400e6),
+                       tangent_modulus=mat.get("tangent_modulus", 100e6) or 100e6,
+                       end_time=t, n_radial=fe_resolution, n_axial=10 * fe_resolution)
+        fe = run_taylor_fe(cfg)
+        for sign in (1, -1):
+            ax.plot(sign * fe.profile_r * mm, fe.profile_z * mm, "r-", lw=1.2,
+                    label="reference FE" if sign == 1 else None)
+        ax.plot([-fe.profile_r[-1] * mm, fe.profile_r[-1] * mm],
+                [fe.profile_z[-1] * mm] * 2, "r-", lw=1.2)
+        ax2.plot(fe.profile_r * mm, fe.profile_z * mm, "r-", label=f"FE {fe_resolution}x"
+                 f"{10 * fe_resolution}")
+    ax.set_aspect("equal")
+    ax.autoscale_view()
+    ax.set_xlabel("r [mm]")
+    ax.set_ylabel("z [mm]")
+    ax.set_title(f"{ds.attrs.get('title', '')}, t = {t * 1e6:.1f} us")
+    if fe is not None:
+        ax.legend(loc="upper right", fontsize=8)
+    ax2.set_xlabel("outer radius r [mm]")
+    ax2.set_ylabel("z [mm]")
+    ax2.set_title("outer profile r(z)")
+    ax2.grid(alpha=0.3)
+    ax2.legend(fontsize=8)
+    fig.tight_layout()
+    out = Path(out) if out else Path(path).with_suffix(".png")
+    fig.savefig(out, dpi=130)
+    plt.close(fig)
+    return out

@@ -33,7 +33,7 @@ def run_dem(law: str, K: int) -> dict:
     data["link_law"] = dict(FORMULATIONS[law])
     data["lattice"]["elements_across"] = K
     data["output"] = {"frames": 20}
-    data["allow_unstable"] = law == "paper"
+    data["allow_unstable"] = law != "mls-stress"  # run the others anyway, to show what happens
     try:
         sim = Simulation(scene_from_dict(data, get_plugins().registry, source=str(SCENE)))
         t = time.perf_counter()

@@ -88,3 +88,16 @@ def test_unstable_choices_are_refused():
         data["link_law"]["alpha"] = 0.0
         scenes.make(data)
     scenes.make(scenes.patch("mls-stress", 0.49, allow_unstable=False))
+
+
+@pytest.mark.parametrize("law", ("paper", "mls-shear"))
+def test_plastic_link_formulations_refused_in_axisymmetry(law):
+    """The link-level plastic formulations blow up in axisymmetric plasticity (theory.md §2.3,
+    §2.4); they are refused there with the reason, unless the scene opts in."""
+    data = {"name": "t", "body": {"shape": "cylinder", "radius": 1e-3, "length": 3e-3},
+            "lattice": {"model": "hexagonal", "elements_across": 3},
+            "material": dict(uniaxial.COPPER, poisson_ratio=0.2), "link_law": {"model": law},
+            "time": {"end": 1e-6}}
+    with pytest.raises(ModelError, match="unstable"):
+        scenes.make(data)
+    scenes.make(dict(data, allow_unstable=True))

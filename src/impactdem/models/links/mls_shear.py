@@ -150,6 +150,11 @@ class MLSShear(Model):
             raise ModelError("material.poisson_ratio", "link law 'mls-shear' has negative "
                              "stiffness modes on free surfaces above nu = 0.45 (docs/theory.md "
                              "§2.4); use 'mls-stress' or set allow_unstable = true", value=nu)
+        yields = getattr(scene.material, "yield_parameters", lambda: (INF_YIELD, 0.0))()[0]
+        if yields < INF_YIELD and scene.space == "axisymmetric" and not scene.allow_unstable:
+            raise ModelError("link_law.model", "plastic 'mls-shear' is unstable in axisymmetry in "
+                             "our tests (docs/theory.md §2.4); use 'mls-stress', or set "
+                             "allow_unstable = true", value=self.name)
 
     def setup(self, ctx: SetupContext) -> Setup:
         lat, mat = ctx.lattice, ctx.material

@@ -15,6 +15,7 @@ import attrs
 import numpy as np
 from numba import njit
 
+from ...errors import ModelError
 from ...interfaces import Kernel, Setup, SetupContext
 from ...params import param
 from .elastic import ElasticLinks
@@ -85,6 +86,16 @@ class PaperLinks(ElasticLinks):
                                  "stiffness (yield at sigma_y in a uniform state); printed: eq. "
                                  "(1) half-link k (yields at sqrt(2) sigma_y)",
                                  choices=("consistent", "printed"))
+
+    def validate(self, scene) -> None:
+        super().validate(scene)
+        yields = getattr(scene.material, "yield_parameters", lambda: (1e300, 0.0))()[0] < 1e300
+        if yields and scene.space == "axisymmetric" and not scene.allow_unstable:
+            raise ModelError(
+                "link_law.model", "plastic links in axisymmetry are unstable: a yielded link has "
+                "no hydrostatic resistance, and the elastic hoop coupling then drives an unbounded "
+                "collapse (docs/theory.md §2.3); use 'mls-stress', or set allow_unstable = true",
+                value=self.name)
 
     def setup(self, ctx: SetupContext) -> Setup:
         base = super().setup(ctx)

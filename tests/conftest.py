@@ -14,9 +14,22 @@ settings.load_profile("impactdem")
 E_STEEL, RHO_STEEL = 200e9, 8000.0
 
 
+def _commensurate(along: float, across: float, columns: int) -> float:
+    """``along`` rounded to a whole number of 2R steps of the lattice with ``columns`` across, so
+    the hexagonal lattice is exactly regular (every link 2R) whether or not the lattice stretches
+    itself to fit the body length (the physics tests need the regular lattice)."""
+    two_r = 2.0 * across / (columns * 3.0 ** 0.5)
+    return two_r * max(1, round(along / two_r))
+
+
 def _material(nu: float = 0.2) -> dict:
     return {"model": "elastic", "density": RHO_STEEL, "youngs_modulus": E_STEEL,
             "poisson_ratio": nu}
+
+
+@pytest.fixture(scope="session")
+def commensurate():
+    return _commensurate
 
 
 @pytest.fixture(scope="session")
@@ -31,7 +44,8 @@ def rectangle_scene():
     """Factory: plane-strain rectangle scene dict (free, at rest) with overrides merged in."""
 
     def make(nu=0.2, width=10e-3, height=10e-3, across=10, **extra):
-        d = {"body": {"shape": "rectangle", "width": width, "height": height},
+        d = {"body": {"shape": "rectangle", "width": width,
+                      "height": _commensurate(height, width, across)},
              "lattice": {"elements_across": across}, "material": _material(nu),
              "time": {"end": 1e-6}}
         d.update(copy.deepcopy(extra))
@@ -45,7 +59,8 @@ def cylinder_scene():
     """Factory: axisymmetric cylinder scene dict (free, at rest) with overrides merged in."""
 
     def make(nu=0.2, radius=2e-3, length=4e-3, across=6, **extra):
-        d = {"body": {"shape": "cylinder", "radius": radius, "length": length},
+        d = {"body": {"shape": "cylinder", "radius": radius,
+                      "length": _commensurate(length, radius, across)},
              "lattice": {"elements_across": across}, "material": _material(nu),
              "strain_recovery": {"model": "least-squares"}, "time": {"end": 1e-6}}
         d.update(copy.deepcopy(extra))

@@ -83,14 +83,14 @@ def test_plane_strain_p_wave_speed(registry):
     assert c == pytest.approx(cp, rel=0.02)
 
 
-def test_axisymmetric_bar_wave_speed(registry):
+def test_axisymmetric_bar_wave_speed(registry, commensurate):
     """Thin rod (radius a, 60 a long, 6 columns) driven at one end with a ramp 20 a long, so the
     pulse is long compared with the radius (Pochhammer dispersion ~ (nu pi a / wavelength)^2
     negligible): the front travels at c_0 = sqrt(E/rho) within 2 %. Measured: -0.8 %."""
     c0 = math.sqrt(E / RHO)
     a_rod = 1e-3
     ramp = 20 * a_rod / c0
-    L = 60 * a_rod
+    L = commensurate(60 * a_rod, a_rod, 6)  # regular lattice (every link 2R)
     d = {"body": {"shape": "cylinder", "radius": a_rod, "length": L},
          "lattice": {"elements_across": 6},
          "material": {"model": "elastic", "density": RHO, "youngs_modulus": E,
@@ -118,7 +118,7 @@ def taylor():
 
 def test_taylor_contact_time(taylor):
     """Contact lasts 2 L / c_0 within 3 % (contact: wall force > 0; one contiguous interval).
-    Measured: +2.3 % (the rod is 20 radii long; the surface softening of the lattice
+    Measured: +2.0 % (the rod is 20 radii long; the surface softening of the lattice
     lowers c by ~1 %, and the release is smeared by lateral inertia)."""
     scene, probe, _ = taylor
     t, wall = np.array(probe.t), np.array(probe.wall)

@@ -1,4 +1,4 @@
-"""Foundation: static patch tests and conservation laws of the elastic link law (issue "Foundation").
+"""Foundation: static patch tests and conservation laws of the elastic link law.
 
 Plane strain, nu = 0.2, where the eq. (1) springs with k_s/k_n = 1 - 4 nu reproduce isotropic
 elasticity exactly under an affine (Cauchy-Born) strain (docs/physics.md §1.2). Axisymmetric
@@ -25,16 +25,28 @@ EPS = 1e-6  # small strain: geometric nonlinearity of |x_j - x_i| enters at O(EP
 
 
 @pytest.fixture(scope="module")
-def patch(registry):
-    """10 x 10 mm free plane-strain block, 10 columns (95 elements, 60 with all 6 links)."""
-    d = {"body": {"shape": "rectangle", "width": 10e-3, "height": 10e-3},
-         "lattice": {"elements_across": 10},
-         "material": {"model": "elastic", "density": 8000.0, "youngs_modulus": E,
-                      "poisson_ratio": NU},
-         "time": {"end": 1e-6}}
-    sim = Simulation(scene_from_dict(d, registry))
+def patch(registry, commensurate):
+    """~10 x 10 mm free plane-strain block, 10 columns, height a whole number of 2R (regular
+    lattice: 95 elements, 60 with all 6 links)."""
+    sim = Simulation(scene_from_dict(_rectangle(commensurate(10e-3, 10e-3, 10)), registry))
     deg = np.bincount(sim.arrays["links"].ravel(), minlength=sim.lattice.n_elements)
     return sim, np.flatnonzero(deg == 6)
+
+
+def _rectangle(height):
+    return {"body": {"shape": "rectangle", "width": 10e-3, "height": height},
+            "lattice": {"elements_across": 10},
+            "material": {"model": "elastic", "density": 8000.0, "youngs_modulus": E,
+                         "poisson_ratio": NU},
+            "time": {"end": 1e-6}}
+
+
+def test_patch_lattice_is_regular(patch):
+    """Premise of the patch tests: every link has length 2R (to round-off)."""
+    sim, _ = patch
+    X, links = sim.arrays["X"], sim.arrays["links"]
+    L = np.linalg.norm(X[links[:, 1]] - X[links[:, 0]], axis=1)
+    np.testing.assert_allclose(L, 2 * sim.lattice.section_radius, rtol=1e-12)
 
 
 def _impose(sim, grad):
@@ -78,6 +90,17 @@ def test_patch_recovers_E_and_nu(patch, link_virial):
     assert s_y[0, 0] / EPS == pytest.approx(lam, rel=1e-3)
 
 
+def test_default_lattice_on_any_height_recovers_E(registry, link_virial):
+    """A scene whose height is not a whole number of 2R (10 mm, 10 columns: 8.66 steps) still
+    gives E and nu within the 1 % specification: the default lattice is not stretched to fit
+    (fit_length = false), so pairwise links stay isotropic (a 0.962 stretch made E 6 % low)."""
+    sim = Simulation(scene_from_dict(_rectangle(height=10e-3), registry))
+    inner = np.flatnonzero(np.bincount(sim.arrays["links"].ravel()) == 6)
+    E_m, nu_m, *_ = moduli_from_patch(sim, inner, link_virial)
+    assert E_m == pytest.approx(E, rel=0.01)
+    assert nu_m == pytest.approx(NU, rel=0.01)
+
+
 @given(st.lists(st.floats(-1.0, 1.0), min_size=4, max_size=4).filter(
     lambda g: max(map(abs, g)) > 1e-3))
 def test_affine_field_leaves_interior_force_free(patch, g):
@@ -86,27 +109,26 @@ def test_affine_field_leaves_interior_force_free(patch, g):
     comes from d - L0 with d ~ 4e-4 m and d - L0 ~ 1e-10 m, i.e. ~1e-16/1e-6 = 1e-10 round-off
     (measured ~2e-10)."""
     sim, inner = patch
-    grad = EPS * np.array(g).reshape(2, 2)
+    grad = EPS * np.array(g).reshape(2, 2) / max(map(abs, g))  # |grad| = EPS: fixed round-off
     f = _impose(sim, grad)
     u = np.abs(sim.arrays["x"] - sim.arrays["X"]).max()
     kn = sim.arrays["link_law.table"][:, 0].max()
     assert np.abs(f[inner]).max() < 1e-8 * kn * u
 
 
-@given(st.floats(-1.0, 1.0), st.floats(-1.0, 1.0))
-def test_rigid_translation_is_force_free(patch, ux, uy):
-    """Rigid translation of the whole free block (u ~ 1e-4 m): no force anywhere, < 1e-12
-    relative to k_n |u| (round-off of x_j - x_i ~ 1e-16 * 1e-2 m against |u| ~ 1e-4 m)."""
+@given(st.floats(0.0, 2.0 * math.pi), st.floats(1e-4, 1e-2))
+def test_rigid_translation_is_force_free(patch, angle, size):
+    """Rigid translation of the whole free block by 0.1-10 mm in any direction: no force
+    anywhere, < 1e-12 relative to k_n |u|. The residual is round-off of x_j - x_i, about
+    k_n ulp(1e-2 m) ~ k_n 2e-18 m, i.e. < 2e-14 k_n |u| at |u| >= 1e-4 m (measured ~1e-15)."""
     sim, _ = patch
     a = sim.arrays
-    u = 1e-4 * np.array([ux, uy])
-    if np.abs(u).max() < 1e-6:
-        u = np.array([1e-4, 0.0])
+    u = size * np.array([math.cos(angle), math.sin(angle)])
     a["x"][:] = a["X"] + u
     f = sim.compute_forces()
     kn = a["link_law.table"][:, 0].max()
-    assert np.abs(f).max() < 1e-12 * kn * np.abs(u).max()
-    assert sim.energies()["elastic"] < 1e-20 * kn * np.abs(u).max() ** 2
+    assert np.abs(f).max() < 1e-12 * kn * size
+    assert sim.energies()["elastic"] < 1e-20 * kn * size ** 2
 
 
 # White-noise velocities excite the highest lattice modes, whose velocity-Verlet energy error is
@@ -148,21 +170,24 @@ def test_axial_momentum_conserved_axisymmetric(registry, cylinder_scene):
     assert abs(p1[1] - p0[1]) < 1e-12 * scale
 
 
-def test_uniform_radial_expansion_is_force_free(registry, cylinder_scene):
+@pytest.mark.parametrize("weighting", ["ring", "uniform"])
+def test_uniform_radial_expansion_is_force_free(registry, cylinder_scene, weighting):
     """u_r = eps r, u_z = 0 on a 6-column cylinder with ring-weighted least squares.
 
     Asserted: the linear response (symmetric difference (f(+eps) - f(-eps))/2, which cancels the
     O(eps^2) mismatch between the finite link stretch and the small-strain hoop energy) vanishes
     to < 1e-10 of k_n |u| on every element that is neither on the free surface (outer radius, end
     faces) nor a link neighbour of a surface element -- INCLUDING the column next to the axis.
-    Measured: 3.5e-12 (axis column 1.8e-12). The uniformly weighted operator fails this at the
-    axis column (3e-3), which is what the ring weight is for.
+    Measured: 3.5e-12 (axis column 1.8e-12). Control: the uniformly weighted operator fails this
+    at the axis column (3e-3), which is what the ring weight is for.
 
     The layer adjacent to the free surface is excluded: there the coupling term sums the one-sided
     gradient weights of surface neighbours, a smeared discrete boundary traction (measured 4e-2
     next to the outer column), not an interior residual.
     """
-    sim = Simulation(scene_from_dict(cylinder_scene(across=6, length=8e-3), registry))
+    scene = cylinder_scene(across=6, length=8e-3,
+                           strain_recovery={"model": "least-squares", "weighting": weighting})
+    sim = Simulation(scene_from_dict(scene, registry))
     a, lat = sim.arrays, sim.lattice
     X = a["X"]
 
@@ -186,6 +211,9 @@ def test_uniform_radial_expansion_is_force_free(registry, cylinder_scene):
     assert (deep & axis_col).sum() >= 10  # the axis column is really part of the check
     kn = a["link_law.table"][:, 0].max()
     rel = np.abs(f).max(axis=1) / (kn * eps * X[:, 0].max())
+    if weighting == "uniform":  # control: the check does see an inconsistent operator
+        assert rel[deep & axis_col].max() > 1e-4
+        return
     assert rel[deep].max() < 1e-10
     assert rel[deep & axis_col].max() < 1e-10
     # the check is not vacuous: the surface carries the traction sigma_rr = 2 (lambda + mu) eps

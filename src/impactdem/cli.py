@@ -14,7 +14,11 @@ import click
 from .errors import ImpactDEMError
 
 
-def _fail(e: ImpactDEMError):
+def _fail(e: ImpactDEMError, scene_path=None):
+    from .errors import SceneError
+
+    if scene_path is not None and isinstance(e, SceneError) and not e.source:
+        e = e.with_source(str(scene_path))  # errors raised while setting the models up
     click.echo(f"impactdem: error: {e}", err=True)
     sys.exit(e.exit_code)
 
@@ -76,7 +80,7 @@ def check(scene_path, overrides):
     try:
         sim = Simulation(_load(scene_path, overrides))
     except ImpactDEMError as e:
-        _fail(e)
+        _fail(e, scene_path)
     click.echo(f"scene {sim.scene.name!r} ({scene_path}): OK")
     for note in sim.notes:
         click.echo(f"note: {note}")
@@ -101,7 +105,7 @@ def run(scene_path, out, overrides, progress):
         scene = _load(scene_path, overrides)
         sim = Simulation(scene)
     except ImpactDEMError as e:
-        _fail(e)
+        _fail(e, scene_path)
     path = Path(out or scene.output.path or f"{scene.name}.nc")
     for note in sim.notes:
         click.echo(f"note: {note}", err=True)

@@ -39,7 +39,7 @@ class SceneError(ImpactDEMError):
         return msg
 
     def with_source(self, source: str) -> SceneError:
-        return SceneError(self.key, self.problem, value=self.value, allowed=self.allowed,
+        return type(self)(self.key, self.problem, value=self.value, allowed=self.allowed,
                           source=source)
 
 

@@ -241,7 +241,7 @@ class Simulation:
         lat = self.lattice
         off = lat.surface_offset
         out = {"length_m": float(np.max(x[:, 1] + off) - np.min(x[:, 1] - off)),
-               "strain_fallback_elements": int(np.sum(self.arrays.get("strain.flag", 0)))}
+               "strain_fallback_elements": int(np.count_nonzero(self.arrays.get("strain.flag", 0)))}
         if lat.axisymmetric:
             outer = lat.faces["outer"]
             r0 = lat.positions[outer, 0]

@@ -118,7 +118,7 @@ class RunWriter:
         ds.setncattr("numba_version", numba.__version__)
         ds.setncattr("numpy_version", np.__version__)
         ds.setncattr("python_version", sys.version.split()[0])
-        ds.setncattr("dt_s", sim.dt)
+        ds.setncattr("dt_s", sim.frame_plan()[2])  # the step run() uses
         ds.setncattr("dt_crit_s", sim.dt_crit)
         for k, v in (extra_attrs or {}).items():
             ds.setncattr(k, v)

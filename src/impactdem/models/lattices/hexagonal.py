@@ -42,8 +42,10 @@ class Hexagonal(Model):
         0.0, units="1", doc="random jitter of centres as a fraction of R (breaks lattice symmetry)",
         validator=in_range(0.0, 0.3))
     seed: int = param(0, units="1", doc="random seed for the perturbation")
-    fit_length: bool = param(True, doc="stretch the lattice along axis 1 (by < 1/(4M)) so the "
-                             "body length is exact instead of rounded to 2R steps")
+    fit_length: bool = param(False, doc="stretch the lattice along axis 1 (by at most 1/(2M)) so "
+                             "the body length is exact instead of rounded to 2R steps; keeps "
+                             "formulations whose stiffness comes from F exact, but makes pairwise "
+                             "link laws slightly anisotropic")
 
     def section_radius_for(self, shape) -> float:
         across, _ = shape.extent

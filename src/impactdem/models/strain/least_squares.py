@@ -1,16 +1,19 @@
 """Strain recovery ``least-squares``: a linear fit of the link neighbours' displacements.
 
-The weighted least-squares gradient at element i minimises sum_j w_ij |u_j - u_i - H d_ij|^2 over the
-intact-link neighbours, so H = sum_j (u_j - u_i) (x) g_ij with g_ij = w_ij M_i^-1 d_ij and
+The weighted least-squares gradient at element i minimises sum_j w_ij |u_j - u_i - H d_ij|^2 over
+the intact-link neighbours, so H = sum_j (u_j - u_i) (x) g_ij with g_ij = w_ij M_i^-1 d_ij and
 M_i = sum_j w_ij d_ij d_ij^T (docs/theory.md §4). It reproduces any affine field exactly.
 
 Elements with fewer than two neighbours, or neighbours on one line, get no fit: zero weights
 and ``strain.flag`` = 2 (level code, operator.py).
 
-Weights: ``uniform`` (w = 1), or ``ring`` (w_ij = mean radius of the link, r_bar_ij). In axisymmetry the
-ring weight makes the operator *integration consistent*: sum_k V_k dtr(eps_k)/du_i = -V_i/r_i e_r at
-every element off the free surface, including the column next to the axis, which is what makes a
-uniform radial expansion force-free in the energy-consistent hoop coupling (theory.md §3.3).
+Weights: ``uniform`` (w = 1), or ``ring`` (w_ij = mean radius of the link, r_bar_ij). In
+axisymmetry on the *regular* lattice the ring weight makes the operator integration consistent:
+sum_k V_k dtr(eps_k)/du_i = -V_i/r_i e_r at every element off the free surface, including the
+column next to the axis (uniform weights: 5/4 of it in the first two columns), which is what makes
+a uniform radial expansion force-free in the energy-consistent hoop coupling (theory.md §3.3).
+On a perturbed lattice no nodal operator is (residual O(1) at 10 % perturbation, see
+benchmarks/bench_strain.py).
 """
 
 from __future__ import annotations

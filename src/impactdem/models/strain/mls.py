@@ -4,7 +4,7 @@ Reference: docs/physics.md §3.1-3.5. At element i the MLS approximant with the 
 basis p(xi), xi = (X_J - X_i)/h (h = support radius d_i), has the moment matrix
 A = sum_J W_J p(xi_J) p(xi_J)^T over the support nodes J (i itself, the visible neighbours and, in
 axisymmetry with ``axis = "mirror"``, the mirror ghosts (-r_j, z_j) carrying (-u_r,j, u_z,j)).
-Scaling makes cond(A) a property of the stencil shape only, so one ``cond_limit`` (1e8) works at
+Scaling makes cond(A) a property of the stencil shape only, so one ``cond_limit`` works at
 every lattice spacing; the shape functions themselves do not depend on the shift or scale.
 
 Derivatives at X_i (gamma form, one factorisation of A, physics.md §3.1):
@@ -24,8 +24,18 @@ radius (r_i + r_j)/2 (``mean``, the r-bar of least-squares ``ring``) or the node
 
 Fallback: the fit at an element is rejected when it has fewer than m + 1 nodes with W > 0 (no
 redundancy; m = 3 linear, 6 quadratic) or cond(A) > cond_limit (collinear nodes for linear, nodes
-on one conic for quadratic). Quadratic falls back to linear (flag 1), linear to none (flag 2,
-zero weights). Counts are reported in ``Setup.derived``.
+on or near one conic for quadratic; defaults 1e8 linear, 1e5 quadratic, see COND_LIMIT_*).
+Quadratic falls back to linear (flag 1), linear to none (flag 2, zero weights). Counts are
+reported in ``Setup.derived``.
+
+Neighbour sets are the visible intact-link neighbourhoods (operator.visible_neighbours). When
+links break, :meth:`MLS.update` recomputes only the rows whose support contains both ends of a
+broken link and splices them into the operator (equal to a full rebuild).
+
+Integration consistency (axisymmetry, benchmarks/bench_strain.py): on a regular lattice the
+unweighted MLS operator is translation invariant in the bulk, hence sum_k V_k grad phi_i(X_k) =
+-(V_i/r_i) e_r exactly there; ring weighting breaks that (1e-4) and no MLS option is consistent in
+the column next to the axis (residual 0.2-0.7 of V_i/r_i), unlike least-squares ``ring``.
 """
 
 from __future__ import annotations
@@ -51,6 +61,12 @@ WEIGHTS = {"cubic-spline": 0, "quartic-spline": 1, "gaussian": 2}
 RING_WEIGHTS = {"none": 0, "mean": 1, "node": 2}
 #: Default support radius d_m / L (L = 2R, physics.md §3.3).
 DEFAULT_SUPPORT = {"linear": 2.0, "quadratic": 2.05}
+#: Default limits on cond(A) (scaled basis). 1e8 is physics.md §3.3's flag level; it is kept for
+#: the linear fit, where cond(A) grows only for nearly collinear stencils. A quadratic fit on a
+#: nearly co-conic stencil (e.g. a perturbed two-column strip) passes 1e8 with shape-function
+#: gradients ~200/L, which amplify rounding of u to ~1e-10 strain; bulk and free-edge quadratic
+#: stencils have cond(A) = 30 - 3e3, so 1e5 rejects only such near-degenerate fits.
+COND_LIMIT_LINEAR, COND_LIMIT_QUADRATIC = 1e8, 1e5
 #: An element is "near a free edge" when the centroid of its support nodes is off X_i by more than
 #: this fraction of the support radius (0 in the bulk of a regular lattice, < 0.03 at 30 %
 #: perturbation; about 0.3 at a straight free edge). Only used when ``edge_support > 1``.
@@ -68,7 +84,8 @@ def _weight(q, code, alpha):
         return (4.0 / 3.0 - 4.0 * q + 4.0 * q * q - 4.0 / 3.0 * q ** 3,
                 -4.0 + 8.0 * q - 4.0 * q * q)
     if code == 1:
-        return 1.0 - 6.0 * q * q + 8.0 * q ** 3 - 3.0 * q ** 4, -12.0 * q + 24.0 * q * q - 12.0 * q ** 3
+        return (1.0 - 6.0 * q * q + 8.0 * q ** 3 - 3.0 * q ** 4,
+                -12.0 * q + 24.0 * q * q - 12.0 * q ** 3)
     c = math.exp(-1.0 / (alpha * alpha))
     e = math.exp(-(q / alpha) ** 2)
     return (e - c) / (1.0 - c), -2.0 * q / (alpha * alpha) * e / (1.0 - c)
@@ -93,8 +110,8 @@ def _basis(xx, yy, m, p):
 
 
 @njit(cache=True)
-def _mls_rows(X, rows, ptr, idx, sign, radius, m_req, wcode, alpha, full, ring, cond_limit,
-              grad, flag, cond):
+def _mls_rows(X, rows, ptr, idx, sign, radius, m_req, wcode, alpha, full, ring, cond_lin,
+              cond_quad, grad, flag, cond):
     """Fill grad (nnz, 2) for the CSR rows ``rows`` (entries ptr[r]..ptr[r+1]), flag and cond."""
     kmax = 1
     for r in range(rows.size):
@@ -151,7 +168,7 @@ def _mls_rows(X, rows, ptr, idx, sign, radius, m_req, wcode, alpha, full, ring, 
                         for b in range(m):
                             A[a, b] += W[t] * P[t, a] * P[t, b]
                 ev = np.linalg.eigvalsh(A)
-                if ev[0] > ev[m - 1] / cond_limit:
+                if ev[0] > ev[m - 1] / (cond_quad if m == 6 else cond_lin):
                     cond[i] = ev[m - 1] / ev[0]
                     rhs = np.zeros((m, 3))
                     if full:
@@ -248,16 +265,24 @@ class MLS(Model):
                              choices=("full", "diffuse"))
     axis: str = param("mirror", doc="axisymmetry: mirror ghosts (-r_j, z_j) with u_r odd and u_z "
                       "even, or none", choices=("mirror", "none"))
-    ring_weight: str = param("none", doc="axisymmetry: multiply w by the mean link radius (mean) or "
-                             "the neighbour radius (node)", choices=tuple(RING_WEIGHTS))
+    ring_weight: str = param("none", doc="axisymmetry: multiply w by the mean link radius (mean) "
+                             "or the neighbour radius (node)", choices=tuple(RING_WEIGHTS))
     gaussian_alpha: float = param(0.3, units="1", doc="width of the gaussian weight (in q)",
                                   validator=in_range(0.05, 1.0))
-    cond_limit: float = param(1e8, units="1", doc="largest accepted cond(A)", validator=positive)
+    cond_limit: float | None = param(
+        None, units="1", doc="largest accepted cond(A) (default 1e8 linear, 1e5 quadratic)",
+        validator=lambda i, a, v: None if v is None else positive(i, a, v))
 
     @property
     def consistency_order(self) -> int:
         """Degree of the polynomials reproduced exactly (1 linear, 2 quadratic)."""
         return 2 if self.basis == "quadratic" else 1
+
+    def cond_limits(self) -> tuple[float, float]:
+        """(linear, quadratic) limits on cond(A) above which the fit is rejected."""
+        if self.cond_limit is not None:
+            return float(self.cond_limit), float(self.cond_limit)
+        return COND_LIMIT_LINEAR, COND_LIMIT_QUADRATIC
 
     def support_factor(self) -> float:
         return DEFAULT_SUPPORT[self.basis] if self.support is None else float(self.support)
@@ -305,7 +330,7 @@ class MLS(Model):
                   np.asarray(rows, np.int64), ptr, idx, sign, radius,
                   6 if self.basis == "quadratic" else 3, WEIGHTS[self.weight],
                   float(self.gaussian_alpha), self.derivatives == "full", ring,
-                  float(self.cond_limit), grad, flag, cond)
+                  *self.cond_limits(), grad, flag, cond)
         return MLSOperator(ptr, idx, grad, sign, flag, radius, cond)
 
     def setup(self, ctx: SetupContext) -> Setup:

@@ -1,0 +1,108 @@
+"""``impactdem bench``: the elastic link kernel against the memory bandwidth of this machine.
+
+The link kernel is a serial numba loop that streams the link list and the link table and gathers
+element positions/forces, so its ceiling is memory bandwidth. It is timed on a plane-strain
+hexagonal lattice with ~``n_links`` links (best of ``repeat``) beside a STREAM triad
+(a[:] = b + s c, numba loop, arrays far larger than the caches) measured in the same process; the
+ratio turns the link rate into an effective number of bytes moved per link update. A full step
+(``module.run`` of a Simulation: two half kicks, drift, forces) is timed per element-step.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+
+import numpy as np
+from numba import njit
+
+#: Required link-update rate of the elastic kernel [1/s] (a prototype reached 7.7e7).
+FLOOR = 5e7
+#: Bytes a link update must move if nothing is reused from cache: links 2 x int64 + table
+#: 5 x f8 streamed (56 B), plus x, X (read) and f (read + write) of its elements, 64 B per element
+#: shared by ~3 links (21 B).
+BYTES_PER_LINK = 56 + 64 / 3
+
+
+@njit(cache=True)
+def _triad(a, b, c, s):
+    for i in range(a.shape[0]):
+        a[i] = b[i] + s * c[i]
+
+
+def stream_triad(n: int = 1 << 23, repeat: int = 5) -> float:
+    """Best-of-``repeat`` triad bandwidth [B/s], counting 24 B per element (STREAM convention)."""
+    a, b, c = np.zeros(n), np.random.default_rng(0).random(n), np.random.default_rng(1).random(n)
+    _triad(a, b, c, 3.0)
+    best = math.inf
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        _triad(a, b, c, 3.0)
+        best = min(best, time.perf_counter() - t0)
+    return 24.0 * n / best
+
+
+def _best(fn, repeat: int, min_time: float = 0.05) -> tuple[float, int]:
+    """(best seconds per call, calls per sample); each sample lasts at least ``min_time``."""
+    fn()
+    t0 = time.perf_counter()
+    fn()
+    calls = max(1, int(min_time / max(time.perf_counter() - t0, 1e-9)))
+    best = math.inf
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        for _ in range(calls):
+            fn()
+        best = min(best, (time.perf_counter() - t0) / calls)
+    return best, calls
+
+
+def bench_simulation(n_links: int):
+    """A free plane-strain square block with ~``n_links`` links, slightly strained at random."""
+    from .config import scene_from_dict
+    from .engine import Simulation
+    from .plugins import get_plugins
+
+    across = max(2, round(math.sqrt(n_links / 3.0 * 2.0 / math.sqrt(3.0))))
+    scene = {"body": {"shape": "rectangle", "width": 0.1, "height": 0.1},
+             "lattice": {"elements_across": across},
+             "material": {"model": "elastic", "density": 7800.0, "youngs_modulus": 200e9,
+                          "poisson_ratio": 0.2},
+             "time": {"end": 1e-6}}
+    sim = Simulation(scene_from_dict(scene, get_plugins().registry))
+    a = sim.arrays
+    rng = np.random.default_rng(0)
+    a["x"][:] = a["X"] + 1e-4 * sim.lattice.section_radius * rng.standard_normal(a["X"].shape)
+    return sim
+
+
+def run_benchmarks(n_links: int = 100_000, repeat: int = 5, echo=print) -> dict:
+    """Time the elastic link kernel and a full step; print them beside the triad bandwidth."""
+    from .models.links.elastic import link_forces
+
+    sim = bench_simulation(n_links)
+    a = sim.arrays
+    x, X, f, links, table = a["x"], a["X"], a["f"], a["links"], a["link_law.table"]
+    nl, ne = links.shape[0], x.shape[0]
+    t_link, _ = _best(lambda: link_forces(x, X, f, links, table), repeat)
+    rate = nl / t_link
+    bw = stream_triad(repeat=repeat)
+    steps = 20
+    args = sim.args()
+    t_step, _ = _best(lambda: sim.module.run(steps, 0.0, sim.dt, *args), repeat)
+    step_rate = steps * ne / t_step
+    out = {"links": nl, "elements": ne, "link_updates_per_s": rate, "triad_bytes_per_s": bw,
+           "bytes_per_link_update": bw / rate, "bandwidth_bound_fraction":
+               rate * BYTES_PER_LINK / bw, "element_steps_per_s": step_rate,
+           "floor_link_updates_per_s": FLOOR, "floor_met": rate >= FLOOR}
+    echo(f"lattice: {ne} elements, {nl} links (plane strain, one thread)")
+    echo(f"elastic link kernel: {rate:.3g} link-updates/s (best of {repeat}; "
+         f"{1e9 * t_link / nl:.3g} ns/link)")
+    echo(f"STREAM triad:        {bw / 1e9:.3g} GB/s")
+    echo(f"ratio:               {bw / rate:.3g} B moved per link update at triad bandwidth "
+         f"(estimate if nothing is reused from cache: {BYTES_PER_LINK:.0f} B, i.e. "
+         f"{100 * out['bandwidth_bound_fraction']:.0f} % of the bandwidth bound)")
+    echo(f"full step:           {step_rate:.3g} element-steps/s "
+         f"({1e9 / step_rate:.3g} ns/element-step, {steps} steps per call)")
+    echo(f"floor {FLOOR:.2g} link-updates/s: {'met' if out['floor_met'] else 'NOT MET'}")
+    return out

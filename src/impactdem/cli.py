@@ -154,7 +154,23 @@ def run(scene_path, out, overrides, progress):
     click.echo(f"  energy balance error: {100 * summary['energy_balance_error']:.3g} %")
     if sim.lattice.axisymmetric:
         click.echo(f"  final length: {summary['length_m'] * 1e3:.4g} mm   max radius: "
-                   f"{summary['max_radius_m'] * 1e3:.4g} mm (element centre + R)")
+                   f"{summary['max_radius_m'] * 1e3:.4g} mm (element centre + R), "
+                   f"{summary['max_radius_surface_m'] * 1e3:.4g} mm (reconstructed surface)")
+    if summary["strain_fallback_elements"]:
+        click.echo(f"  strain recovery fell back at {summary['strain_fallback_elements']} elements")
+
+
+@main.command()
+@click.argument("run_path", type=click.Path(exists=True, dir_okay=False))
+@click.option("-o", "--output", "out", type=click.Path(), help="PNG file (default RUN.png)")
+@click.option("--frame", default=-1, show_default=True, help="frame index to draw")
+@click.option("--fe", "fe", type=int, default=None, metavar="N",
+              help="overlay the reference FE outline run at N x 10N elements (axisymmetric bar)")
+def plot(run_path, out, frame, fe):
+    """Draw the deformed section (coloured by plastic strain) and the outer profile r(z)."""
+    from .plot import plot_run
+
+    click.echo(f"wrote {plot_run(run_path, out, frame=frame, fe_resolution=fe)}")
 
 
 @main.command()

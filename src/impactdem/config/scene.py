@@ -44,9 +44,11 @@ class Output:
                             validator=non_negative)
     frames: int = param(50, doc="number of frames after the initial one when interval = 0",
                         validator=positive)
-    fields: tuple[str, ...] = param(("position", "velocity", "strain"),
+    fields: tuple[str, ...] = param(("position", "velocity", "strain", "plastic_strain",
+                                     "stress"),
                                     doc="per-element fields per frame: position, velocity, strain, "
-                                        "force")
+                                        "force, and those the models declare (plastic_strain, "
+                                        "stress)")
     strain_measure: str = param("small", doc="strain written from F",
                                 choices=("small", "green-lagrange", "hencky"))
 

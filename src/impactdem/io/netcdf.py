@@ -13,6 +13,7 @@ import xarray as xr
 
 from .. import __version__
 from ..interfaces import ENERGY_BUCKETS
+from ..models.strain.measures import strain_from_F
 from .tomlwrite import dumps
 
 STRAIN_COMPONENTS = {"axisymmetric": ("rr", "zz", "rz", "tt"),
@@ -45,19 +46,6 @@ def resolved_scene(scene) -> dict:
     if scene.boundary:
         out["boundary"] = [model_table(b) for b in scene.boundary]
     return out
-
-
-def strain_from_F(F: np.ndarray, measure: str) -> np.ndarray:
-    """(n, 4) components [a0a0, a1a1, a0a1, out-of-plane] of the chosen strain measure."""
-    if measure == "small":
-        E = 0.5 * (F + np.swapaxes(F, 1, 2)) - np.eye(3)
-    elif measure == "green-lagrange":
-        E = 0.5 * (np.einsum("nki,nkj->nij", F, F) - np.eye(3))
-    else:
-        b = np.einsum("nik,njk->nij", F, F)
-        w, q = np.linalg.eigh(b)
-        E = 0.5 * np.einsum("nik,nk,njk->nij", q, np.log(np.clip(w, 1e-300, None)), q)
-    return np.stack([E[:, 0, 0], E[:, 1, 1], E[:, 0, 1], E[:, 2, 2]], axis=1)
 
 
 class RunWriter:
@@ -94,17 +82,22 @@ class RunWriter:
             self._var("velocity", "f8", ("time", "element", "axis"), "m/s", "element velocity")
         if "force" in self.fields:
             self._var("force", "f8", ("time", "element", "axis"), "N", "total force on element")
-        if self.has_strain:
+        self.model_fields = {k: v for k, v in sim.outputs.items() if k in self.fields}
+        if self.has_strain or any(v[1] is None for v in self.model_fields.values()):
             comps = STRAIN_COMPONENTS[lat.space]
             ds.createDimension("component", len(comps))
-            self._var("component", str, ("component",), "", "strain component")[:] = np.array(
+            self._var("component", str, ("component",), "", "tensor component")[:] = np.array(
                 comps, dtype=object)
+        if self.has_strain:
             self._var("strain", "f4", ("time", "element", "component"), "1",
                       f"recovered strain ({self.measure})")
             if "strain.flag" in a:
                 self._var("strain_fallback", "i1", ("element",), "1",
-                          "1 where the strain fit was singular or badly conditioned")[:] = \
-                    a["strain.flag"]
+                          "strain fit level: 0 as requested, 1 degraded (quadratic -> linear), "
+                          "2 none (singular or badly conditioned)")[:] = a["strain.flag"]
+        for name, (_, col, units, long_name) in self.model_fields.items():
+            dims = ("time", "element") if col is not None else ("time", "element", "component")
+            self._var(name, "f4", dims, units, long_name)
         for b in [*ENERGY_BUCKETS, "total"]:
             if b.startswith("spare"):
                 continue
@@ -143,6 +136,8 @@ class RunWriter:
             ds["force"][k] = a["f"]
         if self.has_strain:
             ds["strain"][k] = strain_from_F(a["F"], self.measure)
+        for name in self.model_fields:
+            ds[name][k] = sim.output_field(name)
         for b, val in energies.items():
             ds[f"energy_{b}"][k] = val
         ds.sync()

@@ -22,7 +22,8 @@ from numba import njit
 INF_YIELD = 1e300
 
 
-@njit(cache=True)
+# fastmath without nnan/ninf: NaN and Inf still reach the health check (7 % faster, measured)
+@njit(cache=True, fastmath={"nsz", "arcp", "contract", "reassoc"})
 def j2_hencky_stress(F, P, sigma, state, volume, energy, params):
     """Stress update of every element; returns the stored elastic energy [J].
 

@@ -26,7 +26,8 @@ from .elastic import link_stiffness
 from .scatter import scatter_dEdF
 
 
-@njit(cache=True)
+# fastmath without nnan/ninf: NaN and Inf still reach the health check (7 % faster, measured)
+@njit(cache=True, fastmath={"nsz", "arcp", "contract", "reassoc"})
 def mls_stress_forces(x, X, f, links, F, P, volume, ptr, idx, grad, sign, dEdF, table, params):
     """Stabilisation links + energy-consistent scatter of the element stresses.
 

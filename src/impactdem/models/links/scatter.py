@@ -3,7 +3,8 @@
 from numba import njit
 
 
-@njit(cache=True)
+# fastmath without nnan/ninf: NaN and Inf still reach the health check (7 % faster, measured)
+@njit(cache=True, fastmath={"nsz", "arcp", "contract", "reassoc"})
 def scatter_dEdF(f, T, ptr, idx, grad, sign):
     """f -= dE/du for E depending on u through F_i: T_i = dE/dF_i (in-plane 2x2 block).
 

@@ -26,7 +26,7 @@ CASES = {
     "elastic": ({"model": "elastic"}, {"model": "elastic", "poisson_ratio": 0.2}),
     "paper": ({"model": "paper"}, {"poisson_ratio": 0.2}),
     "mls-shear": ({"model": "mls-shear"}, {"model": "elastic"}),
-    "mls-stress": ({"model": "mls-stress", "alpha": 0.1}, {}),
+    "mls-stress": ({"model": "mls-stress", "alpha": 0.03}, {}),
 }
 
 

@@ -23,7 +23,7 @@ from impactdem.plugins import get_plugins
 from impactdem.reference import FEConfig, run_taylor_fe
 
 SCENE = Path(__file__).resolve().parents[1] / "examples" / "taylor_bar.toml"
-FORMULATIONS = {"mls-stress": {"model": "mls-stress", "alpha": 0.1},
+FORMULATIONS = {"mls-stress": {"model": "mls-stress", "alpha": 0.03},
                 "mls-shear": {"model": "mls-shear"}, "paper": {"model": "paper"}}
 
 
@@ -50,6 +50,8 @@ def main(argv=None):
     p = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     p.add_argument("--levels", type=int, nargs="+", default=[6, 8, 12, 16, 24])
     p.add_argument("--fe", type=int, default=16, help="FE reference: n_radial (n_axial = 10x)")
+    p.add_argument("--fe-levels", type=int, nargs="*", default=[4, 6, 8, 12],
+                   help="coarser FE runs, for the FE's own speed against error")
     p.add_argument("--laws", nargs="+", default=list(FORMULATIONS))
     p.add_argument("--out", default="docs/figures")
     args = p.parse_args(argv)
@@ -75,6 +77,15 @@ def main(argv=None):
                   f"{s['length_m'] * 1e3:.3f} | {s['max_radius_m'] * 1e3:.3f} | "
                   f"{s['max_radius_surface_m'] * 1e3:.3f} | {100 * eL:+.2f} % | {100 * eR:+.2f} % "
                   f"| {100 * s['energy_balance_error']:.3f} % |", flush=True)
+    for n in args.fe_levels:
+        t = time.perf_counter()
+        r = run_taylor_fe(FEConfig(n_radial=n, n_axial=10 * n))
+        wall = time.perf_counter() - t
+        eL, eR = r.length_m / fe.length_m - 1, r.max_radius_m / fe.max_radius_m - 1
+        rows.append(("reference FE (Q4)", n, wall, abs(eL), abs(eR)))
+        print(f"| reference FE | {n}x{10 * n} | {n * 10 * n} quads | {r.n_steps} | {wall:.1f} | "
+              f"{r.length_m * 1e3:.3f} | | {r.max_radius_m * 1e3:.3f} | {100 * eL:+.2f} % | "
+              f"{100 * eR:+.2f} % | |", flush=True)
     _figure(rows, Path(args.out), fe_wall)
 
 
@@ -90,10 +101,11 @@ def _figure(rows, out: Path, fe_wall: float):
         rr = [r for r in rows if r[0] == law]
         ax.loglog([r[2] for r in rr], [100 * max(r[3], r[4]) for r in rr], "o-", label=law)
         for r in rr:
-            ax.annotate(f"K={r[1]}", (r[2], 100 * max(r[3], r[4])), fontsize=7)
+            ax.annotate(f"{r[1]}", (r[2], 100 * max(r[3], r[4])), fontsize=7)
     ax.set_xlabel("wall time, one thread [s]")
     ax.set_ylabel("max(|err L_f|, |err R_max|) vs fine FE [%]")
-    ax.set_title(f"Taylor bar: speed against error (FE reference {fe_wall:.0f} s)")
+    ax.set_title(f"Taylor bar: speed against error (labels: K, or FE n_radial)\n"
+                 f"error against the FE {fe_wall:.0f} s reference run")
     ax.grid(True, which="both", alpha=0.3)
     ax.legend()
     fig.tight_layout()

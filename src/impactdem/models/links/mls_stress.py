@@ -84,7 +84,7 @@ class MLSStress(Model):
     needs_stress = True
     stable_nu = (-1.0, 0.5)
 
-    alpha: float = param(0.1, doc="stabilisation link stiffness / eq. (1) link stiffness at nu=0",
+    alpha: float = param(0.03, doc="stabilisation link stiffness / eq. (1) link stiffness at nu=0",
                          validator=in_range(0.0, 2.0))
 
     def needs_strain_recovery(self, space: str) -> bool:

@@ -33,14 +33,16 @@ def wave_table():
             errs = []
             for pol in "PS":
                 try:
-                    errs.append(f"{100 * waves.measure(law, nu, pol, ramp_spacings=24)['error']:+.2f} %")
+                    r = waves.measure(law, nu, pol, ramp_spacings=24)
+                    errs.append(f"{100 * r['error']:+.2f} %")
                 except (IndexError, ValueError):
                     errs.append("unstable")
             print(f"| {law} | {nu} | {errs[0]} | {errs[1]} |", flush=True)
 
 
 def yield_table():
-    print("\n| link law | space | nu | stress at 3 eps_y / bilinear curve | elastic modulus error |")
+    print("\n| link law | space | nu | stress at 3 eps_y / bilinear curve | "
+          "elastic modulus error |")
     print("|---|---|---|---|---|")
     cases = [("mls-stress", True, 0.35), ("mls-stress", False, 0.35),
              ("mls-shear", False, 0.35), ("paper", False, 0.2)]

@@ -35,13 +35,13 @@ suggestion).
 | `[body]` | `shape = "cylinder"` (axisymmetric rings) or `"rectangle"` (plane strain) + its keys |
 | `[lattice]` | `model = "hexagonal"` (default) + resolution |
 | `[material]` | `model = ...` + material constants (required) |
-| `[link_law]` | the force formulation, `model = "mls-stress"` by default... see below |
-| `[strain_recovery]` | `model = "least-squares"` or `"mls"`; added automatically when the link law needs one |
+| `[link_law]` | the force formulation (`mls-stress`, Mode H, when omitted; see below) |
+| `[strain_recovery]` | `"least-squares"` or `"mls"`; added when the link law needs one |
 | `[failure]`, `[contact]` | reserved for failure criteria and contact laws (plugins) |
 | `[[boundary]]` | any number of boundary conditions, each with `model = ...` |
 | `[initial]`, `[time]`, `[output]`, `[health]` | see below |
 
-The link law defaults to `elastic` (the paper's eq. (1) springs) when `[link_law]` is omitted;
+The link law defaults to `mls-stress` (Mode H, stable for any nu) when `[link_law]` is omitted;
 the validated scenes name it explicitly. Faces for boundary conditions: `bottom`, `top` (the ends
 along axis 1), `axis`/`left` (first column), `outer`/`right` (last column). Axes: `r`, `z` in
 axisymmetry, `x`, `y` in plane strain.

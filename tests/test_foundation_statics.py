@@ -38,6 +38,7 @@ def _rectangle(height):
             "lattice": {"elements_across": 10},
             "material": {"model": "elastic", "density": 8000.0, "youngs_modulus": E,
                          "poisson_ratio": NU},
+            "link_law": {"model": "elastic"},  # the paper's eq. (1) springs under test
             "time": {"end": 1e-6}}
 
 

@@ -13,18 +13,6 @@ from hypothesis import strategies as st
 from impactdem.interfaces import LatticeData
 from impactdem.models.strain.least_squares import LeastSquares
 from impactdem.models.strain.measures import strain_from_F
-
-
-def strain_from_F_reference(F, measure):
-    """Plain numpy reference (general 3x3 F, eigen-decomposition for Hencky)."""
-    if measure == "small":
-        E = 0.5 * (F + np.swapaxes(F, 1, 2)) - np.eye(3)
-    elif measure == "green-lagrange":
-        E = 0.5 * (np.einsum("nki,nkj->nij", F, F) - np.eye(3))
-    else:
-        w, q = np.linalg.eigh(np.einsum("nik,njk->nij", F, F))
-        E = 0.5 * np.einsum("nik,nk,njk->nij", q, np.log(w), q)
-    return np.stack([E[:, 0, 0], E[:, 1, 1], E[:, 0, 1], E[:, 2, 2]], axis=1)
 from impactdem.models.strain.mls import MLS, weight_function
 from impactdem.models.strain.operator import (
     FLAG_DEGRADED,
@@ -43,6 +31,18 @@ from impactdem.testing.strain import (
     integration_residual,
     setup_of,
 )
+
+
+def strain_from_F_reference(F, measure):
+    """Plain numpy reference (general 3x3 F, eigen-decomposition for Hencky)."""
+    if measure == "small":
+        E = 0.5 * (F + np.swapaxes(F, 1, 2)) - np.eye(3)
+    elif measure == "green-lagrange":
+        E = 0.5 * (np.einsum("nki,nkj->nij", F, F) - np.eye(3))
+    else:
+        w, q = np.linalg.eigh(np.einsum("nik,njk->nij", F, F))
+        E = 0.5 * np.einsum("nik,nk,njk->nij", q, np.log(w), q)
+    return np.stack([E[:, 0, 0], E[:, 1, 1], E[:, 0, 1], E[:, 2, 2]], axis=1)
 
 
 def test_registered(registry):

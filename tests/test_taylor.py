@@ -23,20 +23,20 @@ def fe():
 
 
 def test_coarse_taylor_bar_against_reference_fe(coarse, fe):
-    """Final length within 1.5 % and maximum radius (reconstructed surface) within 5 % of the FE
+    """Final length within 1.5 % and maximum radius (reconstructed surface) within 3 % of the FE
     at the same resolution. Both methods converge as the lattice is refined (validation.md:
-    the DEM radius approaches from below, at first order in R); at K = 6 the measured
-    differences are +1.0 % (length) and -3.5 % (radius)."""
+    the DEM length from above and radius from below, at first order in R); at K = 6 the
+    measured differences are +0.8 % (length) and -2.0 % (radius)."""
     _, s = coarse
     assert s["length_m"] == pytest.approx(fe.length_m, rel=0.015)
-    assert s["max_radius_surface_m"] == pytest.approx(fe.max_radius_m, rel=0.05)
+    assert s["max_radius_surface_m"] == pytest.approx(fe.max_radius_m, rel=0.03)
     # the centre + R convention lies below the reconstructed surface (outer ring stretched ~2x)
     assert s["max_radius_m"] < s["max_radius_surface_m"]
 
 
 def test_taylor_energy_budget(coarse):
     """Initial kinetic energy -> plastic work + stored elastic + wall penalty + residual kinetic,
-    balance error < 1 % (measured 0.08 %). Most of it is dissipated plastically: the bar ends
+    balance error < 1 % (measured 0.07 %). Most of it is dissipated plastically: the bar ends
     nearly at rest (residual kinetic < 10 %, plastic work > 85 % of the initial energy)."""
     sim, s = coarse
     e = s["energy"]

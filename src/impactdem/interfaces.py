@@ -9,17 +9,21 @@ model kind allocates nothing for it) and the numba kernels it contributes to the
 Kernels are module-level ``@numba.njit`` functions. The engine renders one step module per scene
 that imports exactly the chosen kernels and calls them with the arrays named in ``Kernel.args``:
 
-``"x"``, ``"X"``, ``"v"``, ``"f"`` (n, 2) current/reference positions, velocities, forces [m, m/s, N];
-``"mass"`` [kg], ``"volume"`` [m^3] (n,); ``"links"`` (n_links, 2) int64; ``"t"``, ``"dt"`` [s] scalars;
-``"F"`` (n, 3, 3) deformation gradient (component 2 is the hoop / out-of-plane stretch), written by the
+``"x"``, ``"X"``, ``"v"``, ``"f"`` (n, 2) current/reference positions, velocities, forces [m, m/s,
+N];
+``"mass"`` [kg], ``"volume"`` [m^3] (n,); ``"links"`` (n_links, 2) int64; ``"t"``, ``"dt"`` [s]
+scalars;
+``"F"`` (n, 3, 3) deformation gradient (component 2 is the hoop / out-of-plane stretch), written by
+the
 strain recovery; ``"strain.ptr"``, ``"strain.idx"``, ``"strain.grad"`` the linear gradient operator
-(CSR: for element i, neighbours idx[ptr[i]:ptr[i+1]] with weight vectors grad[k] so that
-grad_X u_i = sum_k (u_j - u_i) (x) grad[k], docs/theory.md §4); ``"energy"`` (8,) the energy buckets.
+and ``"strain.sign"`` (CSR: for element i, neighbours idx[ptr[i]:ptr[i+1]] with weight vectors
+grad[k] and mirror signs, docs/theory.md §4.1); ``"energy"`` (8,) the energy buckets.
 A name starting with ``"self."`` is one of the model's own arrays (``Setup.arrays``).
 
 Kernel phases, in the order the step calls them: ``strain`` (recover F), ``stress`` (material
 stress update from F, writes ``"P"`` and ``"sigma"``; only when the link law asks for it with
-``needs_stress = True``), ``internal`` (link and element forces), ``boundary`` (wall and other boundary forces), and ``constrain`` (velocity
+``needs_stress = True``), ``internal`` (link and element forces), ``boundary`` (wall and other
+boundary forces), and ``constrain`` (velocity
 constraints after each half kick; returns the work done by the constraint).
 Force kernels return the potential energy they hold, added to the bucket named by ``energy``.
 """
@@ -85,7 +89,7 @@ class LatticeData:
     positions: np.ndarray           # (n, 2) element centres [m]; (r, z) or (x, y)
     section_radius: float           # R [m]; link length 2R
     volume: np.ndarray              # (n,) cell volumes [m^3] (ring: 2 pi r A_cell)
-    cell_area: np.ndarray           # (n,) cross-section cell area [m^2] (2 sqrt3 R^2, halved at ends)
+    cell_area: np.ndarray           # (n,) cross-section cell area [m^2] (halved at end faces)
     links: np.ndarray               # (n_links, 2) int64, i < j
     faces: dict[str, np.ndarray]    # face name -> element indices
     surface_offset: np.ndarray      # (n,) distance centre -> body end face along axis 1 [m]
@@ -105,7 +109,8 @@ class LatticeData:
         return self.space == "axisymmetric"
 
     def link_ring_factor(self) -> np.ndarray:
-        """Per-link out-of-plane measure [m]: 2 pi r_mid in axisymmetry, thickness in plane strain."""
+        """Per-link out-of-plane measure [m]: 2 pi r_mid in axisymmetry, thickness in plane
+        strain."""
         if self.axisymmetric:
             r = self.positions[:, 0]
             return np.pi * (r[self.links[:, 0]] + r[self.links[:, 1]])

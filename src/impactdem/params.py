@@ -61,7 +61,8 @@ def in_range(lo, hi, *, lo_open=False, hi_open=False):
 
     def check(inst, attribute, value):
         ok = isinstance(value, int | float) and math.isfinite(value)
-        ok = ok and (value > lo if lo_open else value >= lo) and (value < hi if hi_open else value <= hi)
+        ok = ok and (value > lo if lo_open else value >= lo)
+        ok = ok and (value < hi if hi_open else value <= hi)
         b1, b2 = ("(" if lo_open else "["), (")" if hi_open else "]")
         _check(ok, attribute, value, f"must lie in {b1}{lo}, {hi}{b2}")
 

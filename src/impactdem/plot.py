@@ -57,9 +57,9 @@ def plot_run(path, out=None, *, frame: int = -1, fe_resolution: int | None = Non
     ax2.plot(prof_r * mm, prof_z * mm, "o-", ms=3, label="DEM (centre + R)")
     fe = None
     if fe_resolution:
-        from .reference import FEConfig, run_taylor_fe
-
         import tomllib
+
+        from .reference import FEConfig, run_taylor_fe
 
         resolved = tomllib.loads(ds.attrs.get("scene_toml", ""))
         body, init = resolved.get("body", {}), resolved.get("initial", {})

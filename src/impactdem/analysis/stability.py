@@ -6,7 +6,6 @@ from __future__ import annotations
 import numpy as np
 
 
-
 def assembled_stiffness(sim, h: float | None = None) -> np.ndarray:
     """K (2n x 2n) by central differences of the internal force about the reference state.
 
@@ -45,7 +44,8 @@ def shadow_energy(sim) -> float:
     """Energy that central difference conserves exactly for a linear system [J]:
     ½ v_{n-1/2} M v_{n+1/2} + U(x_n) = E_total - (dt^2/8) sum |f|^2 / m."""
     a = sim.arrays
-    return sim.energies()["total"] - sim.dt ** 2 / 8.0 * float(np.sum(a["f"] ** 2 / a["mass"][:, None]))
+    kick = float(np.sum(a["f"] ** 2 / a["mass"][:, None]))
+    return sim.energies()["total"] - sim.dt ** 2 / 8.0 * kick
 
 
 def random_velocity_run(sim, steps: int = 10_000, dt_factor: float = 0.9, seed: int = 0,

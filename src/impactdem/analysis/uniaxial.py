@@ -4,7 +4,8 @@ Bottom face fixed in z (free to slide radially), top face driven down slowly, fr
 surface: uniaxial stress. The axial force is the internal force on the driven face (which the
 constraint balances), the true stress is that force over the current mean cross-section
 V/L (V = sum V0_i det F_i, L the length between the end faces), and the logarithmic strain is
-taken between two element rows at 1/4 and 3/4 of the length (away from the end cells), so the same measurement serves
+taken between two element rows at 1/4 and 3/4 of the length (away from the end cells), so the same
+measurement serves
 every formulation.
 """
 

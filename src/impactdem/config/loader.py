@@ -20,7 +20,7 @@ MODEL_SECTIONS = {
     "body": ("shape", "shape", None),
     "lattice": ("lattice", "model", "hexagonal"),
     "material": ("material", "model", None),
-    "link_law": ("link_law", "model", "elastic"),
+    "link_law": ("link_law", "model", "mls-stress"),
     "strain_recovery": ("strain_recovery", "model", ""),
     "failure": ("failure", "model", ""),
     "contact": ("contact", "model", ""),
@@ -162,7 +162,8 @@ def parse_override(text: str) -> tuple[str, object]:
     return key, value
 
 
-def scene_from_dict(data: dict, registry, *, source: str = "", base_dir: Path | None = None) -> Scene:
+def scene_from_dict(data: dict, registry, *, source: str = "",
+                    base_dir: Path | None = None) -> Scene:
     """Validate a scene dictionary into a :class:`Scene` (raises :class:`SceneError`)."""
     try:
         return _scene_from_dict(data, registry, source, base_dir)
@@ -218,7 +219,8 @@ def load_scene(path, overrides=(), plugins=None) -> Scene:
     try:
         text = path.read_text()
     except OSError as e:
-        raise SceneError("scene", f"cannot read the scene file: {e.strerror}", value=source) from None
+        raise SceneError("scene", f"cannot read the scene file: {e.strerror}",
+                         value=source) from None
     try:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as e:

@@ -30,7 +30,8 @@ class Time:
 
     end: float = param(units="s", doc="end time", validator=positive)
     dt: float | str = param("auto", units="s",
-                            doc='"auto" (safety_factor x stable limit) or a fixed step', validator=_dt)
+                            doc='"auto" (safety_factor x stable limit) or a fixed step',
+                            validator=_dt)
     safety_factor: float = param(0.5, doc="dt / dt_crit when dt = auto",
                                  validator=in_range(0.0, 1.0, lo_open=True))
 

@@ -1,4 +1,5 @@
-"""Boundary conditions: rigid planar wall (frictionless penalty), fixed face, prescribed velocity."""
+"""Boundary conditions: rigid planar wall (frictionless penalty), fixed face, prescribed
+velocity."""
 
 from __future__ import annotations
 
@@ -62,7 +63,8 @@ class RigidWall(Model):
 
     axis: str = param("z", doc="axis the wall is normal to (r/z or x/y)")
     position: float = param(0.0, units="m", doc="coordinate of the wall plane", validator=finite)
-    side: str = param("below", doc="side of the plane the wall occupies", choices=("below", "above"))
+    side: str = param("below", doc="side of the plane the wall occupies",
+                      choices=("below", "above"))
     stiffness_factor: float = param(1.0, doc="penalty stiffness / element half-link stiffness",
                                     validator=positive)
 

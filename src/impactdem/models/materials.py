@@ -6,7 +6,7 @@ import attrs
 import numpy as np
 
 from ..interfaces import Kernel, Model, Setup, SetupContext
-from ..params import ParamError, in_range, non_negative, param, positive
+from ..params import ParamError, in_range, param, positive
 from .plasticity import INF_YIELD, j2_hencky_stress
 
 
@@ -89,7 +89,8 @@ class J2LinearHardening(Elastic):
     yield_stress: float = param(units="Pa", doc="initial uniaxial yield stress", validator=positive)
     tangent_modulus: float | None = param(None, units="Pa", doc="tangent modulus E_t",
                                           validator=[_tangent_below_E])
-    plastic_modulus: float | None = param(None, units="Pa", doc="plastic modulus H (instead of E_t)")
+    plastic_modulus: float | None = param(None, units="Pa",
+                                          doc="plastic modulus H (instead of E_t)")
 
     def __attrs_post_init__(self):
         if self.tangent_modulus is not None and self.plastic_modulus is not None:

@@ -1,7 +1,8 @@
 """Finite-strain J2 plasticity on the logarithmic elastic strain (docs/theory.md §6).
 
 Hyperelastic-based multiplicative plasticity (Simo 1992 type): the trial elastic left Cauchy-Green
-tensor b_e = F C_p^-1 F^T, Hencky strain e = ½ ln b_e, Kirchhoff stress tau = K tr(e) I + 2 mu dev(e),
+tensor b_e = F C_p^-1 F^T, Hencky strain e = ½ ln b_e, Kirchhoff stress tau = K tr(e) I + 2 mu
+dev(e),
 radial return of dev(tau) on the von Mises surface sqrt(3/2)|dev tau| = sigma_y + H eps_p in the
 principal frame (exact exponential-map return for isotropic J2), then C_p^-1 = F^-1 b_e F^-T.
 Chosen over a hypoelastic Jaumann rate because it is objective by construction, has no rate

@@ -4,11 +4,13 @@ Half-link of element i (centre to contact point): kappa_i = E A_i / (3 R^2 (1+nu
 out-of-plane measure, A_i the cell area (eq. (1) with V_i = A_i t). The link is the two halves in
 series, k = kappa_i kappa_j / (kappa_i + kappa_j), times the out-of-plane measure of the link: the
 thickness in plane strain, the circumference 2 pi r_mid at the contact point for rings. Tangential
-k_s = (1 - 4 nu) k_n. Normal force on the objective stretch |x_j - x_i| - L0, tangential force on the
+k_s = (1 - 4 nu) k_n. Normal force on the objective stretch |x_j - x_i| - L0, tangential force on
+the
 relative displacement along the reference link normal s0.
 
 In axisymmetry the links carry only the in-plane (plane-strain) energy; the element adds the hoop
-energy V_i [(lambda/2 + mu) eps_tt^2 + lambda eps_tt tr2(eps)] with eps_tt = r/r0 - 1 and tr2(eps) from
+energy V_i [(lambda/2 + mu) eps_tt^2 + lambda eps_tt tr2(eps)] with eps_tt = r/r0 - 1 and tr2(eps)
+from
 the strain recovery operator, differentiated exactly (hoop force plus hoop/in-plane coupling),
 so that uniform radial expansion is force-free (theory.md §3).
 """

@@ -14,8 +14,6 @@ Hardening: sigma_y = sigma_0 + H eps_l with eps_l = (link plastic work) / (V_l s
 
 from __future__ import annotations
 
-import math
-
 from numba import njit
 
 

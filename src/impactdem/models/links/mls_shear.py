@@ -7,7 +7,8 @@ rotation costs nothing and k_s = (1 - 4 nu) k_n < 0 is harmless in the bulk. Ene
 dE/dF is scattered through the recovery operator. In axisymmetry the hoop energy
 V [(lambda/2 + mu) e_t^2 + lambda e_t tr2(e)] is added as in link law ``elastic``.
 
-Plasticity (when the material yields): element-level J2 on the small strain sym(F) - I (radial return
+Plasticity (when the material yields): element-level J2 on the small strain sym(F) - I (radial
+return
 with linear hardening) gives a plastic strain e_p per element; links and hoop see only the
 elastic part (bond plastic stretch L0 n0.e_p.n0, bond plastic shear L0 s0.e_p.n0), so plastic flow
 is isochoric and the hydrostatic response stays elastic. Stable up to nu ~ 0.45 (free patches).
@@ -32,7 +33,6 @@ from .scatter import scatter_dEdF
 def _element_plasticity(F, ep, mparams, volume, energy):
     """Radial return on the small strain minus e_p (the measure the links and the hoop term
     use); ep (n, 5): e_p 00, 11, 01, 22 and eps_p."""
-    K = mparams[0]
     mu = mparams[1]
     y0 = mparams[2]
     H = mparams[3]

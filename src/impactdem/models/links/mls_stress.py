@@ -3,7 +3,8 @@
 The element stress comes from the recovered deformation gradient through the material (3D, hoop
 stress included); nodal forces are energy consistent, f_j = -sum_i V0_i P_i . grad phi_j(X_i) plus
 the hoop term -V0_i P_tt,i / r0_i on ring i. The lattice links only resist *non-affine* motion:
-E_l = ½ alpha k_l (|x_ij| - |F_bar X_ij|)^2 with F_bar = ½(F_i + F_j), zero for any affine motion (so
+E_l = ½ alpha k_l (|x_ij| - |F_bar X_ij|)^2 with F_bar = ½(F_i + F_j), zero for any affine motion
+(so
 the moduli and the plastic flow are the continuum ones) and positive for the zero-energy (hourglass)
 modes of nodal integration. Its exact gradient, including the part through F, is taken: the
 derivative with respect to F_i is folded into the element's V0 P_i before the force scatter.

@@ -66,6 +66,7 @@ def bench_simulation(n_links: int):
     across = max(2, round(math.sqrt(n_links / 3.0 * 2.0 / math.sqrt(3.0))))
     scene = {"body": {"shape": "rectangle", "width": 0.1, "height": 0.1},
              "lattice": {"elements_across": across},
+             "link_law": {"model": "elastic"},
              "material": {"model": "elastic", "density": 7800.0, "youngs_modulus": 200e9,
                           "poisson_ratio": 0.2},
              "time": {"end": 1e-6}}

@@ -56,3 +56,14 @@ def test_taylor_bar_deforms_like_a_mushroom(coarse):
     z0 = sim.arrays["X"][:, 1]
     assert eps_p[z0 < 2e-3].max() > 1.0
     assert eps_p[z0 > 0.8 * 32.4e-3].max() < 0.1
+
+
+@pytest.mark.slow
+def test_taylor_bar_fine_resolution_meets_acceptance_band():
+    """K = 24 (5,052 rings, ~100 s): L_f = 21.45 +- 0.3 mm and R_max (element centre + R,
+    physics.md R6) = 7.25 +- 0.15 mm, the issue's acceptance band (measured 21.52 / 7.26)."""
+    sim = Simulation(load_scene("examples/taylor_bar.toml",
+                                ["lattice.elements_across=24", "output.frames=10"]))
+    s = sim.run()
+    assert abs(s["length_m"] - 21.45e-3) < 0.3e-3
+    assert abs(s["max_radius_m"] - 7.25e-3) < 0.15e-3

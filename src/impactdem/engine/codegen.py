@@ -2,8 +2,11 @@
 
 The module imports exactly the chosen kernels and calls them in phase order; kinds the scene
 does not use emit no code and allocate no arrays. The file name is a hash of the rendered source,
-of the source of every kernel module it imports and of the numba version, so numba's on-disk
-cache (``cache=True``) can never serve code compiled against an edited plugin.
+of the source of every kernel module it imports *and of every module whose jitted functions
+those modules use* (transitively), and of the numba version, so numba's on-disk cache
+(``cache=True``) can never serve code compiled against an edited plugin or helper. numba's own
+per-function cache only watches the function's file, so a kernel that calls a jitted helper from
+another module must not set ``cache=True`` itself: the cached step module contains it.
 """
 
 from __future__ import annotations
@@ -124,11 +127,27 @@ def _module_source(name: str) -> str:
         return name
 
 
+def jit_dependencies(names) -> list[str]:
+    """Modules of the given kernel modules and, transitively, of the jitted functions they use."""
+    seen, todo = set(), list(names)
+    while todo:
+        name = todo.pop()
+        if name in seen:
+            continue
+        seen.add(name)
+        module = sys.modules.get(name) or importlib.import_module(name)
+        for value in vars(module).values():
+            py_func = getattr(value, "py_func", None)
+            if py_func is not None and py_func.__module__ not in seen:
+                todo.append(py_func.__module__)
+    return sorted(seen)
+
+
 def build(kernels: list[tuple[str, Kernel]], arg_names: list[str]):
     """Write (if new) and import the step module; returns the module."""
     source = render(kernels, arg_names)
     h = hashlib.sha256(source.encode())
-    for mod in sorted({k.module for _, k in kernels}):
+    for mod in jit_dependencies({k.module for _, k in kernels}):
         h.update(_module_source(mod).encode())
     h.update(numba.__version__.encode())
     h.update(TEMPLATE_VERSION.encode())

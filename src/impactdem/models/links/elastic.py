@@ -25,6 +25,8 @@ from numba import njit
 
 from ...errors import ModelError
 from ...interfaces import Kernel, Model, Setup, SetupContext
+from .hoop import add_hoop
+from .scatter import scatter_dEdF
 
 
 def half_link_stiffness(E: float, nu: float, cell_area, R: float):
@@ -68,30 +70,13 @@ def link_forces(x, X, f, links, table):
     return e
 
 
-@njit(cache=True)
-def hoop_forces(x, X, f, volume, F, ptr, idx, grad, sign, params):
-    """Hoop energy of ring elements and its exact gradient; params: lambda, mu [Pa]."""
-    lam = params[0]
-    mu = params[1]
-    e = 0.0
-    for i in range(x.shape[0]):
-        r0 = X[i, 0]
-        eth = x[i, 0] / r0 - 1.0
-        tr = F[i, 0, 0] + F[i, 1, 1] - 2.0
-        V = volume[i]
-        e += V * ((0.5 * lam + mu) * eth * eth + lam * eth * tr)
-        f[i, 0] -= V * ((lam + 2.0 * mu) * eth + lam * tr) / r0
-        c = lam * V * eth
-        sx = 0.0
-        sy = 0.0
-        for k in range(ptr[i], ptr[i + 1]):
-            j = idx[k]
-            f[j, 0] -= c * sign[k] * grad[k, 0]
-            f[j, 1] -= c * grad[k, 1]
-            sx += grad[k, 0]
-            sy += grad[k, 1]
-        f[i, 0] += c * sx
-        f[i, 1] += c * sy
+@njit  # calls helpers from other modules: cached inside the generated step (codegen)
+def hoop_forces(x, X, f, volume, F, ptr, idx, grad, sign, T, ep, params):
+    """Hoop energy of ring elements and its exact gradient; params: lambda, mu [Pa];
+    ep: plastic strain offsets (n, 5) or none (0, 5)."""
+    T[:, :, :] = 0.0
+    e = add_hoop(x, X, f, volume, F, T, params[0], params[1], ep)
+    scatter_dEdF(f, T, ptr, idx, grad, sign)
     return e
 
 
@@ -130,9 +115,12 @@ class ElasticLinks(Model):
         arrays = {"table": table}
         if lat.axisymmetric:
             arrays["params"] = np.array([mat.lame_lambda, mat.shear_modulus])
+            arrays["dEdF"] = np.zeros((lat.n_elements, 2, 2))
+            arrays["no_plastic_strain"] = np.zeros((0, 5))
             kernels.append(Kernel("internal", hoop_forces,
                                   ("x", "X", "f", "volume", "F", "strain.ptr", "strain.idx",
-                                   "strain.grad", "strain.sign", "self.params")))
+                                   "strain.grad", "strain.sign", "self.dEdF",
+                                   "self.no_plastic_strain", "self.params")))
         derived = {"k_n (link, min/max) [N/m]": (float(kn.min()), float(kn.max())),
                    "k_s/k_n": 1.0 - 4.0 * nu}
         return Setup(arrays=arrays, kernels=kernels, derived=derived)

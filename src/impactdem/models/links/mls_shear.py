@@ -26,6 +26,7 @@ from ...errors import ModelError
 from ...interfaces import Kernel, Model, Setup, SetupContext
 from ..plasticity import INF_YIELD
 from .elastic import link_stiffness
+from .hoop import add_hoop
 from .scatter import scatter_dEdF
 
 
@@ -63,7 +64,7 @@ def _element_plasticity(F, ep, mparams, volume, energy):
     energy[4] += wp
 
 
-@njit(cache=True)
+@njit  # calls scatter_dEdF from another module: not cached on its own (see codegen)
 def mls_shear_forces(x, X, f, links, F, volume, ptr, idx, grad, sign, dEdF, table, ep, mparams,
                      params, energy):
     """Normal links + MLS-strain shear links + hoop energy; table: k_n, k_s, L0, n0x, n0y."""
@@ -119,16 +120,7 @@ def mls_shear_forces(x, X, f, links, F, volume, ptr, idx, grad, sign, dEdF, tabl
             dEdF[q, 1, 0] += h * (fn1 * sx + fs1 * nx)
             dEdF[q, 1, 1] += h * (fn1 * sy + fs1 * ny)
     if axisym:
-        for i in range(x.shape[0]):
-            r0 = X[i, 0]
-            eth = x[i, 0] / r0 - 1.0 - ep[i, 3]
-            tr = F[i, 0, 0] + F[i, 1, 1] - 2.0 - ep[i, 0] - ep[i, 1]
-            V = volume[i]
-            e += V * ((0.5 * lam + mu) * eth * eth + lam * eth * tr)
-            f[i, 0] -= V * ((lam + 2.0 * mu) * eth + lam * tr) / r0
-            c = lam * V * eth
-            dEdF[i, 0, 0] += c
-            dEdF[i, 1, 1] += c
+        e += add_hoop(x, X, f, volume, F, dEdF, lam, mu, ep)
     scatter_dEdF(f, dEdF, ptr, idx, grad, sign)
     return e
 

@@ -27,8 +27,9 @@ from .elastic import link_stiffness
 from .scatter import scatter_dEdF
 
 
-# fastmath without nnan/ninf: NaN and Inf still reach the health check (7 % faster, measured)
-@njit(cache=True, fastmath={"nsz", "arcp", "contract", "reassoc"})
+# fastmath without nnan/ninf: NaN and Inf still reach the health check (7 % faster, measured).
+# Not cached on its own: it calls scatter_dEdF from another module (see engine/codegen.py).
+@njit(fastmath={"nsz", "arcp", "contract", "reassoc"})
 def mls_stress_forces(x, X, f, links, F, P, volume, ptr, idx, grad, sign, dEdF, table, params):
     """Stabilisation links + energy-consistent scatter of the element stresses.
 

@@ -29,7 +29,7 @@ def plastic_link_parameters(nu: float) -> tuple[float, float]:
     return lam_n, lam_s
 
 
-@njit(cache=True)
+@njit  # calls return_map from another module: not cached on its own (see codegen)
 def plastic_link_forces(x, X, f, links, table, state, params, energy):
     """Paper links with plasticity. table: k_n, k_s, L0, s0x, s0y, V_l; state: u_n^p, u_s^p,
     eps_l; params: lambda_n, lambda_s, sigma_0, H, G, variant factor. Returns elastic energy."""

@@ -48,6 +48,11 @@ ENERGY_BUCKETS = ("kinetic", "elastic", "boundary_potential", "boundary_work", "
                   "dissipated", "spare0", "spare1")
 
 
+def resolve(prefix: str, name: str) -> str:
+    """Full array name of a kernel argument: ``self.X`` of model ``prefix`` is ``prefix.X``."""
+    return f"{prefix}.{name[5:]}" if name.startswith("self.") else name
+
+
 @attrs.frozen
 class Kernel:
     """One numba function a model adds to the step, and the arrays it is called with."""
@@ -135,8 +140,6 @@ class Model:
 
     kind: ClassVar[str] = ""
     name: ClassVar[str] = ""
-    #: Names of other kinds this model needs, e.g. ("strain_recovery",).
-    requires: ClassVar[tuple[str, ...]] = ()
 
     def validate(self, scene) -> None:
         """Raise :class:`impactdem.errors.ModelError` if this model cannot run ``scene``."""

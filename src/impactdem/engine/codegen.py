@@ -20,7 +20,7 @@ from pathlib import Path
 
 import numba
 
-from ..interfaces import ENERGY_BUCKETS, Kernel
+from ..interfaces import ENERGY_BUCKETS, Kernel, resolve
 
 TEMPLATE_VERSION = "1"
 CORE_ARRAYS = ("x", "X", "v", "f", "mass", "energy")
@@ -38,8 +38,8 @@ def ident(name: str) -> str:
     return name.replace(".", "__").replace("-", "_")
 
 
-def _call(k: int, kernel: Kernel, resolve) -> str:
-    args = ", ".join(s if s in SCALARS else ident(resolve(s)) for s in kernel.args)
+def _call(k: int, prefix: str, kernel: Kernel) -> str:
+    args = ", ".join(s if s in SCALARS else ident(resolve(prefix, s)) for s in kernel.args)
     return f"k{k}({args})"
 
 
@@ -48,11 +48,7 @@ def render(kernels: list[tuple[str, Kernel]], arg_names: list[str]) -> str:
     imports, force_lines, internal_lines, constrain_lines = [], [], [], []
     for k, (prefix, kern) in enumerate(kernels):
         imports.append(f"from {kern.module} import {kern.name} as k{k}")
-
-        def resolve(s, prefix=prefix):
-            return f"{prefix}.{s[5:]}" if s.startswith("self.") else s
-
-        call = _call(k, kern, resolve)
+        call = _call(k, prefix, kern)
         bucket = ENERGY_BUCKETS.index(kern.energy)
         line = f"    energy[{bucket}] += {call}"
         if kern.phase == "constrain":

@@ -9,7 +9,7 @@ import attrs
 import numpy as np
 
 from ..errors import HealthError, ModelError
-from ..interfaces import ENERGY_BUCKETS, PHASES, SetupContext
+from ..interfaces import ENERGY_BUCKETS, PHASES, SetupContext, resolve
 from . import codegen, timestep
 
 
@@ -50,8 +50,9 @@ class Simulation:
         models_by_kind = {p: m for p, _, m in self.models}
         kernels, self.derived, omega2_extra = [], {}, 0.0
         self.outputs: dict[str, tuple] = {}
-        for prefix, key, model in self.models:
+        for _, _, model in self.models:  # every refusal before any set-up or compilation
             model.validate(scene)
+        for prefix, key, model in self.models:
             ctx = SetupContext(scene=scene, lattice=lat, material=mat, arrays=a,
                                models=models_by_kind, key=key)
             setup = model.setup(ctx)
@@ -63,15 +64,14 @@ class Simulation:
                 self.derived[f"{key} ({model.name}): {k}"] = val
             omega2_extra += setup.omega2_bound
             for name, (arr, col, units, long_name) in setup.outputs.items():
-                full = f"{prefix}.{arr[5:]}" if arr.startswith("self.") else arr
-                self.outputs[name] = (full, col, units, long_name)
+                self.outputs[name] = (resolve(prefix, arr), col, units, long_name)
         kernels.sort(key=lambda pk: PHASES.index(pk[1].phase))
         names = set(codegen.CORE_ARRAYS)
         for prefix, k in kernels:
             for s in k.args:
                 if s in codegen.SCALARS:
                     continue
-                full = f"{prefix}.{s[5:]}" if s.startswith("self.") else s
+                full = resolve(prefix, s)
                 if full not in a:
                     raise ModelError(prefix, f"kernel {k.module}.{k.name} asks for array "
                                      f"{s!r}, which no model of this scene provides")

@@ -128,7 +128,7 @@ def test_check_prints_derived_quantities():
     r = cli("check", EXAMPLE)
     assert r.exit_code == 0, r.output
     for needle in ("OK", "elements: 627", "bar wave speed c_0 [m/s]: 3619.66", "dt_crit",
-                   "steps:", "frames: 81"):
+                   "steps (at the initial dt):", "frames: 81"):
         assert needle in r.stdout
 
 
@@ -172,8 +172,7 @@ def test_output_variables_have_units_and_long_names(example_run):
         assert {"position", "velocity", "strain", "force", "energy_total"} <= set(ds.variables)
         for name, var in ds.variables.items():
             assert var.getncattr("long_name"), name
-            if var.dtype is not str:  # string label coordinates (axis, component) carry no unit
-                assert "units" in var.ncattrs(), name
+            assert "units" in var.ncattrs(), name  # string labels (axis, component): "1"
         assert ds["position"].units == "m" and ds["velocity"].units == "m/s"
         assert ds["energy_kinetic"].units == "J" and ds["time"].units == "s"
 

@@ -66,7 +66,8 @@ def derived_quantities(sim) -> dict:
     d.update(sim.derived)
     d.update({"dt_crit (power iteration) [s]": sim.dt_crit,
               "dt_crit (pairwise lattice sqrt(3)/2 d/c_p) [s]": sim.dt_crit_lattice,
-              "dt [s]": dt, "steps": steps * (times.size - 1), "frames": times.size})
+              "dt (initial; adapted to the lattice compression when auto) [s]": dt,
+              "steps (at the initial dt)": steps * (times.size - 1), "frames": times.size})
     return d
 
 

@@ -65,8 +65,8 @@ class RunWriter:
         ds.createDimension("link", lat.n_links)
         ds.createDimension("axis", 2)
         ds.createDimension("pair", 2)
-        self._var("axis", str, ("axis",), "", "coordinate axis")[:] = np.array(lat.axis_names,
-                                                                               dtype=object)
+        self._var("axis", str, ("axis",), "1", "coordinate axis (label)")[:] = np.array(
+            lat.axis_names, dtype=object)
         self._var("time", "f8", ("time",), "s", "simulation time")
         self._var("reference_position", "f8", ("element", "axis"), "m",
                   "element centre in the reference configuration")[:] = a["X"]
@@ -86,8 +86,8 @@ class RunWriter:
         if self.has_strain or any(v[1] is None for v in self.model_fields.values()):
             comps = STRAIN_COMPONENTS[lat.space]
             ds.createDimension("component", len(comps))
-            self._var("component", str, ("component",), "", "tensor component")[:] = np.array(
-                comps, dtype=object)
+            label = self._var("component", str, ("component",), "1", "tensor component (label)")
+            label[:] = np.array(comps, dtype=object)
         if self.has_strain:
             self._var("strain", "f4", ("time", "element", "component"), "1",
                       f"recovered strain ({self.measure})")

@@ -38,7 +38,6 @@ def coerce(value, tp, key: str):
     """Check ``value`` against the annotation ``tp`` (TOML ints are accepted as floats)."""
     origin = typing.get_origin(tp)
     if origin in (typing.Union, types.UnionType):
-        errors = []
         for alt in typing.get_args(tp):
             if alt is type(None):
                 if value is None:
@@ -46,8 +45,8 @@ def coerce(value, tp, key: str):
                 continue
             try:
                 return coerce(value, alt, key)
-            except SceneError as e:
-                errors.append(e)
+            except SceneError:
+                continue
         raise SceneError(key, "has the wrong type, expected "
                          + " or ".join(_typename(a) for a in typing.get_args(tp)
                                        if a is not type(None)), value=value)

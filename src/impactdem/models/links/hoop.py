@@ -29,3 +29,27 @@ def add_hoop(x, X, f, volume, F, T, lam, mu, ep):
         T[i, 0, 0] += c
         T[i, 1, 1] += c
     return e
+
+
+@njit
+def add_hoop_green_lagrange(x, X, f, volume, F, T, lam, mu, ep):
+    """The same hoop energy in Green-Lagrange strains (objective at finite rotation):
+    e_t = ½((r/r0)^2 - 1), tr2 = E_00 + E_11 with E = ½(F^T F - I), minus the plastic parts ep.
+
+    d e_t / d r = r / r0^2 and d tr2 / dF = F (in-plane), so the coupling adds lambda V e_t F to T.
+    """
+    e = 0.0
+    for i in range(x.shape[0]):
+        r0 = X[i, 0]
+        s = x[i, 0] / r0
+        eth = 0.5 * (s * s - 1.0) - ep[i, 3]
+        tr = 0.5 * (F[i, 0, 0] ** 2 + F[i, 1, 0] ** 2 + F[i, 0, 1] ** 2 + F[i, 1, 1] ** 2) - 1.0
+        tr -= ep[i, 0] + ep[i, 1]
+        V = volume[i]
+        e += V * ((0.5 * lam + mu) * eth * eth + lam * eth * tr)
+        f[i, 0] -= V * ((lam + 2.0 * mu) * eth + lam * tr) * s / r0
+        c = lam * V * eth
+        for a in range(2):
+            for b in range(2):
+                T[i, a, b] += c * F[i, a, b]
+    return e

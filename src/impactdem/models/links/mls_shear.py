@@ -1,17 +1,20 @@
 """Link law ``mls-shear`` ("Mode Z", paper-consistent; docs/theory.md §2.4).
 
-Eq. (1) normal links (series half-links) on the objective stretch, with the tangential link
-deformation taken from the recovered strain instead of the relative displacement (Zhao's MLS
-lattice-spring idea): u_s = L0 s0 . E_bar . n0, E_bar = ½(E_i + E_j) Green-Lagrange, so rigid
-rotation costs nothing and k_s = (1 - 4 nu) k_n < 0 is harmless in the bulk. Energy consistent:
-dE/dF is scattered through the recovery operator. In axisymmetry the hoop energy
-V [(lambda/2 + mu) e_t^2 + lambda e_t tr2(e)] is added as in link law ``elastic``.
+Eq. (1) normal links (series half-links) on the Green-Lagrange stretch (d^2 - L0^2)/(2 L0),
+with the tangential link deformation taken from the recovered strain instead of the relative
+displacement (Zhao's MLS lattice-spring idea): u_s = L0 s0 . E_bar . n0 with
+E_bar = ½(E_i + E_j) Green-Lagrange, so rigid rotation costs nothing and k_s = (1 - 4 nu) k_n < 0
+is harmless in the bulk. Energy consistent: dE/dF is scattered through the recovery operator.
+In axisymmetry the hoop energy V [(lambda/2 + mu) e_t^2 + lambda e_t tr2(e)] is added in
+Green-Lagrange strains.
 
-Plasticity (when the material yields): element-level J2 on the small strain sym(F) - I (radial
-return
-with linear hardening) gives a plastic strain e_p per element; links and hoop see only the
-elastic part (bond plastic stretch L0 n0.e_p.n0, bond plastic shear L0 s0.e_p.n0), so plastic flow
-is isochoric and the hydrostatic response stays elastic. Stable up to nu ~ 0.45 (free patches).
+Plasticity (when the material yields): element-level J2 on the Green-Lagrange strain (radial
+return with linear hardening, additive E = E_e + E_p) gives a plastic strain E_p per element;
+links and hoop see only the elastic part (bond plastic stretch L0 n0.E_p.n0, bond plastic shear
+L0 s0.E_p.n0), all in the same objective measure. Elastic: stable up to nu ~ 0.45 (free
+patches). Plastic: stable in axisymmetric impact up to moderate strain (80 m/s Taylor bar), but
+at 227 m/s the additive split in Green-Lagrange strain is not isochoric at finite strain and the
+bar collapses (docs/theory.md §2.4), hence refused in axisymmetric plasticity.
 """
 
 from __future__ import annotations
@@ -26,14 +29,14 @@ from ...errors import ModelError
 from ...interfaces import Kernel, Model, Setup, SetupContext
 from ..plasticity import INF_YIELD
 from .elastic import link_stiffness
-from .hoop import add_hoop
+from .hoop import add_hoop_green_lagrange
 from .scatter import scatter_dEdF
 
 
 @njit(cache=True)
 def _element_plasticity(F, ep, mparams, volume, energy):
-    """Radial return on the small strain minus e_p (the measure the links and the hoop term
-    use); ep (n, 5): e_p 00, 11, 01, 22 and eps_p."""
+    """Radial return on the Green-Lagrange strain minus e_p (the measure the links and the hoop
+    term use, objective under finite rotation); ep (n, 5): e_p 00, 11, 01, 22 and eps_p."""
     mu = mparams[1]
     y0 = mparams[2]
     H = mparams[3]
@@ -41,10 +44,14 @@ def _element_plasticity(F, ep, mparams, volume, energy):
         return
     wp = 0.0
     for i in range(F.shape[0]):
-        e00 = F[i, 0, 0] - 1.0 - ep[i, 0]
-        e11 = F[i, 1, 1] - 1.0 - ep[i, 1]
-        e01 = 0.5 * (F[i, 0, 1] + F[i, 1, 0]) - ep[i, 2]
-        e22 = F[i, 2, 2] - 1.0 - ep[i, 3]
+        f00 = F[i, 0, 0]
+        f01 = F[i, 0, 1]
+        f10 = F[i, 1, 0]
+        f11 = F[i, 1, 1]
+        e00 = 0.5 * (f00 * f00 + f10 * f10 - 1.0) - ep[i, 0]
+        e11 = 0.5 * (f01 * f01 + f11 * f11 - 1.0) - ep[i, 1]
+        e01 = 0.5 * (f00 * f01 + f10 * f11) - ep[i, 2]
+        e22 = 0.5 * (F[i, 2, 2] ** 2 - 1.0) - ep[i, 3]
         mean = (e00 + e11 + e22) / 3.0
         d00 = e00 - mean
         d11 = e11 - mean
@@ -90,10 +97,13 @@ def mls_shear_forces(x, X, f, links, F, volume, ptr, idx, grad, sign, dEdF, tabl
         pe00 = 0.5 * (ep[i, 0] + ep[j, 0])
         pe11 = 0.5 * (ep[i, 1] + ep[j, 1])
         pe01 = 0.5 * (ep[i, 2] + ep[j, 2])
-        dn = d - L0 - L0 * (nx * nx * pe00 + 2.0 * nx * ny * pe01 + ny * ny * pe11)
-        fn = kn * dn
-        fx = fn * dx / d
-        fy = fn * dy / d
+        # normal link deformation in the same (Green-Lagrange) measure: (d^2 - L0^2) / (2 L0)
+        # = L0 n0.E.n0 for any affine motion
+        dn = (d * d - L0 * L0) / (2.0 * L0)
+        dn -= L0 * (nx * nx * pe00 + 2.0 * nx * ny * pe01 + ny * ny * pe11)
+        fn = kn * dn / L0
+        fx = fn * dx
+        fy = fn * dy
         f[i, 0] += fx
         f[i, 1] += fy
         f[j, 0] -= fx
@@ -120,7 +130,7 @@ def mls_shear_forces(x, X, f, links, F, volume, ptr, idx, grad, sign, dEdF, tabl
             dEdF[q, 1, 0] += h * (fn1 * sx + fs1 * nx)
             dEdF[q, 1, 1] += h * (fn1 * sy + fs1 * ny)
     if axisym:
-        e += add_hoop(x, X, f, volume, F, dEdF, lam, mu, ep)
+        e += add_hoop_green_lagrange(x, X, f, volume, F, dEdF, lam, mu, ep)
     scatter_dEdF(f, dEdF, ptr, idx, grad, sign)
     return e
 

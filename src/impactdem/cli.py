@@ -112,7 +112,7 @@ def run(scene_path, out, overrides, progress):
         click.echo(f"note: {note}", err=True)
     show = sys.stderr.isatty() if progress is None else progress
     bar = tqdm(total=scene.time.end * 1e6, unit="us", disable=not show, file=sys.stderr,
-               bar_format="{l_bar}{bar}| {n:.2f}/{total:.2f} us [{elapsed}<{remaining}, "
+               bar_format="{l_bar}{bar}| {n:.2f}/{total:.2f} us [{elapsed}<{remaining}"
                           "{postfix}]")
     state = {"last": 0.0, "steps": 0, "t0": None}
 

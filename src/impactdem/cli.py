@@ -171,7 +171,13 @@ def plot(run_path, out, frame, fe):
     """Draw the deformed section (coloured by plastic strain) and the outer profile r(z)."""
     from .plot import plot_run
 
-    click.echo(f"wrote {plot_run(run_path, out, frame=frame, fe_resolution=fe)}")
+    try:
+        click.echo(f"wrote {plot_run(run_path, out, frame=frame, fe_resolution=fe)}")
+    except ImpactDEMError as e:
+        _fail(e)
+    except (OSError, KeyError, ValueError) as e:
+        click.echo(f"impactdem: error: {run_path}: not an impactdem run file ({e})", err=True)
+        sys.exit(2)
 
 
 @main.command()

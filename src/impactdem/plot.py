@@ -37,6 +37,12 @@ def plot_run(path, out=None, *, frame: int = -1, fe_resolution: int | None = Non
     from .io.netcdf import open_run
 
     ds = open_run(path)
+    if "position" not in ds:
+        from .errors import SceneError
+
+        raise SceneError("output.fields", "the run file has no 'position' frames to plot",
+                         value=str(path))
+    a0, a1 = (str(v) for v in ds["axis"].values)
     x = ds["position"].values[frame]
     R = float(ds["section_radius"].values[0])
     t = float(ds["time"].values[frame])
@@ -82,14 +88,14 @@ def plot_run(path, out=None, *, frame: int = -1, fe_resolution: int | None = Non
                  f"{10 * fe_resolution}")
     ax.set_aspect("equal")
     ax.autoscale_view()
-    ax.set_xlabel("r [mm]")
-    ax.set_ylabel("z [mm]")
+    ax.set_xlabel(f"{a0} [mm]")
+    ax.set_ylabel(f"{a1} [mm]")
     ax.set_title(f"{ds.attrs.get('title', '')}, t = {t * 1e6:.1f} us")
     if fe is not None:
         ax.legend(loc="upper right", fontsize=8)
-    ax2.set_xlabel("outer radius r [mm]")
-    ax2.set_ylabel("z [mm]")
-    ax2.set_title("outer profile r(z)")
+    ax2.set_xlabel(f"outer {a0} [mm]")
+    ax2.set_ylabel(f"{a1} [mm]")
+    ax2.set_title(f"outer profile {a0}({a1})")
     ax2.grid(alpha=0.3)
     ax2.legend(fontsize=8)
     fig.tight_layout()

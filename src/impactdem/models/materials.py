@@ -63,7 +63,8 @@ class Elastic(Model):
         params = np.array([self.bulk_modulus, self.shear_modulus, y0, H])
         kernel = Kernel("stress", j2_hencky_stress,
                         ("F", "P", "sigma", "self.state", "volume", "energy", "self.params"))
-        return Setup(arrays={"state": state, "params": params},
+        derived = {"yield stress / plastic modulus H [Pa]": (y0, H)} if y0 < INF_YIELD else {}
+        return Setup(arrays={"state": state, "params": params}, derived=derived,
                      shared={"P": np.zeros((n, 3, 3)), "sigma": np.zeros((n, 4))},
                      kernels=[kernel],
                      outputs={"plastic_strain": ("self.state", 4, "1",

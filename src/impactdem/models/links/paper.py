@@ -116,6 +116,10 @@ class PaperLinks(ElasticLinks):
         kernels += [k for k in base.kernels if k.function is not base.kernels[0].function]
         arrays = dict(base.arrays, table=table, state=np.zeros((lat.n_links, 3)), plastic=params)
         base.derived["lambda_n, lambda_s"] = (lam_n, lam_s)
+        cap = fac * Vl * y0 * y0 / (18.0 * mat.shear_modulus)
+        fy = np.sqrt(2.0 * cap * table[:, 0] / lam_n)
+        base.derived["normal link force at yield, pure stretch (min/max) [N]"] = (
+            float(fy.min()), float(fy.max()))
         return Setup(arrays=arrays, kernels=kernels, derived=base.derived)
 
 

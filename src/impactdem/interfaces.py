@@ -140,6 +140,21 @@ class Model:
 
     kind: ClassVar[str] = ""
     name: ClassVar[str] = ""
+    #: (lo, hi]: the Poisson ratios where a force formulation is stable (docs/theory.md §2).
+    stable_nu: ClassVar[tuple[float, float]] = (-1.0, 0.5)
+
+    def refuse_unstable_nu(self, scene, why: str) -> None:
+        """Raise a ModelError naming ``why`` if the material's nu is outside ``stable_nu``
+        (unless the scene sets allow_unstable)."""
+        from .errors import ModelError
+
+        nu = scene.material.poisson_ratio
+        lo, hi = self.stable_nu
+        if not (lo < nu <= hi) and not scene.allow_unstable:
+            raise ModelError("material.poisson_ratio",
+                             f"link law {self.name!r} {why} (stable for {lo} < nu <= {hi}); use "
+                             f"'mls-stress', stable for any nu < 1/2, or set allow_unstable = "
+                             f"true to run it anyway", value=nu)
 
     def validate(self, scene) -> None:
         """Raise :class:`impactdem.errors.ModelError` if this model cannot run ``scene``."""

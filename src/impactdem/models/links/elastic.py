@@ -23,7 +23,6 @@ import attrs
 import numpy as np
 from numba import njit
 
-from ...errors import ModelError
 from ...interfaces import Kernel, Model, Setup, SetupContext
 from .hoop import add_hoop
 from .scatter import scatter_dEdF
@@ -93,15 +92,9 @@ class ElasticLinks(Model):
         return space == "axisymmetric"
 
     def validate(self, scene) -> None:
-        nu = scene.material.poisson_ratio
-        lo, hi = self.stable_nu
-        if not (lo < nu <= hi) and not scene.allow_unstable:
-            raise ModelError(
-                "material.poisson_ratio",
-                f"link law 'elastic' uses pairwise shear springs k_s = (1 - 4 nu) k_n, which are "
-                f"negative for nu > 1/4 and make any body with a free surface unstable "
-                f"(docs/theory.md §2.2); use a formulation stable at nu = {nu}, or set "
-                f"allow_unstable = true to run it anyway", value=nu)
+        self.refuse_unstable_nu(scene, "uses pairwise shear springs k_s = (1 - 4 nu) k_n, which "
+                                "are negative for nu > 1/4 and make any body with a free "
+                                "surface unstable (docs/theory.md §2.2)")
 
     def setup(self, ctx: SetupContext) -> Setup:
         lat, mat = ctx.lattice, ctx.material

@@ -147,11 +147,8 @@ class MLSShear(Model):
         return True
 
     def validate(self, scene) -> None:
-        nu = scene.material.poisson_ratio
-        if nu > self.stable_nu[1] and not scene.allow_unstable:
-            raise ModelError("material.poisson_ratio", "link law 'mls-shear' has negative "
-                             "stiffness modes on free surfaces above nu = 0.45 (docs/theory.md "
-                             "§2.4); use 'mls-stress' or set allow_unstable = true", value=nu)
+        self.refuse_unstable_nu(scene, "has negative stiffness modes on free surfaces above "
+                                "nu = 0.45 (docs/theory.md §2.4)")
         yields = getattr(scene.material, "yield_parameters", lambda: (INF_YIELD, 0.0))()[0]
         if yields < INF_YIELD and scene.space == "axisymmetric" and not scene.allow_unstable:
             raise ModelError("link_law.model", "plastic 'mls-shear' is unstable in axisymmetry in "

@@ -84,7 +84,6 @@ class MLSStress(Model):
     kind = "link_law"
     name = "mls-stress"
     needs_stress = True
-    stable_nu = (-1.0, 0.5)
 
     alpha: float = param(0.03, doc="stabilisation link stiffness / eq. (1) link stiffness at nu=0",
                          validator=in_range(0.0, 2.0))

@@ -70,11 +70,10 @@ def link_forces(x, X, f, links, table):
 
 
 @njit  # calls helpers from other modules: cached inside the generated step (codegen)
-def hoop_forces(x, X, f, volume, F, ptr, idx, grad, sign, T, ep, params):
-    """Hoop energy of ring elements and its exact gradient; params: lambda, mu [Pa];
-    ep: plastic strain offsets (n, 5) or none (0, 5)."""
+def hoop_forces(x, X, f, volume, F, ptr, idx, grad, sign, T, params):
+    """Hoop energy of ring elements and its exact gradient; params: lambda, mu [Pa]."""
     T[:, :, :] = 0.0
-    e = add_hoop(x, X, f, volume, F, T, params[0], params[1], ep)
+    e = add_hoop(x, X, f, volume, F, T, params[0], params[1])
     scatter_dEdF(f, T, ptr, idx, grad, sign)
     return e
 
@@ -109,11 +108,10 @@ class ElasticLinks(Model):
         if lat.axisymmetric:
             arrays["params"] = np.array([mat.lame_lambda, mat.shear_modulus])
             arrays["dEdF"] = np.zeros((lat.n_elements, 2, 2))
-            arrays["no_plastic_strain"] = np.zeros((0, 5))
             kernels.append(Kernel("internal", hoop_forces,
                                   ("x", "X", "f", "volume", "F", "strain.ptr", "strain.idx",
                                    "strain.grad", "strain.sign", "self.dEdF",
-                                   "self.no_plastic_strain", "self.params")))
+                                   "self.params")))
         derived = {"k_n (link, min/max) [N/m]": (float(kn.min()), float(kn.max())),
                    "k_s/k_n": 1.0 - 4.0 * nu}
         return Setup(arrays=arrays, kernels=kernels, derived=derived)

@@ -5,23 +5,18 @@ from numba import njit
 
 
 @njit
-def add_hoop(x, X, f, volume, F, T, lam, mu, ep):
+def add_hoop(x, X, f, volume, F, T, lam, mu):
     """Add V [(lambda/2 + mu) e_t^2 + lambda e_t tr2(e)] with e_t = r/r0 - 1, tr2 from F.
 
     The hoop force goes into f directly; the coupling's derivative with respect to F (lambda V e_t
     on the in-plane diagonal) into T, for the caller to scatter through the strain operator.
-    ``ep`` (n, 5) holds plastic strains to subtract (00, 11, 01, 22), or has 0 rows.
     Returns the energy [J].
     """
-    plastic = ep.shape[0] > 0
     e = 0.0
     for i in range(x.shape[0]):
         r0 = X[i, 0]
         eth = x[i, 0] / r0 - 1.0
         tr = F[i, 0, 0] + F[i, 1, 1] - 2.0
-        if plastic:
-            eth -= ep[i, 3]
-            tr -= ep[i, 0] + ep[i, 1]
         V = volume[i]
         e += V * ((0.5 * lam + mu) * eth * eth + lam * eth * tr)
         f[i, 0] -= V * ((lam + 2.0 * mu) * eth + lam * tr) / r0

@@ -71,6 +71,13 @@ def _element_plasticity(F, ep, mparams, volume, energy):
     energy[4] += wp
 
 
+@njit(cache=True)
+def _project(F, q, sx, sy, nx, ny):
+    """(F s, F n) of element q's in-plane deformation gradient, as (Fs_0, Fs_1, Fn_0, Fn_1)."""
+    return (F[q, 0, 0] * sx + F[q, 0, 1] * sy, F[q, 1, 0] * sx + F[q, 1, 1] * sy,
+            F[q, 0, 0] * nx + F[q, 0, 1] * ny, F[q, 1, 0] * nx + F[q, 1, 1] * ny)
+
+
 @njit  # calls scatter_dEdF from another module: not cached on its own (see codegen)
 def mls_shear_forces(x, X, f, links, F, volume, ptr, idx, grad, sign, dEdF, table, ep, mparams,
                      params, energy):
@@ -109,22 +116,15 @@ def mls_shear_forces(x, X, f, links, F, volume, ptr, idx, grad, sign, dEdF, tabl
         f[j, 0] -= fx
         f[j, 1] -= fy
         # shear from the Green-Lagrange strain: s.E.n = ½ (F s).(F n) per element
-        us = 0.0
-        for q in (i, j):
-            fs0 = F[q, 0, 0] * sx + F[q, 0, 1] * sy
-            fs1 = F[q, 1, 0] * sx + F[q, 1, 1] * sy
-            fn0 = F[q, 0, 0] * nx + F[q, 0, 1] * ny
-            fn1 = F[q, 1, 0] * nx + F[q, 1, 1] * ny
-            us += 0.25 * L0 * (fs0 * fn0 + fs1 * fn1)
+        ai = _project(F, i, sx, sy, nx, ny)
+        aj = _project(F, j, sx, sy, nx, ny)
+        us = 0.25 * L0 * (ai[0] * ai[2] + ai[1] * ai[3] + aj[0] * aj[2] + aj[1] * aj[3])
         us -= L0 * (sx * nx * pe00 + (sx * ny + sy * nx) * pe01 + sy * ny * pe11)
         fs = ks * us
         e += 0.5 * (kn * dn * dn + ks * us * us)
         h = 0.25 * L0 * fs
-        for q in (i, j):
-            fs0 = F[q, 0, 0] * sx + F[q, 0, 1] * sy
-            fs1 = F[q, 1, 0] * sx + F[q, 1, 1] * sy
-            fn0 = F[q, 0, 0] * nx + F[q, 0, 1] * ny
-            fn1 = F[q, 1, 0] * nx + F[q, 1, 1] * ny
+        for q, pq in ((i, ai), (j, aj)):
+            fs0, fs1, fn0, fn1 = pq
             dEdF[q, 0, 0] += h * (fn0 * sx + fs0 * nx)
             dEdF[q, 0, 1] += h * (fn0 * sy + fs0 * ny)
             dEdF[q, 1, 0] += h * (fn1 * sx + fs1 * nx)

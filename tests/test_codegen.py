@@ -14,7 +14,7 @@ def test_step_contains_only_the_models_the_scene_uses():
     only for the model kinds it names. Adding a wall adds exactly the wall kernel."""
     sim = scenes.make(scenes.patch("elastic", 0.2, across=4, rows=2))
     src = _source(sim)
-    assert "link_forces" in src
+    assert "elastic_link" in src and "def link_loop" in src
     for absent in ("apply_gradient", "hoop_forces", "j2_hencky_stress", "wall_forces",
                    "constrain_velocity"):
         assert absent not in src

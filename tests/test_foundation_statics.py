@@ -16,7 +16,6 @@ from hypothesis import strategies as st
 
 from impactdem.config import scene_from_dict
 from impactdem.engine import Simulation
-from impactdem.models.links.elastic import link_forces
 
 E, NU = 200e9, 0.2
 LAM = E * NU / ((1 + NU) * (1 - 2 * NU))
@@ -60,7 +59,13 @@ def _interior_stress(sim, inner, grad, link_virial):
     a, lat = sim.arrays, sim.lattice
     _impose(sim, grad)
     cell = 2.0 * math.sqrt(3.0) * lat.section_radius ** 2 * lat.thickness
-    return link_virial(link_forces, a["x"], a["X"], a["links"], a["link_law.table"], inner, cell)
+    loop, names = sim.link_loop()
+    assert names == ["x", "f", "links", "X", "link_law.table"]
+
+    def kernel(x, X, f, links, table):
+        loop(x, f, links, X, table)
+
+    return link_virial(kernel, a["x"], a["X"], a["links"], a["link_law.table"], inner, cell)
 
 
 def moduli_from_patch(sim, inner, link_virial, eps=EPS):

@@ -79,13 +79,12 @@ def bench_simulation(n_links: int):
 
 def run_benchmarks(n_links: int = 100_000, repeat: int = 5, echo=print) -> dict:
     """Time the elastic link kernel and a full step; print them beside the triad bandwidth."""
-    from .models.links.elastic import link_forces
-
     sim = bench_simulation(n_links)
     a = sim.arrays
-    x, X, f, links, table = a["x"], a["X"], a["f"], a["links"], a["link_law.table"]
-    nl, ne = links.shape[0], x.shape[0]
-    t_link, _ = _best(lambda: link_forces(x, X, f, links, table), repeat)
+    loop, names = sim.link_loop()  # the engine-written loop around the elastic link body
+    loop_args = [a[k] for k in names]
+    nl, ne = a["links"].shape[0], a["x"].shape[0]
+    t_link, _ = _best(lambda: loop(*loop_args), repeat)
     rate = nl / t_link
     bw = stream_triad(repeat=repeat)
     steps = 20

@@ -30,22 +30,72 @@ Force kernels return the potential energy they hold, added to the bucket named b
 
 from __future__ import annotations
 
+import importlib
 from collections.abc import Callable
 from typing import Any, ClassVar
 
 import attrs
 import numpy as np
 
-KINDS = ("shape", "lattice", "material", "strain_recovery", "link_law", "failure", "contact",
-         "boundary")
-KIND_TITLES = {
-    "shape": "body shape", "lattice": "lattice", "material": "material",
-    "strain_recovery": "strain recovery", "link_law": "link law",
-    "failure": "failure criterion", "contact": "contact law", "boundary": "boundary condition",
-}
-PHASES = ("strain", "stress", "internal", "boundary", "constrain")
+@attrs.frozen
+class KindSpec:
+    """One model kind: the single record from which the registry, the scene loader, the ``Scene``
+    fields, the simulation's model list and the resolved-scene writer are all derived."""
+
+    kind: str
+    """registry namespace, e.g. ``link_law``"""
+    section: str
+    """scene section, e.g. ``link_law`` (``body`` for the shape)"""
+    title: str
+    selector: str = "model"
+    """key of the section that names the model"""
+    default: str | None = ""
+    """default model name; ``""``: optional (absent means not used); None: required"""
+    many: bool = False
+    """an array of tables (``[[boundary]]``)"""
+    contract: str = ""
+    """``module:function`` returning the problems of a class against the kind's contract"""
+
+    def problems(self, cls) -> list[str]:
+        from .contracts import attrs_model_problems
+
+        out = attrs_model_problems(cls)
+        if self.contract:
+            module, func = self.contract.split(":")
+            out += getattr(importlib.import_module(module), func)(cls)
+        return out
+
+
+_C = "impactdem.contracts."
+#: The model kinds, in the order the step calls their kernels.
+KIND_TABLE: tuple[KindSpec, ...] = (
+    KindSpec("shape", "body", "body shape", "shape", None, contract=_C + "geometry:shape_problems"),
+    KindSpec("lattice", "lattice", "lattice", default="hexagonal",
+             contract=_C + "geometry:lattice_problems"),
+    KindSpec("material", "material", "material", default=None,
+             contract=_C + "material:problems"),
+    KindSpec("strain_recovery", "strain_recovery", "strain recovery",
+             contract=_C + "mechanics:strain_recovery_problems"),
+    KindSpec("link_law", "link_law", "link law", default="mls-stress",
+             contract=_C + "mechanics:link_law_problems"),
+    KindSpec("failure", "failure", "failure criterion", contract=_C + "mechanics:failure_problems"),
+    KindSpec("contact", "contact", "contact law", contract=_C + "mechanics:contact_problems"),
+    KindSpec("body_force", "body_force", "body force", many=True,
+             contract=_C + "mechanics:body_force_problems"),
+    KindSpec("boundary", "boundary", "boundary condition", many=True,
+             contract=_C + "mechanics:boundary_problems"),
+)
+KIND_SPECS = {k.kind: k for k in KIND_TABLE}
+KINDS = tuple(k.kind for k in KIND_TABLE)
+KIND_TITLES = {k.kind: k.title for k in KIND_TABLE}
+#: Kernel phases in call order. ``link`` kernels are per-link *bodies*: the engine writes the loop
+#: over the (intact) links around them (docs/theory.md §9).
+PHASES = ("strain", "stress", "free", "link", "internal", "boundary", "contact", "failure",
+          "constrain")
 ENERGY_BUCKETS = ("kinetic", "elastic", "boundary_potential", "boundary_work", "plastic_work",
-                  "dissipated", "spare0", "spare1")
+                  "dissipated", "fracture", "friction", "contact_potential")
+#: Buckets that count as potential energy held now (the rest are accumulated work/dissipation).
+POTENTIAL_BUCKETS = ("elastic", "boundary_potential", "contact_potential")
 
 
 def resolve(prefix: str, name: str) -> str:
@@ -61,6 +111,11 @@ class Kernel:
     function: Callable = attrs.field()
     args: tuple[str, ...] = attrs.field(converter=tuple)
     energy: str = attrs.field(default="elastic", validator=attrs.validators.in_(ENERGY_BUCKETS))
+    zero: tuple[str, ...] = attrs.field(default=(), converter=tuple)
+    """(``link`` phase) arrays the loop sets to zero before the first link (accumulators)"""
+    fastmath: bool = False
+    """(``link`` phase) compile the loop with fastmath (nsz, arcp, contract, reassoc; never nnan/ninf,
+    so NaN still reaches the health check)"""
 
     @property
     def module(self) -> str:

@@ -5,7 +5,7 @@ from __future__ import annotations
 import attrs
 
 from .errors import SceneError
-from .interfaces import KINDS
+from .interfaces import KIND_SPECS, KINDS
 
 
 @attrs.frozen
@@ -27,10 +27,10 @@ class Registry:
         kind, name = getattr(cls, "kind", None), getattr(cls, "name", None)
         if kind not in self._entries:
             raise ValueError(f"{cls.__qualname__}: kind {kind!r} is not one of {KINDS}")
-        if not name or not isinstance(name, str):
-            raise ValueError(f"{cls.__qualname__}: a model needs a non-empty string `name`")
-        if not attrs.has(cls):
-            raise ValueError(f"{cls.__qualname__}: a model must be an attrs class")
+        problems = KIND_SPECS[kind].problems(cls)
+        if problems:
+            raise ValueError(f"{cls.__qualname__} ({kind} {name!r}) does not satisfy the {kind} "
+                             f"contract: " + "; ".join(problems))
         old = self._entries[kind].get(name)
         if old is not None and old.cls is not cls:
             raise ValueError(f"{kind} {name!r} from plugin {self.current_plugin!r} clashes with "

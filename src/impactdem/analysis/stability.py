@@ -63,7 +63,7 @@ def random_velocity_run(sim, steps: int = 10_000, dt_factor: float = 0.9, seed: 
     e0 = shadow_energy(sim)
     worst = 0.0
     for _ in range(steps // sample):
-        sim.time = float(sim.module.run(sample, sim.time, sim.dt, *sim.args()))
+        sim.advance(sample, sim.dt)
         e = shadow_energy(sim)
         if not np.isfinite(e):
             return float("inf")

@@ -56,7 +56,7 @@ def compression(link_law: str, material: dict = COPPER, strain_max: float = 0.01
     steps = max(1, int(np.ceil(T / 200 / sim.dt)))
     dt = T / 200 / steps
     for _ in range(200):
-        sim.time = float(sim.module.run(steps, sim.time, dt, *sim.args()))
+        sim.advance(steps, dt)
         L = a["x"][hi, 1].mean() - a["x"][lo, 1].mean()
         J = np.linalg.det(a["F"]) if "F" in a else np.ones(len(a["mass"]))
         V = float(np.sum(a["volume"] * J))

@@ -53,7 +53,7 @@ def measure(link_law: str, nu: float, polarization: str, **kw) -> dict:
     times, vel = [0.0], [[0.0, 0.0]]
     n_chunk = 2
     while sim.time < sim.scene.time.end:
-        sim.time = float(sim.module.run(n_chunk, sim.time, dt, *sim.args()))
+        sim.advance(n_chunk, dt)
         times.append(sim.time)
         vel.append([float(a["v"][s, comp].mean()) for s in stations])
     times, vel = np.asarray(times), np.asarray(vel)

@@ -12,22 +12,17 @@ from pathlib import Path
 import attrs
 
 from ..errors import SceneError
+from ..interfaces import KIND_TABLE
 from ..params import ParamError
 from .scene import Health, Initial, Output, Scene, Time
 
-#: Model sections: scene key -> (registry kind, selector key, default model name or None).
-MODEL_SECTIONS = {
-    "body": ("shape", "shape", None),
-    "lattice": ("lattice", "model", "hexagonal"),
-    "material": ("material", "model", None),
-    "link_law": ("link_law", "model", "mls-stress"),
-    "strain_recovery": ("strain_recovery", "model", ""),
-    "failure": ("failure", "model", ""),
-    "contact": ("contact", "model", ""),
-}
+#: Model sections: scene key -> (registry kind, selector key, default model name or None); derived
+#: from the kinds table (interfaces.KIND_TABLE). Kinds that take a list are MANY_SECTIONS.
+MODEL_SECTIONS = {s.section: (s.kind, s.selector, s.default) for s in KIND_TABLE if not s.many}
+MANY_SECTIONS = {s.section: s.kind for s in KIND_TABLE if s.many}
 PLAIN_SECTIONS = {"initial": Initial, "time": Time, "output": Output, "health": Health}
 TOP_KEYS = {"name": str, "description": str, "plugins": tuple[str, ...], "allow_unstable": bool}
-ALL_KEYS = sorted([*MODEL_SECTIONS, *PLAIN_SECTIONS, *TOP_KEYS, "boundary"])
+ALL_KEYS = sorted([*MODEL_SECTIONS, *MANY_SECTIONS, *PLAIN_SECTIONS, *TOP_KEYS])
 
 
 def _typename(tp) -> str:
@@ -175,12 +170,11 @@ def _scene_from_dict(data, registry, source, base_dir):
         if k not in ALL_KEYS:
             raise SceneError(k, "unknown top-level key", value=k, allowed=ALL_KEYS)
     top = {k: coerce(data[k], tp, k) for k, tp in TOP_KEYS.items() if k in data}
-    if "body" not in data:
-        raise SceneError("body", "required section is missing (e.g. shape = \"cylinder\")",
-                         allowed=registry.names("shape"))
-    if "material" not in data:
-        raise SceneError("material", "required section is missing",
-                         allowed=registry.names("material"))
+    for spec in KIND_TABLE:
+        if spec.default is None and spec.section not in data:
+            raise SceneError(spec.section, f"required section is missing (it names the "
+                             f"{spec.title}: {spec.selector} = \"...\")",
+                             allowed=registry.names(spec.kind))
     if "time" not in data:
         raise SceneError("time", "required section is missing (at least time.end [s])")
     models = {}
@@ -189,24 +183,31 @@ def _scene_from_dict(data, registry, source, base_dir):
             models[section] = None
             continue
         models[section] = _model(registry, section, data.get(section), default)
-    boundary = data.get("boundary", [])
-    if isinstance(boundary, dict):
-        boundary = [boundary]
-    if not isinstance(boundary, list):
-        raise SceneError("boundary", "must be an array of tables ([[boundary]])", value=boundary)
-    bcs = []
-    for i, b in enumerate(boundary):
-        if not isinstance(b, dict) or "model" not in b:
-            raise SceneError(f"boundary.{i}.model", "required key is missing",
-                             allowed=registry.names("boundary"))
-        entry = registry.get("boundary", b["model"], f"boundary.{i}.model")
-        bcs.append(structure(entry.cls, b, f"boundary.{i}", skip=("model",)))
+    many = {kind: _model_list(registry, section, kind, data.get(section, []))
+            for section, kind in MANY_SECTIONS.items()}
     plain = {k: structure(cls, data[k], k) for k, cls in PLAIN_SECTIONS.items() if k in data}
     plugins = tuple(str((base_dir / p) if base_dir and not Path(p).is_absolute() else p)
                     for p in top.pop("plugins", ()))
     name = top.pop("name", Path(source).stem if source else "scene")
-    return Scene(name=name, shape=models.pop("body"), boundary=tuple(bcs), plugins=plugins,
-                 source=source, raw=data, **models, **plain, **top)
+    fields = {MODEL_SECTIONS[sec][0]: m for sec, m in models.items()}
+    return Scene(name=name, plugins=plugins, source=source, raw=data, **fields, **many, **plain,
+                 **top)
+
+
+def _model_list(registry, section: str, kind: str, tables) -> tuple:
+    """The models of an array-of-tables section such as ``[[boundary]]``."""
+    if isinstance(tables, dict):
+        tables = [tables]
+    if not isinstance(tables, list):
+        raise SceneError(section, f"must be an array of tables ([[{section}]])", value=tables)
+    out = []
+    for i, b in enumerate(tables):
+        if not isinstance(b, dict) or "model" not in b:
+            raise SceneError(f"{section}.{i}.model", "required key is missing",
+                             allowed=registry.names(kind))
+        entry = registry.get(kind, b["model"], f"{section}.{i}.model")
+        out.append(structure(entry.cls, b, f"{section}.{i}", skip=("model",)))
+    return tuple(out)
 
 
 def load_scene(path, overrides=(), plugins=None) -> Scene:

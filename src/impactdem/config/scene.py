@@ -6,6 +6,7 @@ from typing import Any
 
 import attrs
 
+from ..interfaces import KIND_TABLE
 from ..params import ParamError, in_range, non_negative, param, positive
 
 
@@ -62,29 +63,49 @@ class Health:
                                             "of the largest energy seen", validator=positive)
 
 
-@attrs.frozen
-class Scene:
-    """A complete, validated scene. Model sections hold instances of registered model classes."""
-
-    name: str
-    shape: Any
-    lattice: Any
-    material: Any
-    link_law: Any
-    time: Time
-    strain_recovery: Any = None
-    failure: Any = None
-    contact: Any = None
-    boundary: tuple = ()
-    initial: Initial = Initial()
-    output: Output = Output()
-    health: Health = Health()
-    allow_unstable: bool = False
-    plugins: tuple[str, ...] = ()
-    description: str = ""
-    source: str = ""
-    raw: dict = attrs.field(factory=dict, eq=False, repr=False)
-
+class _SceneBase:
     @property
     def space(self) -> str:
         return self.shape.space
+
+    def models(self):
+        """(KindSpec, scene key, model) of every model the scene uses, in step order."""
+        for spec in KIND_TABLE:
+            value = getattr(self, _field(spec))
+            if spec.many:
+                yield from ((spec, f"{spec.section}.{i}", m) for i, m in enumerate(value))
+            elif value is not None:
+                yield spec, spec.section, value
+
+
+def _field(spec) -> str:
+    """Scene attribute of a kind: the kind name (``shape`` for the ``body`` section)."""
+    return spec.kind
+
+
+def _scene_fields() -> dict:
+    required = [s for s in KIND_TABLE if not s.many and s.default != ""]
+    optional = [s for s in KIND_TABLE if s not in required]
+    fields = {"name": attrs.field(type=str)}
+    fields.update({_field(s): attrs.field(type=Any) for s in required})
+    fields["time"] = attrs.field(type=Time)
+    fields.update({_field(s): attrs.field(default=() if s.many else None, type=Any)
+                   for s in optional})
+    fields.update({
+        "initial": attrs.field(default=Initial(), type=Initial),
+        "output": attrs.field(default=Output(), type=Output),
+        "health": attrs.field(default=Health(), type=Health),
+        "allow_unstable": attrs.field(default=False, type=bool),
+        "plugins": attrs.field(default=(), type=tuple),
+        "description": attrs.field(default="", type=str),
+        "source": attrs.field(default="", type=str),
+        "raw": attrs.field(factory=dict, eq=False, repr=False, type=dict),
+    })
+    return fields
+
+
+#: A complete, validated scene: one attribute per model kind of ``interfaces.KIND_TABLE`` (holding
+#: instances of registered model classes, a tuple for kinds that take a list), plus the plain
+#: sections.
+Scene = attrs.make_class("Scene", _scene_fields(), bases=(_SceneBase,), frozen=True)
+Scene.__module__ = __name__

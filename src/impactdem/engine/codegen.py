@@ -20,11 +20,16 @@ from pathlib import Path
 
 import numba
 
-from ..interfaces import ENERGY_BUCKETS, Kernel, resolve
+from ..interfaces import ENERGY_BUCKETS, POTENTIAL_BUCKETS, Kernel, resolve
 
-TEMPLATE_VERSION = "1"
+TEMPLATE_VERSION = "2"
 CORE_ARRAYS = ("x", "X", "v", "f", "mass", "energy")
 SCALARS = ("t", "dt")
+#: Arrays the engine adds to a failure scene: link mask, per-link normal force [N] (written by
+#: the link loops when a model asks for it), free-element mask.
+FAILURE_ARRAYS = ("intact", "link_fn", "free")
+FASTMATH = '{"nsz", "arcp", "contract", "reassoc"}'
+AXES = "xyz"
 
 
 def cache_dir() -> Path:
@@ -38,35 +43,103 @@ def ident(name: str) -> str:
     return name.replace(".", "__").replace("-", "_")
 
 
+def _arglist(prefix: str, kernel: Kernel) -> str:
+    return ", ".join(s if s in SCALARS else ident(resolve(prefix, s)) for s in kernel.args)
+
+
 def _call(k: int, prefix: str, kernel: Kernel) -> str:
-    args = ", ".join(s if s in SCALARS else ident(resolve(prefix, s)) for s in kernel.args)
-    return f"k{k}({args})"
+    return f"k{k}({_arglist(prefix, kernel)})"
 
 
-def render(kernels: list[tuple[str, Kernel]], arg_names: list[str]) -> str:
-    """Source of the step module. ``kernels``: (model prefix, kernel) in call order."""
-    imports, force_lines, internal_lines, constrain_lines = [], [], [], []
+def link_loop_params(prefix: str, kern: Kernel, arg_names) -> list[str]:
+    """Array names (``arrays`` keys) of the generated loop around a ``link`` body, in order."""
+    sig = ["x", "f", "links"] + [a for a in ("intact", "link_fn") if a in arg_names]
+    own = [resolve(prefix, s) for s in kern.args if s not in SCALARS]
+    return sig + [a for a in own if a not in sig] + [s for s in kern.args if s in SCALARS]
+
+
+def _link_loop(k: int, prefix: str, kern: Kernel, dim: int, masked: bool, record_fn: bool):
+    """The loop over the links around the per-link body of a ``link`` kernel (written once, here).
+
+    The body is called as ``body(l, i, j, dx, dy[, dz], d, *args)`` with the current link vector
+    x_j - x_i and its length, and returns the force on i (minus the force on j) and the link's
+    energy: ``(fx, fy[, fz], e)``.
+    """
+    names = ["x", "f", "links"] + (["intact"] if masked else []) + (["link_fn"] if record_fn
+                                                                      else [])
+    params = [ident(a) for a in link_loop_params(prefix, kern, names)]
+    ax = AXES[:dim]
+    comps = [f"d{a}" for a in ax]
+    fm = f", fastmath={FASTMATH}" if kern.fastmath else ""
+    lines = [f"@njit(cache=True{fm})", f"def link_loop{k}({', '.join(params)}):"]
+    lines += [f"    {ident(resolve(prefix, z))}.fill(0.0)" for z in kern.zero]
+    lines += ["    e = 0.0", "    for l in range(links.shape[0]):"]
+    if masked:
+        lines += ["        if intact[l] == 0:", "            continue"]
+    lines += ["        i = links[l, 0]", "        j = links[l, 1]"]
+    lines += [f"        d{a} = x[j, {c}] - x[i, {c}]" for c, a in enumerate(ax)]
+    lines += ["        d = math.sqrt(" + " + ".join(f"{c} * {c}" for c in comps) + ")"]
+    outs = [f"f{a}" for a in ax]
+    lines += [f"        {', '.join(outs)}, el = k{k}(l, i, j, {', '.join(comps)}, d"
+              + "".join(f", {ident(resolve(prefix, s)) if s not in SCALARS else s}"
+                        for s in kern.args) + ")"]
+    for c, a in enumerate(ax):
+        lines += [f"        f[i, {c}] += f{a}", f"        f[j, {c}] -= f{a}"]
+    if record_fn:
+        lines += ["        link_fn[l] = (" + " + ".join(f"f{a} * d{a}" for a in ax) + ") / d"]
+    lines += ["        e += el", "    return e", "", ""]
+    call = f"link_loop{k}({', '.join(params)})"
+    return lines, call
+
+
+def render(kernels: list[tuple[str, Kernel]], arg_names: list[str], dim: int = 2) -> str:
+    """Source of the step module. ``kernels``: (model prefix, kernel) in call order; ``dim``: the
+    spatial dimension of the position arrays (n, dim)."""
+    imports, loops, force_lines, internal_lines, constrain_lines, failure_lines = \
+        [], [], [], [], [], []
+    masked = "intact" in arg_names
+    record_fn = "link_fn" in arg_names
     for k, (prefix, kern) in enumerate(kernels):
         imports.append(f"from {kern.module} import {kern.name} as k{k}")
-        call = _call(k, prefix, kern)
+        if kern.phase == "link":
+            loop, call = _link_loop(k, prefix, kern, dim, masked, record_fn)
+            loops += loop
+        else:
+            call = _call(k, prefix, kern)
         bucket = ENERGY_BUCKETS.index(kern.energy)
         line = f"    energy[{bucket}] += {call}"
         if kern.phase == "constrain":
             constrain_lines.append(line)
+        elif kern.phase == "failure":
+            failure_lines.append(f"    nb += {call}")
         else:
             force_lines.append(line)
-            if kern.phase in ("strain", "stress", "internal"):
+            if kern.phase in ("strain", "stress", "link", "internal"):
                 internal_lines.append(f"    {call}")
+        if kern.phase == "stress" and "free" in arg_names and "P" in arg_names:
+            free = ["    for i in range(free.shape[0]):", "        if free[i]:",
+                    "            P[i, :, :] = 0.0", "            sigma[i, :] = 0.0"]
+            force_lines += free
+            internal_lines += free
     args = ", ".join(ident(a) for a in arg_names)
     zero = "\n".join(f"    energy[{ENERGY_BUCKETS.index(b)}] = 0.0"
-                     for b in ("elastic", "boundary_potential"))
+                     for b in POTENTIAL_BUCKETS)
+    ax = range(dim)
+
+    def kick():
+        return ["        for i in range(n):", "            a = 0.5 * dt / mass[i]",
+                *(f"            v[i, {c}] += a * f[i, {c}]" for c in ax)]
+
     body = [
         "# generated by impactdem.engine.codegen -- do not edit",
+        "import math",
+        "",
         "import numpy as np",
         "from numba import njit",
         *imports,
         "",
         "",
+        *loops,
         "@njit(cache=True)",
         f"def forces(t, dt, {args}):",
         "    f[:, :] = 0.0",
@@ -76,7 +149,7 @@ def render(kernels: list[tuple[str, Kernel]], arg_names: list[str]) -> str:
         "",
         "@njit(cache=True)",
         f"def internal_forces(t, dt, {args}):",
-        '    """Strain, stress and internal phases only (used for the stable time step)."""',
+        '    """Strain, stress, link and internal phases only (used for the stable time step)."""',
         "    f[:, :] = 0.0",
         *(internal_lines or ["    pass"]),
         "",
@@ -87,29 +160,37 @@ def render(kernels: list[tuple[str, Kernel]], arg_names: list[str]) -> str:
         "",
         "",
         "@njit(cache=True)",
+        f"def failure(t, dt, {args}):",
+        '    """Failure criteria after the forces of a step; returns the number of new breaks."""',
+        "    nb = 0",
+        *failure_lines,
+        "    return nb",
+        "",
+        "",
+        "@njit(cache=True)",
         f"def run(n_steps, t, dt, {args}):",
+        '    """Up to n_steps velocity-Verlet steps; stops early after a step that broke links.',
+        '    Returns (t, steps taken, links broken in the last step)."""',
         "    n = x.shape[0]",
+        "    taken = 0",
+        "    nb = 0",
         "    for step in range(n_steps):",
-        "        for i in range(n):",
-        "            a = 0.5 * dt / mass[i]",
-        "            v[i, 0] += a * f[i, 0]",
-        "            v[i, 1] += a * f[i, 1]",
+        *kick(),
         f"        constrain(t + 0.5 * dt, dt, {args})",
         "        for i in range(n):",
-        "            x[i, 0] += dt * v[i, 0]",
-        "            x[i, 1] += dt * v[i, 1]",
+        *(f"            x[i, {c}] += dt * v[i, {c}]" for c in ax),
         "        t += dt",
         f"        forces(t, dt, {args})",
-        "        for i in range(n):",
-        "            a = 0.5 * dt / mass[i]",
-        "            v[i, 0] += a * f[i, 0]",
-        "            v[i, 1] += a * f[i, 1]",
+        *kick(),
         f"        constrain(t, dt, {args})",
+        "        taken += 1",
+        *([f"        nb = failure(t, dt, {args})", "        if nb > 0:", "            break"]
+          if failure_lines else []),
         "    ke = 0.0",
         "    for i in range(n):",
-        "        ke += 0.5 * mass[i] * (v[i, 0] * v[i, 0] + v[i, 1] * v[i, 1])",
+        "        ke += 0.5 * mass[i] * (" + " + ".join(f"v[i, {c}] * v[i, {c}]" for c in ax) + ")",
         "    energy[0] = ke",
-        "    return t",
+        "    return t, taken, nb",
         "",
     ]
     return "\n".join(body)
@@ -139,9 +220,9 @@ def jit_dependencies(names) -> list[str]:
     return sorted(seen)
 
 
-def build(kernels: list[tuple[str, Kernel]], arg_names: list[str]):
+def build(kernels: list[tuple[str, Kernel]], arg_names: list[str], dim: int = 2):
     """Write (if new) and import the step module; returns the module."""
-    source = render(kernels, arg_names)
+    source = render(kernels, arg_names, dim)
     h = hashlib.sha256(source.encode())
     for mod in jit_dependencies({k.module for _, k in kernels}):
         h.update(_module_source(mod).encode())

@@ -9,7 +9,8 @@ import attrs
 import numpy as np
 
 from ..errors import HealthError, ModelError
-from ..interfaces import ENERGY_BUCKETS, PHASES, SetupContext, resolve
+from ..interfaces import ENERGY_BUCKETS, PHASES, POTENTIAL_BUCKETS, SetupContext, resolve
+from ..models.strain.operator import FLAG_NONE
 from . import codegen, timestep
 
 
@@ -39,14 +40,8 @@ class Simulation:
             strain = self.plugins.registry.get("strain_recovery", "least-squares").cls()
             self.notes.append(f"link law {scene.link_law.name!r} needs a strain recovery in "
                               f"{lat.space}; using 'least-squares'")
-        self.models = [("strain_recovery", "strain_recovery", strain),
-                       ("link_law", "link_law", scene.link_law),
-                       ("failure", "failure", scene.failure),
-                       ("contact", "contact", scene.contact)]
-        self.models += [(f"boundary{i}", f"boundary.{i}", b) for i, b in enumerate(scene.boundary)]
-        if getattr(scene.link_law, "needs_stress", False):
-            self.models.insert(1, ("material", "material", _StressOf(mat)))
-        self.models = [m for m in self.models if m[2] is not None]
+        self.strain_model = strain
+        self.models = _step_models(scene, strain)
         models_by_kind = {p: m for p, _, m in self.models}
         kernels, self.derived, omega2_extra = [], {}, 0.0
         self.outputs: dict[str, tuple] = {}
@@ -65,8 +60,12 @@ class Simulation:
             omega2_extra += setup.omega2_bound
             for name, (arr, col, units, long_name) in setup.outputs.items():
                 self.outputs[name] = (resolve(prefix, arr), col, units, long_name)
+        if scene.failure is not None:
+            self._add_failure_arrays()
         kernels.sort(key=lambda pk: PHASES.index(pk[1].phase))
         names = set(codegen.CORE_ARRAYS)
+        if any(k.phase == "link" for _, k in kernels):
+            names.add("links")
         for prefix, k in kernels:
             for s in k.args:
                 if s in codegen.SCALARS:
@@ -78,13 +77,36 @@ class Simulation:
                 names.add(full)
         self.arg_names = sorted(names)
         self.kernels = kernels
-        self.module = codegen.build(kernels, self.arg_names)
+        self.module = codegen.build(kernels, self.arg_names, dim=X.shape[1])
         self.time = 0.0
         self._setup_time_step(omega2_extra)
 
     # -- state access -------------------------------------------------------------------------
     def args(self) -> list[np.ndarray]:
         return [self.arrays[k] for k in self.arg_names]
+
+    def advance(self, n_steps: int, dt: float) -> float:
+        """Take ``n_steps`` steps of ``dt`` [s] (no output, no dt adaptation), handling link
+        breaks between compiled chunks; returns the new time [s]."""
+        self.dt = dt
+        while n_steps > 0:
+            t, taken, broke = self.module.run(n_steps, self.time, dt, *self.args())
+            self.time = float(t)
+            n_steps -= taken
+            if broke:
+                self._links_broken()
+        return self.time
+
+    def link_loop(self, prefix: str = "link_law"):
+        """The generated loop around the first ``link`` body of model ``prefix`` and its
+        argument names: ``fn(*(arrays[n] for n in names))`` adds the link forces to ``f`` and
+        returns the link energy [J] (benchmarks and tests call one link law alone)."""
+        for k, (p, kern) in enumerate(self.kernels):
+            if p == prefix and kern.phase == "link":
+                fn = getattr(self.module, f"link_loop{k}")
+                names = [n for n in codegen.link_loop_params(p, kern, self.arg_names)]
+                return fn, names
+        raise KeyError(f"model {prefix!r} has no link body in this scene")
 
     def compute_forces(self) -> np.ndarray:
         """Evaluate all forces at the current state; returns the force array (n, 2) [N]."""
@@ -101,10 +123,88 @@ class Simulation:
         e = self.arrays["energy"]
         a = self.arrays
         e[0] = 0.5 * float(np.sum(a["mass"][:, None] * a["v"] ** 2))
-        out = {b: float(e[i]) for i, b in enumerate(ENERGY_BUCKETS) if not b.startswith("spare")}
-        out["total"] = (out["kinetic"] + out["elastic"] + out["boundary_potential"]
-                        + out["plastic_work"] + out["dissipated"] - out["boundary_work"])
+        out = {b: float(e[i]) for i, b in enumerate(ENERGY_BUCKETS)}
+        # everything held or spent, minus the work boundaries did on the body
+        out["total"] = sum(v for b, v in out.items() if b != "boundary_work") \
+            - out["boundary_work"]
         return out
+
+    # -- failure: topology events between chunks ------------------------------------------------
+    def _add_failure_arrays(self) -> None:
+        """Link mask, break records, per-link normal force and free-element mask (failure
+        scenes only; a scene without a failure model allocates none of them)."""
+        a, lat = self.arrays, self.lattice
+        n, m = lat.n_elements, lat.n_links
+        a["intact"] = np.ones(m, dtype=np.uint8)
+        a["break_time"] = np.full(m, np.nan)
+        a["break_mode"] = np.zeros(m, dtype=np.int8)
+        a["link_fn"] = np.zeros(m)
+        a["free"] = np.zeros(n, dtype=np.uint8)
+        a["damage"] = np.zeros(n)
+        a["fragment"] = np.zeros(n, dtype=np.int64)
+        self._intact_seen = np.ones(m, dtype=bool)
+        modes = getattr(self.scene.failure, "modes", {})
+        self.link_outputs = {
+            "break_time": ("s", "time the link broke (NaN: intact)"),
+            "break_mode": ("1", "how the link broke: 0 intact, "
+                           + ", ".join(f"{k} {v}" for k, v in sorted(modes.items()))),
+        }
+        self.outputs.update({
+            "damage": ("damage", None, "1", "fraction of the element's links that are broken"),
+            "fragment": ("fragment", None, "1", "fragment id (connected components of intact "
+                                                "links)"),
+            "free": ("free", None, "1", "1: element with too few intact neighbours for a "
+                                        "strain fit (a free ring / particle without stress)"),
+        })
+        self.events: list[tuple[float, int, int]] = []
+        self._update_topology_outputs()
+
+    def link_output(self, name: str) -> np.ndarray:
+        """Current values of a per-link output field (``link_outputs``)."""
+        return self.arrays[name]
+
+    def _update_topology_outputs(self) -> None:
+        from scipy.sparse import coo_matrix
+        from scipy.sparse.csgraph import connected_components
+
+        a, lat = self.arrays, self.lattice
+        n = lat.n_elements
+        intact = a["intact"].astype(bool)
+        links = a["links"]
+        total = np.bincount(links.ravel(), minlength=n)
+        broken = np.bincount(links[~intact].ravel(), minlength=n)
+        a["damage"][:] = broken / np.maximum(total, 1)
+        li = links[intact]
+        graph = coo_matrix((np.ones(li.shape[0]), (li[:, 0], li[:, 1])), shape=(n, n))
+        _, labels = connected_components(graph, directed=False)
+        # renumber by smallest element index: deterministic ids
+        first = np.full(labels.max() + 1, n)
+        np.minimum.at(first, labels, np.arange(n))
+        a["fragment"][:] = np.argsort(np.argsort(first))[labels]
+
+    def _links_broken(self) -> None:
+        """Links broke in the last step: rebuild the strain operator rows they affect, mark
+        elements left without a fit as free, recompute the forces, and book the potential energy
+        released by the topology change as fracture energy (docs/theory.md §9)."""
+        a = self.arrays
+        intact = a["intact"].astype(bool)
+        new = np.flatnonzero(self._intact_seen & ~intact)
+        if new.size == 0:
+            return
+        self._intact_seen = intact.copy()
+        for l in new:
+            self.events.append((float(a["break_time"][l]), int(l), int(a["break_mode"][l])))
+        e = a["energy"]
+        held = [ENERGY_BUCKETS.index(b) for b in POTENTIAL_BUCKETS]
+        before = float(e[held].sum())
+        if self.strain_model is not None and "strain.ptr" in a:
+            shared = self.strain_model.rebuild(self.lattice, a, intact, a["links"][new])
+            a.update(shared)
+            a["free"][:] = a["strain.flag"] >= FLAG_NONE
+        self.compute_forces()
+        after = float(e[held].sum())
+        e[ENERGY_BUCKETS.index("fracture")] += before - after
+        self._update_topology_outputs()
 
     # -- time step ----------------------------------------------------------------------------
     def _apply_k(self, u: np.ndarray) -> np.ndarray:
@@ -142,6 +242,8 @@ class Simulation:
                                                          mat.p_wave_speed)
         X, links = self.arrays["X"], self.arrays["links"]
         self._L0 = np.linalg.norm(X[links[:, 1]] - X[links[:, 0]], axis=1)
+        self._all_intact = np.ones(links.shape[0], dtype=np.uint8)
+        self._no_free = np.zeros(X.shape[0], dtype=np.uint8)
         self._dt_cal, self._s_cal = self.dt_crit, 1.0
         tcfg = self.scene.time
         if tcfg.dt == "auto":
@@ -166,8 +268,10 @@ class Simulation:
     def _compression(self) -> float:
         a = self.arrays
         has_F = "F" in a
-        return timestep.compression_ratio(a["x"], a["links"], self._L0,
-                                          a["F"] if has_F else np.zeros((1, 3, 3)), has_F)
+        intact = a.get("intact", self._all_intact)
+        return timestep.compression_ratio(a["x"], a["links"], intact, self._L0,
+                                          a["F"] if has_F else np.zeros((1, 3, 3)), has_F,
+                                          a.get("free", self._no_free))
 
     def stable_dt(self, recalibrate: bool = False) -> float:
         """Current step. dt_crit is recalibrated by power iteration at every frame (and whenever
@@ -215,8 +319,11 @@ class Simulation:
                     dt = remaining / n
                 self.dt = dt
                 dt_min = min(dt_min, dt)
-                self.time = float(self.module.run(n, self.time, dt, *self.args()))
-                frame_steps += n
+                t, taken, broke = self.module.run(n, self.time, dt, *self.args())
+                self.time = float(t)
+                frame_steps += taken
+                if broke:
+                    self._links_broken()
             self.time = float(times[k])
             n_steps += frame_steps
             e = self.energies()
@@ -249,6 +356,25 @@ class Simulation:
             out["max_radius_m"] = float(np.max(x[:, 0]) + lat.section_radius)
             out["max_radius_surface_m"] = float(np.max(x[outer, 0] * edge / r0))
         return out
+
+
+def _step_models(scene, strain) -> list[tuple[str, str, object]]:
+    """(array prefix, scene key, model) of the models that contribute to the step, in the order
+    of the kinds table; the material joins (after the strain recovery) only when the link law
+    asks for its stress update. Shapes and lattices only build the geometry."""
+    models = []
+    for spec, key, model in scene.models():
+        if spec.kind in ("shape", "lattice", "material"):
+            continue
+        if spec.kind == "strain_recovery":
+            continue
+        prefix = key.replace(".", "") if spec.many else spec.kind
+        models.append((prefix, key, model))
+    if getattr(scene.link_law, "needs_stress", False):
+        models.insert(0, ("material", "material", _StressOf(scene.material)))
+    if strain is not None:
+        models.insert(0, ("strain_recovery", "strain_recovery", strain))
+    return models
 
 
 @attrs.frozen

@@ -39,18 +39,23 @@ def lattice_estimate(section_radius: float, p_wave_speed: float) -> float:
 
 
 @njit(cache=True)
-def compression_ratio(x, links, L0, F, has_F):
-    """min over links of |x_ij|/L0 and, with F, over elements of the smallest in-plane singular
-    value of F: how much finer the lattice has become since the reference state. The stable
-    step scales with it (the stiffness of a link, or of nodal integration, grows as 1/s^2)."""
+def compression_ratio(x, links, intact, L0, F, has_F, free):
+    """min over intact links of |x_ij|/L0 and, with F, over elements with a strain fit of the
+    smallest in-plane singular value of F: how much finer the lattice has become since the
+    reference state. The stable step scales with it (the stiffness of a link, or of nodal
+    integration, grows as 1/s^2). Broken links and free elements carry no stiffness."""
     s = 1.0e300
     for l in range(links.shape[0]):
+        if intact[l] == 0:
+            continue
         i = links[l, 0]
         j = links[l, 1]
         d = math.sqrt((x[j, 0] - x[i, 0]) ** 2 + (x[j, 1] - x[i, 1]) ** 2)
         s = min(s, d / L0[l])
     if has_F:
         for i in range(F.shape[0]):
+            if free[i]:
+                continue
             a = F[i, 0, 0]
             b = F[i, 0, 1]
             c = F[i, 1, 0]

@@ -43,30 +43,18 @@ def link_stiffness(lattice, E: float, nu: float, *, full_cells: bool = True) -> 
     return ki * kj / (ki + kj) * lattice.link_ring_factor()
 
 
-@njit(cache=True)
-def link_forces(x, X, f, links, table):
-    """Normal + tangential spring forces; table columns: k_n, k_s, L0, s0x, s0y."""
-    e = 0.0
-    for l in range(links.shape[0]):
-        i = links[l, 0]
-        j = links[l, 1]
-        dx = x[j, 0] - x[i, 0]
-        dy = x[j, 1] - x[i, 1]
-        d = math.sqrt(dx * dx + dy * dy)
-        kn = table[l, 0]
-        ks = table[l, 1]
-        dn = d - table[l, 2]
-        us = ((dx - (X[j, 0] - X[i, 0])) * table[l, 3] + (dy - (X[j, 1] - X[i, 1])) * table[l, 4])
-        fn = kn * dn / d
-        fs = ks * us
-        fx = fn * dx + fs * table[l, 3]
-        fy = fn * dy + fs * table[l, 4]
-        f[i, 0] += fx
-        f[i, 1] += fy
-        f[j, 0] -= fx
-        f[j, 1] -= fy
-        e += 0.5 * (kn * dn * dn + ks * us * us)
-    return e
+@njit(inline="always")
+def elastic_link(l, i, j, dx, dy, d, X, table):
+    """Normal + tangential spring of link l (the engine writes the loop around it); table columns:
+    k_n, k_s, L0, s0x, s0y. Returns the force on i and the link energy."""
+    kn = table[l, 0]
+    ks = table[l, 1]
+    dn = d - table[l, 2]
+    us = ((dx - (X[j, 0] - X[i, 0])) * table[l, 3] + (dy - (X[j, 1] - X[i, 1])) * table[l, 4])
+    fn = kn * dn / d
+    fs = ks * us
+    return (fn * dx + fs * table[l, 3], fn * dy + fs * table[l, 4],
+            0.5 * (kn * dn * dn + ks * us * us))
 
 
 @njit  # calls helpers from other modules: cached inside the generated step (codegen)
@@ -103,7 +91,7 @@ class ElasticLinks(Model):
         L0 = np.linalg.norm(d, axis=1)
         kn = link_stiffness(lat, E, nu)
         table = np.column_stack([kn, (1.0 - 4.0 * nu) * kn, L0, -d[:, 1] / L0, d[:, 0] / L0])
-        kernels = [Kernel("internal", link_forces, ("x", "X", "f", "links", "self.table"))]
+        kernels = [Kernel("link", elastic_link, ("X", "self.table"))]
         arrays = {"table": table}
         if lat.axisymmetric:
             arrays["params"] = np.array([mat.lame_lambda, mat.shear_modulus])

@@ -41,7 +41,7 @@ def _element_plasticity(F, ep, mparams, volume, energy):
     y0 = mparams[2]
     H = mparams[3]
     if y0 >= 1e299:
-        return
+        return 0.0
     wp = 0.0
     for i in range(F.shape[0]):
         f00 = F[i, 0, 0]
@@ -69,6 +69,7 @@ def _element_plasticity(F, ep, mparams, volume, energy):
             ep[i, 4] += dg
             wp += volume[i] * dg * (yld + 0.5 * H * dg)
     energy[4] += wp
+    return 0.0
 
 
 @njit(cache=True)
@@ -78,59 +79,49 @@ def _project(F, q, sx, sy, nx, ny):
             F[q, 0, 0] * nx + F[q, 0, 1] * ny, F[q, 1, 0] * nx + F[q, 1, 1] * ny)
 
 
-@njit  # calls scatter_dEdF from another module: not cached on its own (see codegen)
-def mls_shear_forces(x, X, f, links, F, volume, ptr, idx, grad, sign, dEdF, table, ep, mparams,
-                     params, energy):
-    """Normal links + MLS-strain shear links + hoop energy; table: k_n, k_s, L0, n0x, n0y."""
-    axisym = params[0] > 0.0
-    lam = params[1]
-    mu = params[2]
-    _element_plasticity(F, ep, mparams, volume, energy)
-    dEdF[:, :, :] = 0.0
+@njit(inline="always")
+def mls_shear_link(l, i, j, dx, dy, d, F, dEdF, table, ep):
+    """Normal link on the Green-Lagrange stretch + MLS-strain shear link l (the engine writes the
+    loop); table: k_n, k_s, L0, n0x, n0y. dE/dF of the shear part goes into dEdF. Returns the
+    force on i and the link energy [J]."""
+    kn = table[l, 0]
+    ks = table[l, 1]
+    L0 = table[l, 2]
+    nx = table[l, 3]
+    ny = table[l, 4]
+    sx = -ny
+    sy = nx
+    pe00 = 0.5 * (ep[i, 0] + ep[j, 0])
+    pe11 = 0.5 * (ep[i, 1] + ep[j, 1])
+    pe01 = 0.5 * (ep[i, 2] + ep[j, 2])
+    # normal link deformation in the same (Green-Lagrange) measure: (d^2 - L0^2) / (2 L0)
+    # = L0 n0.E.n0 for any affine motion
+    dn = (d * d - L0 * L0) / (2.0 * L0)
+    dn -= L0 * (nx * nx * pe00 + 2.0 * nx * ny * pe01 + ny * ny * pe11)
+    fn = kn * dn / L0
+    # shear from the Green-Lagrange strain: s.E.n = ½ (F s).(F n) per element
+    ai = _project(F, i, sx, sy, nx, ny)
+    aj = _project(F, j, sx, sy, nx, ny)
+    us = 0.25 * L0 * (ai[0] * ai[2] + ai[1] * ai[3] + aj[0] * aj[2] + aj[1] * aj[3])
+    us -= L0 * (sx * nx * pe00 + (sx * ny + sy * nx) * pe01 + sy * ny * pe11)
+    fs = ks * us
+    h = 0.25 * L0 * fs
+    for q, pq in ((i, ai), (j, aj)):
+        fs0, fs1, fn0, fn1 = pq
+        dEdF[q, 0, 0] += h * (fn0 * sx + fs0 * nx)
+        dEdF[q, 0, 1] += h * (fn0 * sy + fs0 * ny)
+        dEdF[q, 1, 0] += h * (fn1 * sx + fs1 * nx)
+        dEdF[q, 1, 1] += h * (fn1 * sy + fs1 * ny)
+    return fn * dx, fn * dy, 0.5 * (kn * dn * dn + ks * us * us)
+
+
+@njit  # calls helpers from other modules: not cached on its own (see codegen)
+def mls_shear_elements(x, X, f, volume, F, ptr, idx, grad, sign, dEdF, ep, params):
+    """After the links: the hoop energy (axisymmetry, params[0] > 0; params[1:3] lambda, mu [Pa])
+    in Green-Lagrange strains, then the scatter of dE/dF through the recovery operator."""
     e = 0.0
-    for l in range(links.shape[0]):
-        i = links[l, 0]
-        j = links[l, 1]
-        dx = x[j, 0] - x[i, 0]
-        dy = x[j, 1] - x[i, 1]
-        d = math.sqrt(dx * dx + dy * dy)
-        kn = table[l, 0]
-        ks = table[l, 1]
-        L0 = table[l, 2]
-        nx = table[l, 3]
-        ny = table[l, 4]
-        sx = -ny
-        sy = nx
-        pe00 = 0.5 * (ep[i, 0] + ep[j, 0])
-        pe11 = 0.5 * (ep[i, 1] + ep[j, 1])
-        pe01 = 0.5 * (ep[i, 2] + ep[j, 2])
-        # normal link deformation in the same (Green-Lagrange) measure: (d^2 - L0^2) / (2 L0)
-        # = L0 n0.E.n0 for any affine motion
-        dn = (d * d - L0 * L0) / (2.0 * L0)
-        dn -= L0 * (nx * nx * pe00 + 2.0 * nx * ny * pe01 + ny * ny * pe11)
-        fn = kn * dn / L0
-        fx = fn * dx
-        fy = fn * dy
-        f[i, 0] += fx
-        f[i, 1] += fy
-        f[j, 0] -= fx
-        f[j, 1] -= fy
-        # shear from the Green-Lagrange strain: s.E.n = ½ (F s).(F n) per element
-        ai = _project(F, i, sx, sy, nx, ny)
-        aj = _project(F, j, sx, sy, nx, ny)
-        us = 0.25 * L0 * (ai[0] * ai[2] + ai[1] * ai[3] + aj[0] * aj[2] + aj[1] * aj[3])
-        us -= L0 * (sx * nx * pe00 + (sx * ny + sy * nx) * pe01 + sy * ny * pe11)
-        fs = ks * us
-        e += 0.5 * (kn * dn * dn + ks * us * us)
-        h = 0.25 * L0 * fs
-        for q, pq in ((i, ai), (j, aj)):
-            fs0, fs1, fn0, fn1 = pq
-            dEdF[q, 0, 0] += h * (fn0 * sx + fs0 * nx)
-            dEdF[q, 0, 1] += h * (fn0 * sy + fs0 * ny)
-            dEdF[q, 1, 0] += h * (fn1 * sx + fs1 * nx)
-            dEdF[q, 1, 1] += h * (fn1 * sy + fs1 * ny)
-    if axisym:
-        e += add_hoop_green_lagrange(x, X, f, volume, F, dEdF, lam, mu, ep)
+    if params[0] > 0.0:
+        e = add_hoop_green_lagrange(x, X, f, volume, F, dEdF, params[1], params[2], ep)
     scatter_dEdF(f, dEdF, ptr, idx, grad, sign)
     return e
 
@@ -169,13 +160,18 @@ class MLSShear(Model):
                   "material": np.array([mat.bulk_modulus, mat.shear_modulus, y0, H]),
                   "params": np.array([1.0 if lat.axisymmetric else 0.0, mat.lame_lambda,
                                       mat.shear_modulus])}
-        kernel = Kernel("internal", mls_shear_forces,
-                        ("x", "X", "f", "links", "F", "volume", "strain.ptr", "strain.idx",
-                         "strain.grad", "strain.sign", "self.dEdF", "self.table", "self.ep",
-                         "self.material", "self.params", "energy"))
+        kernels = [
+            Kernel("stress", _element_plasticity,
+                   ("F", "self.ep", "self.material", "volume", "energy")),
+            Kernel("link", mls_shear_link, ("F", "self.dEdF", "self.table", "self.ep"),
+                   zero=("self.dEdF",)),
+            Kernel("internal", mls_shear_elements,
+                   ("x", "X", "f", "volume", "F", "strain.ptr", "strain.idx", "strain.grad",
+                    "strain.sign", "self.dEdF", "self.ep", "self.params")),
+        ]
         outputs = {"plastic_strain": ("self.ep", 4, "1", "equivalent plastic strain")} \
             if y0 < INF_YIELD else {}
-        return Setup(arrays=arrays, kernels=[kernel], outputs=outputs,
+        return Setup(arrays=arrays, kernels=kernels, outputs=outputs,
                      derived={"k_n (link, min/max) [N/m]": (float(kn.min()), float(kn.max())),
                               "k_s/k_n": 1.0 - 4.0 * nu})
 

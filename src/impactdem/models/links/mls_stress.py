@@ -27,46 +27,39 @@ from .elastic import link_stiffness
 from .scatter import scatter_dEdF
 
 
+@njit(inline="always")
+def stabilisation_link(l, i, j, dx, dy, d, X, F, dEdF, table):
+    """Non-affine stabilisation of link l: E_l = ½ k (|x_ij| - |F_bar X_ij|)^2 (the engine writes
+    the loop). Its derivative through F_bar goes into dEdF of both elements; table: k_stab [N/m].
+    Returns the force on i and the link energy [J]."""
+    X0 = X[j, 0] - X[i, 0]
+    X1 = X[j, 1] - X[i, 1]
+    y0 = 0.5 * ((F[i, 0, 0] + F[j, 0, 0]) * X0 + (F[i, 0, 1] + F[j, 0, 1]) * X1)
+    y1 = 0.5 * ((F[i, 1, 0] + F[j, 1, 0]) * X0 + (F[i, 1, 1] + F[j, 1, 1]) * X1)
+    ly = math.sqrt(y0 * y0 + y1 * y1)
+    fl = table[l, 0] * (d - ly)
+    h = -0.5 * fl / ly
+    dEdF[i, 0, 0] += h * y0 * X0
+    dEdF[i, 0, 1] += h * y0 * X1
+    dEdF[i, 1, 0] += h * y1 * X0
+    dEdF[i, 1, 1] += h * y1 * X1
+    dEdF[j, 0, 0] += h * y0 * X0
+    dEdF[j, 0, 1] += h * y0 * X1
+    dEdF[j, 1, 0] += h * y1 * X0
+    dEdF[j, 1, 1] += h * y1 * X1
+    return fl * dx / d, fl * dy / d, 0.5 * fl * (d - ly)
+
+
 # fastmath without nnan/ninf: NaN and Inf still reach the health check (7 % faster, measured).
 # Not cached on its own: it calls scatter_dEdF from another module (see engine/codegen.py).
 @njit(fastmath={"nsz", "arcp", "contract", "reassoc"})
-def mls_stress_forces(x, X, f, links, F, P, volume, ptr, idx, grad, sign, dEdF, table, params):
-    """Stabilisation links + energy-consistent scatter of the element stresses.
-
-    table columns: k_stab [N/m]; params: axisymmetric flag. Returns the stabilisation energy [J].
-    """
+def element_stress_forces(X, f, P, volume, ptr, idx, grad, sign, dEdF, params):
+    """Energy-consistent scatter of the element stresses (after the stabilisation links have
+    added their part to dEdF): f_j -= sum_i V0_i P_i . grad phi_j(X_i), and the hoop term
+    -V0_i P_tt,i / r0_i in axisymmetry (params[0] > 0). Returns 0: the stored energy is the
+    material's."""
     axisym = params[0] > 0.0
-    n = x.shape[0]
-    dEdF[:, :, :] = 0.0
-    e = 0.0
-    for l in range(links.shape[0]):
-        i = links[l, 0]
-        j = links[l, 1]
-        dx = x[j, 0] - x[i, 0]
-        dy = x[j, 1] - x[i, 1]
-        d = math.sqrt(dx * dx + dy * dy)
-        X0 = X[j, 0] - X[i, 0]
-        X1 = X[j, 1] - X[i, 1]
-        y0 = 0.5 * ((F[i, 0, 0] + F[j, 0, 0]) * X0 + (F[i, 0, 1] + F[j, 0, 1]) * X1)
-        y1 = 0.5 * ((F[i, 1, 0] + F[j, 1, 0]) * X0 + (F[i, 1, 1] + F[j, 1, 1]) * X1)
-        ly = math.sqrt(y0 * y0 + y1 * y1)
-        k = table[l, 0]
-        fl = k * (d - ly)
-        e += 0.5 * fl * (d - ly)
-        fx = fl * dx / d
-        fy = fl * dy / d
-        f[i, 0] += fx
-        f[i, 1] += fy
-        f[j, 0] -= fx
-        f[j, 1] -= fy
-        h = -0.5 * fl / ly
-        for a in range(2):
-            ya = y0 if a == 0 else y1
-            dEdF[i, a, 0] += h * ya * X0
-            dEdF[i, a, 1] += h * ya * X1
-            dEdF[j, a, 0] += h * ya * X0
-            dEdF[j, a, 1] += h * ya * X1
-    for i in range(n):
+    for i in range(X.shape[0]):
         V = volume[i]
         for a in range(2):
             for b in range(2):
@@ -74,7 +67,7 @@ def mls_stress_forces(x, X, f, links, F, P, volume, ptr, idx, grad, sign, dEdF, 
         if axisym:
             f[i, 0] -= V * P[i, 2, 2] / X[i, 0]
     scatter_dEdF(f, dEdF, ptr, idx, grad, sign)
-    return e
+    return 0.0
 
 
 @attrs.frozen
@@ -103,10 +96,14 @@ class MLSStress(Model):
         n = lat.n_elements
         arrays = {"table": k[:, None].copy(), "dEdF": np.zeros((n, 2, 2)),
                   "params": np.array([1.0 if lat.axisymmetric else 0.0])}
-        kernel = Kernel("internal", mls_stress_forces,
-                        ("x", "X", "f", "links", "F", "P", "volume", "strain.ptr", "strain.idx",
-                         "strain.grad", "strain.sign", "self.dEdF", "self.table", "self.params"))
-        return Setup(arrays=arrays, kernels=[kernel],
+        kernels = [
+            Kernel("link", stabilisation_link, ("X", "F", "self.dEdF", "self.table"),
+                   zero=("self.dEdF",), fastmath=True),
+            Kernel("internal", element_stress_forces,
+                   ("X", "f", "P", "volume", "strain.ptr", "strain.idx", "strain.grad",
+                    "strain.sign", "self.dEdF", "self.params")),
+        ]
+        return Setup(arrays=arrays, kernels=kernels,
                      derived={"stabilisation k (min/max) [N/m]": (float(k.min()), float(k.max()))})
 
 

@@ -9,8 +9,6 @@ nu <= 1/4 with free surfaces; kept for regression against the paper.
 
 from __future__ import annotations
 
-import math
-
 import attrs
 import numpy as np
 from numba import njit
@@ -29,51 +27,31 @@ def plastic_link_parameters(nu: float) -> tuple[float, float]:
     return lam_n, lam_s
 
 
-@njit  # calls return_map from another module: not cached on its own (see codegen)
-def plastic_link_forces(x, X, f, links, table, state, params, energy):
-    """Paper links with plasticity. table: k_n, k_s, L0, s0x, s0y, V_l; state: u_n^p, u_s^p,
-    eps_l; params: lambda_n, lambda_s, sigma_0, H, G, variant factor. Returns elastic energy."""
-    lam_n = params[0]
-    lam_s = params[1]
-    s0 = params[2]
-    H = params[3]
-    G = params[4]
-    fac = params[5]
-    e = 0.0
-    wp = 0.0
-    for l in range(links.shape[0]):
-        i = links[l, 0]
-        j = links[l, 1]
-        dx = x[j, 0] - x[i, 0]
-        dy = x[j, 1] - x[i, 1]
-        d = math.sqrt(dx * dx + dy * dy)
-        kn = table[l, 0]
-        ks = table[l, 1]
-        un = d - table[l, 2]
-        us = ((dx - (X[j, 0] - X[i, 0])) * table[l, 3] + (dy - (X[j, 1] - X[i, 1])) * table[l, 4])
-        Vl = table[l, 5]
-        sy = s0 + H * state[l, 2]
-        cap = fac * Vl * sy * sy / (18.0 * G)
-        fn_tr = kn * (un - state[l, 0])
-        fs_tr = ks * (us - state[l, 1])
-        fn, fs, g = return_map(fn_tr, fs_tr, kn, ks, lam_n, lam_s, cap)
-        if g > 0.0:
-            dun = (fn_tr - fn) / kn
-            dus = (fs_tr - fs) / ks
-            state[l, 0] += dun
-            state[l, 1] += dus
-            dw = fn * dun + fs * dus
-            wp += dw
-            state[l, 2] += 3.0 * dw / (Vl * sy)
-        fx = fn * dx / d + fs * table[l, 3]
-        fy = fn * dy / d + fs * table[l, 4]
-        f[i, 0] += fx
-        f[i, 1] += fy
-        f[j, 0] -= fx
-        f[j, 1] -= fy
-        e += 0.5 * (fn * fn / kn + fs * fs / ks)
-    energy[4] += wp
-    return e
+@njit(inline="always")
+def plastic_link(l, i, j, dx, dy, d, X, table, state, params, energy):
+    """Paper link l with plasticity (the engine writes the loop). table: k_n, k_s, L0, s0x, s0y,
+    V_l; state: u_n^p, u_s^p, eps_l; params: lambda_n, lambda_s, sigma_0, H, G, variant factor.
+    Adds the plastic work to energy[4]; returns the force on i and the elastic link energy."""
+    kn = table[l, 0]
+    ks = table[l, 1]
+    un = d - table[l, 2]
+    us = ((dx - (X[j, 0] - X[i, 0])) * table[l, 3] + (dy - (X[j, 1] - X[i, 1])) * table[l, 4])
+    Vl = table[l, 5]
+    sy = params[2] + params[3] * state[l, 2]
+    cap = params[5] * Vl * sy * sy / (18.0 * params[4])
+    fn_tr = kn * (un - state[l, 0])
+    fs_tr = ks * (us - state[l, 1])
+    fn, fs, g = return_map(fn_tr, fs_tr, kn, ks, params[0], params[1], cap)
+    if g > 0.0:
+        dun = (fn_tr - fn) / kn
+        dus = (fs_tr - fs) / ks
+        state[l, 0] += dun
+        state[l, 1] += dus
+        dw = fn * dun + fs * dus
+        energy[4] += dw
+        state[l, 2] += 3.0 * dw / (Vl * sy)
+    return (fn * dx / d + fs * table[l, 3], fn * dy / d + fs * table[l, 4],
+            0.5 * (fn * fn / kn + fs * fs / ks))
 
 
 @attrs.frozen
@@ -110,9 +88,8 @@ class PaperLinks(ElasticLinks):
         lam_n, lam_s = plastic_link_parameters(mat.poisson_ratio)
         fac = 1.0 if self.yield_threshold == "consistent" else 2.0
         params = np.array([lam_n, lam_s, y0, H, mat.shear_modulus, fac])
-        kernels = [Kernel("internal", plastic_link_forces,
-                          ("x", "X", "f", "links", "self.table", "self.state", "self.plastic",
-                           "energy"))]
+        kernels = [Kernel("link", plastic_link, ("X", "self.table", "self.state", "self.plastic",
+                                                 "energy"))]
         kernels += [k for k in base.kernels if k.function is not base.kernels[0].function]
         arrays = dict(base.arrays, table=table, state=np.zeros((lat.n_links, 3)), plastic=params)
         base.derived["lambda_n, lambda_s"] = (lam_n, lam_s)

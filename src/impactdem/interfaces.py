@@ -37,6 +37,7 @@ from typing import Any, ClassVar
 import attrs
 import numpy as np
 
+
 @attrs.frozen
 class KindSpec:
     """One model kind: the single record from which the registry, the scene loader, the ``Scene``
@@ -114,8 +115,8 @@ class Kernel:
     zero: tuple[str, ...] = attrs.field(default=(), converter=tuple)
     """(``link`` phase) arrays the loop sets to zero before the first link (accumulators)"""
     fastmath: bool = False
-    """(``link`` phase) compile the loop with fastmath (nsz, arcp, contract, reassoc; never nnan/ninf,
-    so NaN still reaches the health check)"""
+    """(``link`` phase) compile the loop with fastmath (nsz, arcp, contract, reassoc; never
+    nnan/ninf, so NaN still reaches the health check)"""
 
     @property
     def module(self) -> str:

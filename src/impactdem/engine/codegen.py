@@ -25,9 +25,6 @@ from ..interfaces import ENERGY_BUCKETS, POTENTIAL_BUCKETS, Kernel, resolve
 TEMPLATE_VERSION = "2"
 CORE_ARRAYS = ("x", "X", "v", "f", "mass", "energy")
 SCALARS = ("t", "dt")
-#: Arrays the engine adds to a failure scene: link mask, per-link normal force [N] (written by
-#: the link loops when a model asks for it), free-element mask.
-FAILURE_ARRAYS = ("intact", "link_fn", "free")
 FASTMATH = '{"nsz", "arcp", "contract", "reassoc"}'
 AXES = "xyz"
 
@@ -53,7 +50,7 @@ def _call(k: int, prefix: str, kernel: Kernel) -> str:
 
 def link_loop_params(prefix: str, kern: Kernel, arg_names) -> list[str]:
     """Array names (``arrays`` keys) of the generated loop around a ``link`` body, in order."""
-    sig = ["x", "f", "links"] + [a for a in ("intact", "link_fn") if a in arg_names]
+    sig = ["x", "f", "links"] + [a for a in ("intact", "link_f") if a in arg_names]
     own = [resolve(prefix, s) for s in kern.args if s not in SCALARS]
     return sig + [a for a in own if a not in sig] + [s for s in kern.args if s in SCALARS]
 
@@ -65,8 +62,8 @@ def _link_loop(k: int, prefix: str, kern: Kernel, dim: int, masked: bool, record
     x_j - x_i and its length, and returns the force on i (minus the force on j) and the link's
     energy: ``(fx, fy[, fz], e)``.
     """
-    names = ["x", "f", "links"] + (["intact"] if masked else []) + (["link_fn"] if record_fn
-                                                                      else [])
+    names = ["x", "f", "links"] + (["intact"] if masked else []) + (["link_f"] if record_fn
+                                                                     else [])
     params = [ident(a) for a in link_loop_params(prefix, kern, names)]
     ax = AXES[:dim]
     comps = [f"d{a}" for a in ax]
@@ -85,8 +82,8 @@ def _link_loop(k: int, prefix: str, kern: Kernel, dim: int, masked: bool, record
                         for s in kern.args) + ")"]
     for c, a in enumerate(ax):
         lines += [f"        f[i, {c}] += f{a}", f"        f[j, {c}] -= f{a}"]
-    if record_fn:
-        lines += ["        link_fn[l] = (" + " + ".join(f"f{a} * d{a}" for a in ax) + ") / d"]
+    if record_fn:  # the force of the link on element i [N], for virial stresses
+        lines += [f"        link_f[l, {c}] += f{a}" for c, a in enumerate(ax)]
     lines += ["        e += el", "    return e", "", ""]
     call = f"link_loop{k}({', '.join(params)})"
     return lines, call
@@ -98,7 +95,7 @@ def render(kernels: list[tuple[str, Kernel]], arg_names: list[str], dim: int = 2
     imports, loops, force_lines, internal_lines, constrain_lines, failure_lines = \
         [], [], [], [], [], []
     masked = "intact" in arg_names
-    record_fn = "link_fn" in arg_names
+    record_fn = "link_f" in arg_names
     for k, (prefix, kern) in enumerate(kernels):
         imports.append(f"from {kern.module} import {kern.name} as k{k}")
         if kern.phase == "link":
@@ -143,6 +140,7 @@ def render(kernels: list[tuple[str, Kernel]], arg_names: list[str], dim: int = 2
         "@njit(cache=True)",
         f"def forces(t, dt, {args}):",
         "    f[:, :] = 0.0",
+        *(["    link_f[:, :] = 0.0"] if record_fn else []),
         zero,
         *force_lines,
         "",
@@ -151,6 +149,7 @@ def render(kernels: list[tuple[str, Kernel]], arg_names: list[str], dim: int = 2
         f"def internal_forces(t, dt, {args}):",
         '    """Strain, stress, link and internal phases only (used for the stable time step)."""',
         "    f[:, :] = 0.0",
+        *(["    link_f[:, :] = 0.0"] if record_fn else []),
         *(internal_lines or ["    pass"]),
         "",
         "",

@@ -13,6 +13,13 @@ from ..interfaces import ENERGY_BUCKETS, PHASES, POTENTIAL_BUCKETS, SetupContext
 from ..models.strain.operator import FLAG_NONE
 from . import codegen, timestep
 
+#: Intact links an element needs to keep its strain fit (and so its stress) once links have
+#: broken, unless the link law says otherwise (``min_intact_links(space)``). With fewer, one-sided
+#: stencils make nodal integration unstable: in uniaxial tension with ``mls-stress`` a threshold
+#: of 3, 4 or 5 links injected energy at the breaks (balance -18 %, -4.7 %, -0.6 %), 6 closes it to
+#: 0.08 % (docs/validation.md §failure). An element next to a crack becomes a stress-free particle.
+MIN_INTACT_LINKS = 6
+
 
 class Simulation:
     """A scene ready to run. ``arrays`` holds the whole state as structure-of-arrays."""
@@ -61,6 +68,7 @@ class Simulation:
             for name, (arr, col, units, long_name) in setup.outputs.items():
                 self.outputs[name] = (resolve(prefix, arr), col, units, long_name)
         if scene.failure is not None:
+            self._refuse_unmasked(kernels)
             self._add_failure_arrays()
         kernels.sort(key=lambda pk: PHASES.index(pk[1].phase))
         names = set(codegen.CORE_ARRAYS)
@@ -131,14 +139,14 @@ class Simulation:
 
     # -- failure: topology events between chunks ------------------------------------------------
     def _add_failure_arrays(self) -> None:
-        """Link mask, break records, per-link normal force and free-element mask (failure
+        """Link mask, break records, per-link force vector and free-element mask (failure
         scenes only; a scene without a failure model allocates none of them)."""
         a, lat = self.arrays, self.lattice
         n, m = lat.n_elements, lat.n_links
         a["intact"] = np.ones(m, dtype=np.uint8)
         a["break_time"] = np.full(m, np.nan)
         a["break_mode"] = np.zeros(m, dtype=np.int8)
-        a["link_fn"] = np.zeros(m)
+        a["link_f"] = np.zeros((m, lat.positions.shape[1]))
         a["free"] = np.zeros(n, dtype=np.uint8)
         a["damage"] = np.zeros(n)
         a["fragment"] = np.zeros(n, dtype=np.int64)
@@ -158,6 +166,21 @@ class Simulation:
         })
         self.events: list[tuple[float, int, int]] = []
         self._update_topology_outputs()
+
+    def _refuse_unmasked(self, kernels) -> None:
+        """With failure, every loop over the links must skip broken ones: only link bodies
+        (phase ``link``, loop written by the engine) and failure kernels may read ``links``."""
+        for prefix, k in kernels:
+            if "links" in k.args and k.phase not in ("link", "failure"):
+                raise ModelError(f"{prefix}", f"kernel {k.module}.{k.name} loops over the links "
+                                 f"itself, so it cannot skip broken ones; a model used with a "
+                                 f"failure criterion must give a per-link body (phase 'link', "
+                                 f"docs/plugins.md)")
+        strain = self.strain_model
+        if strain is not None and not callable(getattr(strain, "rebuild", None)):
+            raise ModelError("strain_recovery.model", f"strain recovery {strain.name!r} cannot "
+                             f"follow broken links (it has no rebuild method)",
+                             value=strain.name)
 
     def link_output(self, name: str) -> np.ndarray:
         """Current values of a per-link output field (``link_outputs``)."""
@@ -200,6 +223,18 @@ class Simulation:
         if self.strain_model is not None and "strain.ptr" in a:
             shared = self.strain_model.rebuild(self.lattice, a, intact, a["links"][new])
             a.update(shared)
+            # too few intact links for a stable fit (the law says how many): no strain there
+            need = self.scene.link_law.min_intact_links(self.lattice.space) \
+                if hasattr(self.scene.link_law, "min_intact_links") else MIN_INTACT_LINKS
+            count = np.bincount(a["links"][intact].ravel(), minlength=self.lattice.n_elements)
+            weak = np.flatnonzero((count < need) & (a["strain.flag"] < FLAG_NONE))
+            if weak.size:
+                flag = a["strain.flag"].copy()
+                flag[weak] = FLAG_NONE
+                owner = np.repeat(np.arange(flag.size), np.diff(a["strain.ptr"]))
+                grad = a["strain.grad"].copy()
+                grad[np.isin(owner, weak)] = 0.0
+                a["strain.flag"], a["strain.grad"] = flag, grad
             a["free"][:] = a["strain.flag"] >= FLAG_NONE
         self.compute_forces()
         after = float(e[held].sum())

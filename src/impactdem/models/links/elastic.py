@@ -78,6 +78,13 @@ class ElasticLinks(Model):
     def needs_strain_recovery(self, space: str) -> bool:
         return space == "axisymmetric"
 
+    def min_intact_links(self, space: str) -> int:
+        """Intact links an element needs to keep its strain fit after failure. In axisymmetry
+        the hoop coupling lambda e_t tr2(e) is positive only with the full link star around it
+        (the in-plane links supply the tr2 stiffness), so any broken link ends the coupling
+        (measured: unstable otherwise, docs/theory.md §9)."""
+        return 6 if space == "axisymmetric" else 0  # plane strain: F unused by the links
+
     def validate(self, scene) -> None:
         self.refuse_unstable_nu(scene, "uses pairwise shear springs k_s = (1 - 4 nu) k_n, which "
                                 "are negative for nu > 1/4 and make any body with a free "

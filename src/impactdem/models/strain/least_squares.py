@@ -75,16 +75,28 @@ class LeastSquares(Model):
                            "axisymmetry, uniform in plane strain)",
                            choices=("auto", "ring", "uniform"))
 
-    def setup(self, ctx: SetupContext) -> Setup:
-        lat = ctx.lattice
+    def _weight(self, lat):
         mode = self.weighting
         if mode == "auto":
             mode = "ring" if lat.axisymmetric else "uniform"
-        weight = None
         if mode == "ring" and lat.axisymmetric:
             r = lat.positions[:, 0]
-            weight = 0.5 * (r[lat.links[:, 0]] + r[lat.links[:, 1]])
-        ptr, idx, grad, flag = least_squares_operator(lat.positions, lat.links, weight)
+            return 0.5 * (r[lat.links[:, 0]] + r[lat.links[:, 1]])
+        return None
+
+    def rebuild(self, lattice, arrays, intact, broken_links) -> dict:
+        """The operator over the intact links after ``broken_links`` broke (full vectorised
+        rebuild, ~0.1 s per 1e5 elements; the fit is per element, so only rows touching a broken
+        link change)."""
+        ptr, idx, grad, flag = least_squares_operator(lattice.positions, lattice.links,
+                                                      self._weight(lattice), intact=intact)
+        return {"strain.ptr": ptr, "strain.idx": idx, "strain.grad": grad,
+                "strain.sign": np.ones(idx.size), "strain.flag": flag}
+
+    def setup(self, ctx: SetupContext) -> Setup:
+        lat = ctx.lattice
+        ptr, idx, grad, flag = least_squares_operator(lat.positions, lat.links,
+                                                      self._weight(lat))
         shared = {"strain.ptr": ptr, "strain.idx": idx, "strain.grad": grad,
                   "strain.sign": np.ones(idx.size),
                   "strain.flag": flag, "F": np.tile(np.eye(3), (lat.n_elements, 1, 1))}

@@ -320,6 +320,16 @@ class MLS(Model):
         flag[rows], cond[rows] = sub.flag[rows], sub.cond[rows]
         return MLSOperator(ptr, idx, grad, sign, flag, radius, cond)
 
+    def rebuild(self, lattice, arrays, intact, broken_links) -> dict:
+        """Operator arrays after ``broken_links`` broke (:meth:`update` on the current one)."""
+        op = MLSOperator(*(arrays[f"strain.{k}"] for k in ("ptr", "idx", "grad", "sign",
+                                                           "flag")),
+                         arrays["strain_recovery.radius"], arrays["strain_recovery.cond"])
+        new = self.update(lattice, op, intact, broken_links)
+        out = new.shared()
+        out.update({"strain_recovery.radius": new.radius, "strain_recovery.cond": new.cond})
+        return out
+
     def _weights(self, lattice, ptr, idx, sign, radius, rows) -> MLSOperator:
         n = lattice.n_elements
         grad = np.zeros((idx.size, 2))
@@ -349,7 +359,8 @@ class MLS(Model):
                                                     float(op.radius.max())),
                    "cond(A) max": float(op.cond[ok].max()) if ok.any() else math.inf,
                    "operator nnz per element": float(op.idx.size / max(lat.n_elements, 1))}
-        return Setup(arrays={"params": params}, shared=shared, kernels=[kernel], derived=derived)
+        return Setup(arrays={"params": params, "radius": op.radius, "cond": op.cond},
+                     shared=shared, kernels=[kernel], derived=derived)
 
 
 MODELS = (MLS,)

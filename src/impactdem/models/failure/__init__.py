@@ -1,0 +1,1 @@
+"""Failure criteria (kind ``failure``): they turn the continuum into a discontinuum."""

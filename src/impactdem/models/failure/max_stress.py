@@ -1,0 +1,109 @@
+"""Failure criterion ``max-stress``: the paper's maximum tensile / maximum compressive stress.
+
+A link breaks in tension when the normal stress across it exceeds its tensile strength; in
+compression (paper: the element's minimum principal stress below -sigma_c) an element loses all
+its links. The normal stress across link l is n . ½(sigma_i + sigma_j) . n (n the current link
+direction). For the stress-based formulations (``mls-stress``) sigma is the elements' Cauchy
+stress; for link-force laws (``elastic``, ``paper``, ``mls-shear``, plugins with link bodies) it is
+the virial stress of the element's links, which is the continuum stress for an affine deformation
+(docs/theory.md §9). physics.md §1.6 suggests f_n / A_ij with the hexagon face 2R/sqrt(3): on the
+regular lattice in uniaxial stress that fails at 0.67-0.93 sigma_t depending on nu and on the
+space (measured), because the shear springs carry part of the load; the virial does not.
+
+Strength scatter: Weibull-distributed link strengths, sigma_l = sigma_t (V0/V_l)^(1/m)
+(-ln U_l)^(1/m) with U_l uniform (seeded), V_l = A_l L the link's volume and V0 the reference
+volume (default: the mean link volume): sigma_t is the characteristic strength (63 % failure
+probability) at V0, and smaller links are stronger (weakest-link size effect).
+"""
+
+from __future__ import annotations
+
+import math
+
+import attrs
+import numpy as np
+
+from ...errors import ModelError
+from ...interfaces import Kernel, Model, Setup, SetupContext
+from ...params import non_negative, param, positive
+from ..strain.operator import neighbour_csr_links
+from .kernels import COMPRESSION, HOOP, TENSION, element_stress_check, virial_stress
+
+
+def link_area(lattice) -> np.ndarray:
+    """A_l = (A_cell / L) w_l [m^2]: each link's share of a cross-section normal to it."""
+    R = lattice.section_radius
+    return math.sqrt(3.0) * R * lattice.link_ring_factor()
+
+
+def weibull_strengths(scale: float, modulus: float, volume: np.ndarray, reference_volume: float,
+                      seed: int) -> np.ndarray:
+    """Link strengths [Pa]: ``scale`` everywhere for modulus 0, else Weibull (see module doc)."""
+    if modulus <= 0.0:
+        return np.full(volume.shape, float(scale))
+    u = np.random.default_rng(seed).random(volume.shape)
+    return scale * (reference_volume / volume) ** (1.0 / modulus) \
+        * (-np.log1p(-u)) ** (1.0 / modulus)
+
+
+@attrs.frozen
+class MaxStress(Model):
+    """Maximum tensile (links) / maximum compressive (elements) stress criterion."""
+
+    kind = "failure"
+    name = "max-stress"
+    modes = {TENSION: "tension", COMPRESSION: "compression", HOOP: "hoop"}
+
+    tensile_strength: float = param(units="Pa", doc="sigma_t: a link breaks when the normal "
+                                    "stress across it exceeds this", validator=positive)
+    compressive_strength: float = param(units="Pa", doc="sigma_c: an element whose smallest "
+                                        "principal stress is below -sigma_c loses its links",
+                                        validator=positive)
+    weibull_modulus: float = param(0.0, units="1", doc="Weibull modulus m of the link "
+                                   "strengths; 0: every link has sigma_t", validator=non_negative)
+    reference_volume: float = param(0.0, units="m^3", doc="V0 of the Weibull scaling; 0: the "
+                                    "mean link volume", validator=non_negative)
+    seed: int = param(0, doc="random seed of the strength scatter")
+
+    def validate(self, scene) -> None:
+        if self.compressive_strength < self.tensile_strength:
+            raise ModelError("failure.compressive_strength", "must not be below "
+                             "tensile_strength (brittle solids are stronger in compression)",
+                             value=self.compressive_strength)
+
+    def setup(self, ctx: SetupContext) -> Setup:
+        lat = ctx.lattice
+        area = link_area(lat)
+        volume = area * 2.0 * lat.section_radius
+        v0 = self.reference_volume or float(volume.mean())
+        strength = weibull_strengths(self.tensile_strength, self.weibull_modulus, volume, v0,
+                                     self.seed)
+        params = np.array([self.compressive_strength])
+        stress_based = getattr(ctx.models.get("link_law"), "needs_stress", False)
+        eptr, _, elid = neighbour_csr_links(lat.n_elements, lat.links)
+        arrays = {"strength": strength, "params": params, "eptr": eptr, "elid": elid}
+        kernels = []
+        sigma = "sigma"
+        if not stress_based:
+            mat = ctx.material
+            arrays["sigma"] = np.zeros((lat.n_elements, 4))
+            arrays["virial"] = np.array([mat.lame_lambda, mat.shear_modulus,
+                                         1.0 if lat.axisymmetric else 0.0])
+            if "F" not in ctx.arrays:  # plane strain without a strain recovery: F unused
+                arrays["F"] = np.tile(np.eye(3), (1, 1, 1))
+            F = "F" if "F" in ctx.arrays else "self.F"
+            sigma = "self.sigma"
+            kernels.append(Kernel("failure", virial_stress,
+                                  ("x", "X", "links", "intact", "link_f", "volume", F,
+                                   "self.sigma", "self.virial")))
+        kernels.append(Kernel("failure", element_stress_check,
+                              ("t", "x", "links", "intact", "break_time", "break_mode", sigma,
+                               "free", "self.eptr", "self.elid", "self.strength",
+                               "self.params")))
+        derived = {"link strength (min/median/max) [Pa]": (
+            float(strength.min()), float(np.median(strength)), float(strength.max())),
+            "criterion": "element stresses" if stress_based else "virial stress of the links"}
+        return Setup(arrays=arrays, kernels=kernels, derived=derived)
+
+
+MODELS = (MaxStress,)

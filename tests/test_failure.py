@@ -1,0 +1,145 @@
+"""Failure: the engine part (contracts, masked link loops, events between chunks, operator rebuild,
+fracture energy) and the max-stress criterion in uniaxial tension."""
+
+import attrs
+import numpy as np
+import pytest
+
+from impactdem.analysis import scenes
+from impactdem.interfaces import Model
+from impactdem.models.strain.least_squares import least_squares_operator
+from impactdem.registry import Registry
+
+SIGMA_T = 100e6  # Pa
+E, RHO, NU = 200e9, 8000.0, 0.2
+W = 2e-3  # m
+H = 4 * W
+
+
+def tension(law: str, space: str = "plane-strain", across: int = 6, **failure) -> dict:
+    """Bar pulled quasi-statically (ramp over 16, hold to 80 axial wave transits) to twice the
+    failure strain: bottom face fixed axially, top face driven axially, sides free."""
+    c0 = (E / RHO) ** 0.5
+    T = 80 * H / c0
+    v = 2 * SIGMA_T / E * H / T
+    ax = "z" if space == "axisymmetric" else "y"
+    body = {"shape": "cylinder", "radius": W, "length": H} if space == "axisymmetric" else \
+        {"shape": "rectangle", "width": W, "height": H}
+    data = {"name": "tension", "body": body, "lattice": {"elements_across": across},
+            "material": {"model": "elastic", "density": RHO, "youngs_modulus": E,
+                         "poisson_ratio": NU},
+            "link_law": {"model": law},
+            "failure": {"model": "max-stress", "tensile_strength": SIGMA_T,
+                        "compressive_strength": 10 * SIGMA_T, **failure},
+            "boundary": [{"model": "fixed", "face": "bottom", "components": [ax]},
+                         {"model": "velocity", "face": "top", "velocity": [0.0, v],
+                          "components": [ax], "ramp_time": 0.2 * T}],
+            "time": {"end": T}, "output": {"frames": 20}}
+    if space == "axisymmetric" and law != "mls-stress":
+        data["strain_recovery"] = {"model": "least-squares"}
+    return data
+
+
+def test_contracts_are_checked_at_registration():
+    """A class that lacks a member of its kind's contract is refused, naming what is missing."""
+
+    @attrs.frozen
+    class NoModes(Model):
+        kind = "failure"
+        name = "no-modes"
+
+    @attrs.frozen
+    class NoRange:
+        kind = "link_law"
+        name = "no-range"
+
+        def setup(self, ctx):
+            return None
+
+        def validate(self, scene):
+            return None
+
+    reg = Registry()
+    with pytest.raises(ValueError, match="failure contract: missing 'modes'"):
+        reg.add(NoModes)
+    with pytest.raises(ValueError, match="missing 'stable_nu'"):
+        reg.add(NoRange)
+    with pytest.raises(ValueError, match="attrs class"):
+        reg.add(type("Plain", (Model,), {"kind": "boundary", "name": "plain"}))
+
+
+def test_failure_code_only_where_a_scene_uses_failure():
+    """No failure model: no mask, no failure pass, no per-link force record in the step."""
+    plain = scenes.make({k: v for k, v in tension("elastic").items() if k != "failure"})
+    src = plain.module.SOURCE_PATH.read_text()
+    assert "intact" not in src and "link_f" not in src and "nb = failure" not in src
+    broken = scenes.make(tension("elastic"))
+    src = broken.module.SOURCE_PATH.read_text()
+    assert "if intact[l] == 0:" in src and "nb = failure(" in src
+    assert set(broken.link_outputs) == {"break_time", "break_mode"}
+
+
+def test_uniaxial_tension_breaks_at_sigma_t_and_closes_the_energy_balance():
+    """Elastic links, plane strain. The virial stress across a link along the load is the
+    continuum stress (exact to 1e-4 in an affine state), so the bar breaks when the axial stress
+    reaches sigma_t; the fixed and driven faces concentrate stress by a few per cent (zig-zag
+    face rows held flat), so the first break comes at 0.93-0.97 sigma_t nominal, next to a face
+    (band [0.9, 1.0]). Breaking releases the stored energy of the links: the fracture bucket is
+    positive and the balance closes within 1 %."""
+    sim = scenes.make(tension("elastic"))
+    a = sim.arrays
+    top = sim.lattice.faces["top"]
+    edge = np.sqrt(3.0) / 2 * sim.lattice.section_radius
+    area = a["X"][:, 0].max() - a["X"][:, 0].min() + 2 * edge
+    sim.compute_forces()
+    steps = 20
+    nominal = []
+    while not (a["intact"] == 0).any():
+        sim.advance(steps, 0.5 * sim.dt_crit)
+        nominal.append(-float(np.sum(a["f"][top, 1])) / area)
+        assert sim.time < 1e-4, "no break before twice the failure strain"
+    peak = max(nominal[:-1]) / SIGMA_T
+    assert 0.90 < peak < 1.0
+    assert set(np.unique(a["break_mode"][a["intact"] == 0])) == {1}
+    assert np.all(np.isfinite(a["break_time"][a["intact"] == 0]))
+    assert np.all(np.isnan(a["break_time"][a["intact"] == 1]))
+
+    sim2 = scenes.make(tension("elastic"))
+    summary = sim2.run()
+    assert summary["energy"]["fracture"] > 0.1 * summary["energy"]["boundary_work"]
+    assert abs(summary["energy_balance_error"]) < 0.01
+
+
+def test_operator_rebuilt_after_breaks_equals_a_fresh_fit():
+    """Axisymmetric elastic bar (least squares, ring weights): after links broke, the operator in
+    the run equals a fresh least-squares fit over the intact links, except that elements with
+    fewer than the law's intact links (6 in axisymmetry) have no fit (flag 2, zero weights) and
+    are marked free; damage is the broken fraction of each element's links."""
+    sim = scenes.make(tension("elastic", "axisymmetric"))
+    sim.run()
+    a, lat = sim.arrays, sim.lattice
+    intact = a["intact"].astype(bool)
+    assert (~intact).sum() > 0
+    r = lat.positions[:, 0]
+    w = 0.5 * (r[lat.links[:, 0]] + r[lat.links[:, 1]])
+    ptr, idx, grad, flag = least_squares_operator(lat.positions, lat.links, w, intact=intact)
+    np.testing.assert_array_equal(ptr, a["strain.ptr"])
+    np.testing.assert_array_equal(idx, a["strain.idx"])
+    count = np.bincount(lat.links[intact].ravel(), minlength=lat.n_elements)
+    free = count < 6
+    np.testing.assert_array_equal(a["free"].astype(bool), free | (flag == 2))
+    owner = np.repeat(np.arange(lat.n_elements), np.diff(ptr))
+    keep = ~free[owner]
+    np.testing.assert_allclose(a["strain.grad"][keep], grad[keep], rtol=0, atol=1e-12)
+    assert np.all(a["strain.grad"][~keep] == 0.0)
+    total = np.bincount(lat.links.ravel(), minlength=lat.n_elements)
+    np.testing.assert_allclose(a["damage"], 1.0 - count / total)
+
+
+def test_bad_failure_parameters_name_the_key():
+    from impactdem.errors import SceneError
+
+    with pytest.raises(SceneError, match="failure.tensile_strength"):
+        scenes.make(tension("elastic", tensile_strength=-1.0))
+    with pytest.raises(SceneError, match="failure.compressive_strength"):
+        scenes.make(tension("elastic", compressive_strength=1e6))

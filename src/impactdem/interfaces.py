@@ -140,6 +140,9 @@ class Setup:
     outputs: dict[str, tuple] = attrs.field(factory=dict)
     """Per-element fields written every frame: name -> (array name, column or None, units,
     long_name); the array name is resolved like a kernel argument ("self." allowed)."""
+    state: tuple[str, ...] | None = None
+    """Names of the model's own arrays that change during a run (plastic variables, histories);
+    the others are constants set up once. None: all of them (the safe default for restarts)."""
 
 
 @attrs.define
@@ -156,6 +159,8 @@ class LatticeData:
     surface_offset: np.ndarray      # (n,) distance centre -> body end face along axis 1 [m]
     thickness: float = 1.0          # plane strain: out-of-plane thickness [m]
     axis_names: tuple[str, str] = ("r", "z")
+    body: np.ndarray | None = None  # (n,) int64 body index of every element (None: one body)
+    body_names: tuple[str, ...] = ()
 
     @property
     def n_elements(self) -> int:

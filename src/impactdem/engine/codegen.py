@@ -89,6 +89,24 @@ def _link_loop(k: int, prefix: str, kern: Kernel, dim: int, masked: bool, record
     return lines, call
 
 
+def _rebuild_check(dim: int) -> list[str]:
+    """Stop the chunk when the contact list may miss a pair by the next step: the largest
+    displacement since the build plus the largest speed x dt exceeds half the skin."""
+    ax = range(dim)
+    return [
+        "        dmax = 0.0",
+        "        vmax = 0.0",
+        "        for i in range(n):",
+        "            dd = " + " + ".join(f"(x[i, {c}] - pair_xref[i, {c}]) ** 2" for c in ax),
+        "            vv = " + " + ".join(f"v[i, {c}] * v[i, {c}]" for c in ax),
+        "            dmax = max(dmax, dd)",
+        "            vmax = max(vmax, vv)",
+        "        if math.sqrt(dmax) + math.sqrt(vmax) * dt > pair_skin[0]:",
+        "            moved = 1",
+        "            break",
+    ]
+
+
 def render(kernels: list[tuple[str, Kernel]], arg_names: list[str], dim: int = 2) -> str:
     """Source of the step module. ``kernels``: (model prefix, kernel) in call order; ``dim``: the
     spatial dimension of the position arrays (n, dim)."""
@@ -113,6 +131,14 @@ def render(kernels: list[tuple[str, Kernel]], arg_names: list[str], dim: int = 2
             force_lines.append(line)
             if kern.phase in ("strain", "stress", "link", "internal"):
                 internal_lines.append(f"    {call}")
+        if kern.phase == "strain" and "free" in arg_names and "F" in arg_names:
+            # a free element has no strain: its stored energy stays constant (booked as fracture
+            # energy at the event that freed it) and it adds nothing to the hoop terms
+            free = ["    for i in range(free.shape[0]):", "        if free[i]:",
+                    "            F[i, :, :] = 0.0",
+                    *(f"            F[i, {c}, {c}] = 1.0" for c in range(3))]
+            force_lines += free
+            internal_lines += free
         if kern.phase == "stress" and "free" in arg_names and "P" in arg_names:
             free = ["    for i in range(free.shape[0]):", "        if free[i]:",
                     "            P[i, :, :] = 0.0", "            sigma[i, :] = 0.0"]
@@ -169,10 +195,11 @@ def render(kernels: list[tuple[str, Kernel]], arg_names: list[str], dim: int = 2
         "@njit(cache=True)",
         f"def run(n_steps, t, dt, {args}):",
         '    """Up to n_steps velocity-Verlet steps; stops early after a step that broke links.',
-        '    Returns (t, steps taken, links broken in the last step)."""',
+        '    Returns (t, steps taken, links broken in the last step, contact list due)."""',
         "    n = x.shape[0]",
         "    taken = 0",
         "    nb = 0",
+        "    moved = 0",
         "    for step in range(n_steps):",
         *kick(),
         f"        constrain(t + 0.5 * dt, dt, {args})",
@@ -185,11 +212,12 @@ def render(kernels: list[tuple[str, Kernel]], arg_names: list[str], dim: int = 2
         "        taken += 1",
         *([f"        nb = failure(t, dt, {args})", "        if nb > 0:", "            break"]
           if failure_lines else []),
+        *(_rebuild_check(dim) if "pair_xref" in arg_names else []),
         "    ke = 0.0",
         "    for i in range(n):",
         "        ke += 0.5 * mass[i] * (" + " + ".join(f"v[i, {c}] * v[i, {c}]" for c in ax) + ")",
         "    energy[0] = ke",
-        "    return t, taken, nb",
+        "    return t, taken, nb, moved",
         "",
     ]
     return "\n".join(body)

@@ -29,18 +29,25 @@ class Simulation:
 
         self.scene = scene
         self.plugins = plugins or get_plugins(scene.plugins)
-        self.lattice = lat = scene.lattice.build(scene.shape)
+        shape = scene.shape
+        self.lattice = lat = shape.build_lattice(scene.lattice) \
+            if hasattr(shape, "build_lattice") else scene.lattice.build(shape)
         mat = scene.material
         n = lat.n_elements
         X = lat.positions
-        v = np.zeros((n, 2))
-        v[:] = scene.initial.velocity
+        if hasattr(shape, "initial_velocity"):
+            v = shape.initial_velocity(lat, scene.initial.velocity)
+        else:
+            v = np.zeros((n, 2))
+            v[:] = scene.initial.velocity
         self.arrays = a = {
             "x": X.copy(), "X": X.copy(), "v": v, "f": np.zeros((n, 2)),
             "mass": mat.density * lat.volume, "volume": lat.volume.copy(),
             "links": lat.links.copy(), "energy": np.zeros(len(ENERGY_BUCKETS)),
         }
         self.notes: list[str] = []
+        #: arrays that change during a run (the rest are constants): what a restart must save
+        self.state_names: set[str] = {"x", "v", "f", "energy"}
         strain = scene.strain_recovery
         needs = getattr(scene.link_law, "needs_strain_recovery", lambda space: False)
         if strain is None and needs(lat.space):
@@ -61,6 +68,8 @@ class Simulation:
             a.update(setup.shared)
             for name, arr in setup.arrays.items():
                 a[f"{prefix}.{name}"] = arr
+            own = setup.arrays if setup.state is None else setup.state
+            self.state_names.update(f"{prefix}.{name}" for name in own)
             kernels += [(prefix, k) for k in setup.kernels]
             for k, val in setup.derived.items():
                 self.derived[f"{key} ({model.name}): {k}"] = val
@@ -70,10 +79,16 @@ class Simulation:
         if scene.failure is not None:
             self._refuse_unmasked(kernels)
             self._add_failure_arrays()
+        if scene.contact is not None:
+            self._add_contact_arrays(SetupContext(scene=scene, lattice=lat, material=mat,
+                                                  arrays=a, models=models_by_kind,
+                                                  key="contact"))
         kernels.sort(key=lambda pk: PHASES.index(pk[1].phase))
         names = set(codegen.CORE_ARRAYS)
         if any(k.phase == "link" for _, k in kernels):
             names.add("links")
+        if scene.contact is not None:
+            names.update(("pair_xref", "pair_skin"))
         for prefix, k in kernels:
             for s in k.args:
                 if s in codegen.SCALARS:
@@ -98,11 +113,10 @@ class Simulation:
         breaks between compiled chunks; returns the new time [s]."""
         self.dt = dt
         while n_steps > 0:
-            t, taken, broke = self.module.run(n_steps, self.time, dt, *self.args())
+            t, taken, broke, moved = self.module.run(n_steps, self.time, dt, *self.args())
             self.time = float(t)
             n_steps -= taken
-            if broke:
-                self._links_broken()
+            self._after_chunk(broke, moved)
         return self.time
 
     def link_loop(self, prefix: str = "link_law"):
@@ -117,8 +131,10 @@ class Simulation:
         raise KeyError(f"model {prefix!r} has no link body in this scene")
 
     def compute_forces(self) -> np.ndarray:
-        """Evaluate all forces at the current state; returns the force array (n, 2) [N]."""
-        self.module.forces(self.time, self.dt, *self.args())
+        """Evaluate all forces at the current state; returns the force array (n, 2) [N]. Called
+        with dt = 0, so that history variables that integrate over a step (friction springs,
+        dissipation) do not advance: it can be called any number of times between steps."""
+        self.module.forces(self.time, 0.0, *self.args())
         return self.arrays["f"]
 
     def output_field(self, name: str) -> np.ndarray:
@@ -151,6 +167,9 @@ class Simulation:
         a["damage"] = np.zeros(n)
         a["fragment"] = np.zeros(n, dtype=np.int64)
         self._intact_seen = np.ones(m, dtype=bool)
+        self.state_names.update(("intact", "break_time", "break_mode", "free", "damage",
+                                 "fragment", "strain.ptr", "strain.idx", "strain.grad",
+                                 "strain.sign", "strain.flag"))
         modes = getattr(self.scene.failure, "modes", {})
         self.link_outputs = {
             "break_time": ("s", "time the link broke (NaN: intact)"),
@@ -166,6 +185,47 @@ class Simulation:
         })
         self.events: list[tuple[float, int, int]] = []
         self._update_topology_outputs()
+
+    def _after_chunk(self, broke: int, moved: int) -> None:
+        """Events between compiled chunks: links broke (topology, operator rows, fracture
+        energy) and/or the contact list is due (an element moved skin/2, or links broke)."""
+        if "pairs" in self.arrays and (broke or moved):
+            self._rebuild_contacts()  # first: a broken link's pair may be in contact at once
+        if broke:
+            self._links_broken()
+
+    # -- contact: candidate pairs of variable size, with their history -------------------------
+    def _add_contact_arrays(self, ctx) -> None:
+        """Candidate pairs (m, 2), their per-pair state (m, history_width), the positions at the
+        last build and half the skin [m]; m changes at every rebuild."""
+        from .neighbours import exclusion_csr
+
+        model, a = self.scene.contact, self.arrays
+        width = int(model.history_width)
+        self._contact_range = float(model.cutoff(ctx))
+        skin = model.skin * self.lattice.section_radius
+        a["pairs"] = np.zeros((0, 2), dtype=np.int64)
+        a["pair_state"] = np.zeros((0, width))
+        a["pair_xref"] = a["x"].copy()
+        a["pair_skin"] = np.array([0.5 * skin])
+        self._skin = skin
+        self.contact_rebuilds = 0
+        self._exclusions = exclusion_csr(self.lattice.n_elements, a["links"])
+        self.state_names.update(("pairs", "pair_state", "pair_xref"))
+        self._rebuild_contacts()
+
+    def _rebuild_contacts(self) -> None:
+        from .neighbours import candidate_pairs, exclusion_csr, remap_history
+
+        a = self.arrays
+        if "intact" in a:
+            self._exclusions = exclusion_csr(self.lattice.n_elements, a["links"],
+                                             a["intact"].astype(bool))
+        pairs = candidate_pairs(a["x"], self._contact_range + self._skin, *self._exclusions)
+        a["pair_state"] = remap_history(a["pairs"], a["pair_state"], pairs)
+        a["pairs"] = pairs
+        a["pair_xref"][:] = a["x"]
+        self.contact_rebuilds += 1
 
     def _refuse_unmasked(self, kernels) -> None:
         """With failure, every loop over the links must skip broken ones: only link bodies
@@ -354,11 +414,10 @@ class Simulation:
                     dt = remaining / n
                 self.dt = dt
                 dt_min = min(dt_min, dt)
-                t, taken, broke = self.module.run(n, self.time, dt, *self.args())
+                t, taken, broke, moved = self.module.run(n, self.time, dt, *self.args())
                 self.time = float(t)
                 frame_steps += taken
-                if broke:
-                    self._links_broken()
+                self._after_chunk(broke, moved)
             self.time = float(times[k])
             n_steps += frame_steps
             e = self.energies()

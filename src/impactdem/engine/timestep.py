@@ -24,7 +24,10 @@ def omega_max(apply_k, mass: np.ndarray, n_iter: int = 80, seed: int = 1,
     y = rng.standard_normal((mass.size, 2)) if start is None else start.copy()
     lam = 0.0
     for _ in range(n_iter):
-        y /= math.sqrt(float(np.sum(mass[:, None] * y * y)))
+        norm = math.sqrt(float(np.sum(mass[:, None] * y * y)))
+        if not norm > 0.0:  # no internal stiffness at all (free particles)
+            break
+        y /= norm
         ky = apply_k(y)
         lam = max(lam, float(np.sum(y * ky)))
         y = ky / mass[:, None]

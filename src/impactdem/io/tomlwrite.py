@@ -14,6 +14,11 @@ def _value(v) -> str:
         return json.dumps(v)
     if isinstance(v, list | tuple):
         return "[" + ", ".join(_value(x) for x in v) + "]"
+    if isinstance(v, dict):  # nested tables (e.g. the parts of a shape) as inline tables
+        return "{" + ", ".join(f"{json.dumps(str(k))} = {_value(x)}" for k, x in v.items()
+                               if x is not None) + "}"
+    if hasattr(v, "item"):  # numpy scalars
+        return _value(v.item())
     raise TypeError(f"cannot write {type(v).__name__} to TOML")
 
 

@@ -8,9 +8,9 @@ import importlib
 from ..hookspecs import hookimpl
 
 BUILTIN_MODULES = (
-    "shapes", "lattices.hexagonal", "materials", "strain.least_squares", "strain.mls",
+    "shapes", "assembly", "lattices.hexagonal", "materials", "strain.least_squares", "strain.mls",
     "links.elastic", "links.paper", "links.mls_shear", "links.mls_stress", "failure.max_stress",
-    "boundaries",
+    "contact.coulomb", "boundaries",
 )
 
 

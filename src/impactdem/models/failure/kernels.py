@@ -69,13 +69,16 @@ def virial_stress(x, X, links, intact, link_f, volume, F, sigma, params):
 
 
 @njit(cache=True)
-def element_stress_check(t, x, links, intact, break_time, break_mode, sigma, free, eptr, elid,
-                         strength, params):
+def element_stress_check(t, x, X, links, intact, break_time, break_mode, sigma, free, eptr,
+                         elid, strength, params):
     """Stress-based laws (sigma from the element stress update). Compression first: an element
     whose smallest principal Cauchy stress (in-plane pair and the out-of-plane/hoop component)
     is below -sigma_c loses all its links (mode 2). Then tension: a link breaks (mode 1) when the
     normal stress across it, n . ½(sigma_i + sigma_j) . n with n the current link direction,
-    exceeds ``strength[l]`` [Pa]. Free elements (no strain fit) carry no stress."""
+    exceeds ``strength[l]`` [Pa]. Free elements (no strain fit) carry no stress: a link
+    between two free elements breaks when its stretch d/L0 - 1 exceeds the failure strain
+    strength[l] / E (params[1] = 1/E), so a crack band of free elements separates as it opens
+    (a link from a free to a stressed element keeps the stress criterion: no cascade)."""
     sc = params[0]
     nb = 0
     for i in range(sigma.shape[0]):
@@ -100,6 +103,12 @@ def element_stress_check(t, x, links, intact, break_time, break_mode, sigma, fre
         dx = x[j, 0] - x[i, 0]
         dy = x[j, 1] - x[i, 1]
         d2 = dx * dx + dy * dy
+        if free[i] and free[j]:
+            L0 = math.sqrt((X[j, 0] - X[i, 0]) ** 2 + (X[j, 1] - X[i, 1]) ** 2)
+            if math.sqrt(d2) / L0 - 1.0 > strength[l] * params[1]:
+                _break(l, t, TENSION, intact, break_time, break_mode)
+                nb += 1
+            continue
         s00 = 0.5 * (sigma[i, 0] + sigma[j, 0])
         s11 = 0.5 * (sigma[i, 1] + sigma[j, 1])
         s01 = 0.5 * (sigma[i, 2] + sigma[j, 2])

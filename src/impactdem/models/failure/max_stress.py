@@ -78,7 +78,7 @@ class MaxStress(Model):
         v0 = self.reference_volume or float(volume.mean())
         strength = weibull_strengths(self.tensile_strength, self.weibull_modulus, volume, v0,
                                      self.seed)
-        params = np.array([self.compressive_strength])
+        params = np.array([self.compressive_strength, 1.0 / ctx.material.youngs_modulus])
         stress_based = getattr(ctx.models.get("link_law"), "needs_stress", False)
         eptr, _, elid = neighbour_csr_links(lat.n_elements, lat.links)
         arrays = {"strength": strength, "params": params, "eptr": eptr, "elid": elid}
@@ -97,13 +97,13 @@ class MaxStress(Model):
                                   ("x", "X", "links", "intact", "link_f", "volume", F,
                                    "self.sigma", "self.virial")))
         kernels.append(Kernel("failure", element_stress_check,
-                              ("t", "x", "links", "intact", "break_time", "break_mode", sigma,
+                              ("t", "x", "X", "links", "intact", "break_time", "break_mode", sigma,
                                "free", "self.eptr", "self.elid", "self.strength",
                                "self.params")))
         derived = {"link strength (min/median/max) [Pa]": (
             float(strength.min()), float(np.median(strength)), float(strength.max())),
             "criterion": "element stresses" if stress_based else "virial stress of the links"}
-        return Setup(arrays=arrays, kernels=kernels, derived=derived)
+        return Setup(arrays=arrays, kernels=kernels, derived=derived, state=())
 
 
 MODELS = (MaxStress,)

@@ -107,7 +107,8 @@ class ElasticLinks(Model):
                                   ("x", "X", "f", "volume", "F", "strain.ptr", "strain.idx",
                                    "strain.grad", "strain.sign", "self.dEdF",
                                    "self.params")))
-        derived = {"k_n (link, min/max) [N/m]": (float(kn.min()), float(kn.max())),
+        derived = {"k_n (link, min/max) [N/m]": (float(kn.min()), float(kn.max()))
+                   if kn.size else (0.0, 0.0),
                    "k_s/k_n": 1.0 - 4.0 * nu}
-        return Setup(arrays=arrays, kernels=kernels, derived=derived)
+        return Setup(arrays=arrays, kernels=kernels, derived=derived, state=())
 MODELS = (ElasticLinks,)

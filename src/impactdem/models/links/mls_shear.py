@@ -171,7 +171,7 @@ class MLSShear(Model):
         ]
         outputs = {"plastic_strain": ("self.ep", 4, "1", "equivalent plastic strain")} \
             if y0 < INF_YIELD else {}
-        return Setup(arrays=arrays, kernels=kernels, outputs=outputs,
+        return Setup(arrays=arrays, kernels=kernels, outputs=outputs, state=("ep",),
                      derived={"k_n (link, min/max) [N/m]": (float(kn.min()), float(kn.max())),
                               "k_s/k_n": 1.0 - 4.0 * nu})
 

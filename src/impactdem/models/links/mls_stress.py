@@ -103,7 +103,7 @@ class MLSStress(Model):
                    ("X", "f", "P", "volume", "strain.ptr", "strain.idx", "strain.grad",
                     "strain.sign", "self.dEdF", "self.params")),
         ]
-        return Setup(arrays=arrays, kernels=kernels,
+        return Setup(arrays=arrays, kernels=kernels, state=(),
                      derived={"stabilisation k (min/max) [N/m]": (float(k.min()), float(k.max()))})
 
 

@@ -104,6 +104,6 @@ class LeastSquares(Model):
         kernel = Kernel("strain", apply_gradient,
                         ("x", "X", "F", "strain.ptr", "strain.idx", "strain.grad", "strain.sign",
                          "self.params"))
-        return Setup(arrays={"params": params}, shared=shared, kernels=[kernel],
+        return Setup(arrays={"params": params}, shared=shared, kernels=[kernel], state=(),
                      derived={"flagged elements": int(np.count_nonzero(flag))})
 MODELS = (LeastSquares,)

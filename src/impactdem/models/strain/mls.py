@@ -360,6 +360,7 @@ class MLS(Model):
                    "cond(A) max": float(op.cond[ok].max()) if ok.any() else math.inf,
                    "operator nnz per element": float(op.idx.size / max(lat.n_elements, 1))}
         return Setup(arrays={"params": params, "radius": op.radius, "cond": op.cond},
+                     state=("radius", "cond"),
                      shared=shared, kernels=[kernel], derived=derived)
 
 

@@ -1,0 +1,119 @@
+"""Contact law ``coulomb``: penalty contact between elements with Coulomb friction.
+
+Every element pair that is not joined by an intact link (never linked, or linked and broken)
+interacts when the centre distance falls below the contact range 2R (the elements touch). The
+normal penalty is the eq. (1) link stiffness of the pair (series half-links, times the ring
+circumference at the contact point in axisymmetry: ring-ring contact acts over the whole
+circumference), optionally Hertzian, with a dashpot set by the coefficient of restitution; the
+tangential force is an incremental, objective spring capped at mu f_n (Cundall & Strack 1979).
+The engine keeps the candidate pairs (cell lists with a skin, engine/neighbours.py) and their
+tangential history (docs/theory.md §10).
+"""
+
+from __future__ import annotations
+
+import math
+
+import attrs
+import numpy as np
+
+from ...interfaces import Kernel, Model, Setup, SetupContext
+from ...params import in_range, non_negative, param, positive
+from ..links.elastic import half_link_stiffness
+from .kernels import spring_dashpot_coulomb
+
+
+#: Smallest restitution a never-attractive linear spring-dashpot reaches while underdamped
+#: (zeta -> 1): e^-2.
+MIN_RESTITUTION = math.exp(-2.0)
+
+
+def restitution_of(zeta: float) -> float:
+    """Coefficient of restitution of a linear spring-dashpot whose force is clipped at zero (no
+    attraction), 0 <= zeta < 1. The contact ends when k delta + c delta' = 0, at
+    omega_d t* = pi - atan2(2 zeta s, 1 - 2 zeta^2), s = sqrt(1 - zeta^2), before the overlap
+    closes; then e = -delta'(t*) / v0 = -exp(-zeta theta / s) (cos theta - zeta/s sin theta)
+    (docs/theory.md §10). Without the clip it would be exp(-zeta pi / s)."""
+    s = math.sqrt(1.0 - zeta * zeta)
+    th = math.pi - math.atan2(2.0 * zeta * s, 1.0 - 2.0 * zeta * zeta)
+    return -math.exp(-zeta * th / s) * (math.cos(th) - zeta / s * math.sin(th))
+
+
+def damping_ratio(restitution: float) -> float:
+    """zeta giving coefficient of restitution e with the clipped dashpot (bisection on
+    :func:`restitution_of`, which decreases monotonically from 1 at zeta = 0)."""
+    if restitution >= 1.0:
+        return 0.0
+    lo, hi = 0.0, 1.0 - 1e-12
+    for _ in range(80):
+        mid = 0.5 * (lo + hi)
+        if restitution_of(mid) > restitution:
+            lo = mid
+        else:
+            hi = mid
+    return 0.5 * (lo + hi)
+
+
+@attrs.frozen
+class CoulombContact(Model):
+    """Penalty contact between unlinked elements, restitution damping, Coulomb friction."""
+
+    kind = "contact"
+    name = "coulomb"
+    history_width = 2
+
+    friction: float = param(0.0, doc="Coulomb friction coefficient mu between elements",
+                            validator=non_negative)
+    restitution: float = param(1.0, doc="normal coefficient of restitution e of a two-element "
+                               "impact; at least e^-2 = 0.1353 (the most a never-attractive "
+                               "dashpot can dissipate while underdamped)",
+                               validator=in_range(MIN_RESTITUTION, 1.0))
+    stiffness_factor: float = param(1.0, doc="normal penalty / eq. (1) series link stiffness",
+                                    validator=positive)
+    tangential_ratio: float | None = param(None, doc="tangential / normal stiffness; default "
+                                           "Mindlin's 2(1 - nu)/(2 - nu)")
+    normal: str = param("linear", doc="normal force law", choices=("linear", "hertz"))
+    skin: float = param(0.5, units="1", doc="neighbour-list skin as a fraction of R: the list "
+                        "is rebuilt when an element has moved skin/2", validator=positive)
+    steps_per_contact: float = param(10.0, units="1", doc="time steps a two-element impact "
+                                     "lasts at least (lowers the step; 30 for restitution "
+                                     "within 1 %, docs/validation.md)", validator=positive)
+
+    def cutoff(self, ctx) -> float:
+        """Contact range between element centres [m]: the elements touch at 2R."""
+        return 2.0 * ctx.lattice.section_radius
+
+    def setup(self, ctx: SetupContext) -> Setup:
+        lat, mat = ctx.lattice, ctx.material
+        R = lat.section_radius
+        area = np.full(lat.n_elements, 2.0 * math.sqrt(3.0) * R * R)
+        kappa = self.stiffness_factor * half_link_stiffness(mat.youngs_modulus,
+                                                            mat.poisson_ratio, area, R)
+        nu = mat.poisson_ratio
+        kt = self.tangential_ratio if self.tangential_ratio is not None else \
+            2.0 * (1.0 - nu) / (2.0 - nu)
+        params = np.array([1.0 if lat.axisymmetric else 0.0, self.cutoff(ctx),
+                           damping_ratio(self.restitution), self.friction, kt, lat.thickness,
+                           1.0 if self.normal == "hertz" else 0.0])
+        measure = 2.0 * math.pi * lat.positions[:, 0] if lat.axisymmetric else lat.thickness
+        mass = ctx.arrays["mass"]
+        # a pair of equal elements: k = kappa w / 2 on m_eff = m / 2; Hertz at 5 % overlap
+        # is stiffer by 1.5 sqrt(5). Central difference is stable for dt < 2/omega; a contact
+        # lasting pi/omega_c is resolved by pi / (omega_c dt) = N steps when
+        # omega >= 2 sf N omega_c / pi (sf the scene's safety factor)
+        stiff = 1.5 * math.sqrt(5.0) if self.normal == "hertz" else 1.0
+        omega_c2 = float(np.max(kappa * measure / mass)) * stiff if lat.n_elements else 0.0
+        sf = ctx.scene.time.safety_factor if ctx.scene is not None else 0.5
+        omega2 = max(omega_c2 * (1.0 + kt),
+                     (2.0 * sf * self.steps_per_contact / math.pi) ** 2 * omega_c2)
+        kernel = Kernel("contact", spring_dashpot_coulomb,
+                        ("x", "v", "f", "mass", "pairs", "pair_state", "self.kappa", "energy",
+                         "self.params", "dt"), energy="contact_potential")
+        return Setup(arrays={"kappa": kappa, "params": params}, kernels=[kernel],
+                     omega2_bound=omega2, state=(),
+                     derived={"contact range (centre distance) [m]": self.cutoff(ctx),
+                              "damping ratio": float(params[2]),
+                              "tangential / normal stiffness": kt})
+
+
+MODELS = (CoulombContact,)

@@ -1,0 +1,113 @@
+"""Penalty contact with Coulomb friction between element pairs (docs/theory.md §10)."""
+
+from __future__ import annotations
+
+import math
+
+from numba import njit
+
+
+@njit(cache=True)
+def spring_dashpot_coulomb(x, v, f, mass, pairs, hist, kappa, energy, params, dt):
+    """Forces of every candidate pair closer than the contact range; returns the contact
+    potential energy [J].
+
+    params: 0 axisymmetric flag, 1 contact range (centre distance) [m], 2 damping ratio zeta,
+    3 friction coefficient mu, 4 tangential / normal stiffness, 5 thickness [m], 6 Hertz flag.
+    Normal: f_n = k_n delta (or k_n delta^1.5 / sqrt(delta_ref) with Hertz) - c v_n, never
+    attractive, with k_n the series of the two eq. (1) half-link stiffnesses (kappa, per unit
+    out-of-plane measure) times the measure (2 pi r_mid for rings, the thickness in plane strain)
+    and c = 2 zeta sqrt(k_n m_eff). Tangential: an incremental spring xi (hist, relative
+    tangential displacement of j against i) rotated into the current tangent at every step
+    (objective), capped at mu f_n (Cundall-Strack). Friction dissipation (cap x slip) goes to
+    energy[7], damping dissipation to energy[5]. A pair that separates forgets its spring.
+    """
+    axisym = params[0] > 0.0
+    rng = params[1]
+    zeta = params[2]
+    mu = params[3]
+    kt_ratio = params[4]
+    thick = params[5]
+    hertz = params[6] > 0.0
+    e = 0.0
+    fric = 0.0
+    damp = 0.0
+    for p in range(pairs.shape[0]):
+        i = pairs[p, 0]
+        j = pairs[p, 1]
+        dx = x[j, 0] - x[i, 0]
+        dy = x[j, 1] - x[i, 1]
+        d = math.sqrt(dx * dx + dy * dy)
+        if d >= rng:
+            hist[p, 0] = 0.0
+            hist[p, 1] = 0.0
+            continue
+        nx = dx / d
+        ny = dy / d
+        delta = rng - d
+        w = math.pi * (x[i, 0] + x[j, 0]) if axisym else thick
+        kn = kappa[i] * kappa[j] / (kappa[i] + kappa[j]) * w
+        meff = mass[i] * mass[j] / (mass[i] + mass[j])
+        dvx = v[j, 0] - v[i, 0]
+        dvy = v[j, 1] - v[i, 1]
+        vn = dvx * nx + dvy * ny
+        if hertz:  # same stiffness as linear at delta = 1 % of the range
+            s = math.sqrt(delta / (0.01 * rng))
+            fel = kn * delta * s
+            e += 0.4 * fel * delta
+            kn = 1.5 * kn * s
+        else:
+            fel = kn * delta
+            e += 0.5 * fel * delta
+        # dashpot on the relative normal speed at the force time (t_n+1), predicted from the
+        # half-step speed with the elastic force: the leapfrog v is half a step old
+        c = 2.0 * zeta * math.sqrt(kn * meff)
+        fn = fel - c * (vn + 0.5 * dt * fel / meff) / (1.0 + 0.5 * dt * c / meff)
+        if fn < 0.0:
+            fn = 0.0
+        # the force acts over half of this step and half of the next: its work is taken with
+        # the relative normal speed at the force time, v_n + (dt/2) f_n / m_eff (second order)
+        damp -= (fn - fel) * (vn + 0.5 * dt * fn / meff) * dt
+        # tangential spring, rotated into the current tangent plane, then incremented
+        tx = hist[p, 0]
+        ty = hist[p, 1]
+        mag = math.sqrt(tx * tx + ty * ty)
+        proj = tx * nx + ty * ny
+        tx -= proj * nx
+        ty -= proj * ny
+        m2 = math.sqrt(tx * tx + ty * ty)
+        if m2 > 0.0:
+            tx *= mag / m2
+            ty *= mag / m2
+        tx += (dvx - vn * nx) * dt
+        ty += (dvy - vn * ny) * dt
+        ft_x = 0.0
+        ft_y = 0.0
+        if mu > 0.0:
+            kt = kt_ratio * kn
+            ft_x = kt * tx
+            ft_y = kt * ty
+            ft = math.sqrt(ft_x * ft_x + ft_y * ft_y)
+            cap = mu * fn
+            if ft > cap:
+                slip = (ft - cap) / kt
+                fric += cap * slip
+                scale = cap / ft
+                ft_x *= scale
+                ft_y *= scale
+                tx *= scale
+                ty *= scale
+            e += 0.5 * kt * (tx * tx + ty * ty)
+        else:
+            tx = 0.0
+            ty = 0.0
+        hist[p, 0] = tx
+        hist[p, 1] = ty
+        # on i: pushed away from j (-n), dragged along j's relative tangential motion (+ft)
+        f[i, 0] += -fn * nx + ft_x
+        f[i, 1] += -fn * ny + ft_y
+        f[j, 0] -= -fn * nx + ft_x
+        f[j, 1] -= -fn * ny + ft_y
+    energy[5] += damp
+    energy[7] += fric
+    return e

@@ -1,0 +1,113 @@
+"""Contact between bodies: penalty spring-dashpot with Coulomb friction (docs/theory.md §10)."""
+
+import math
+
+import numpy as np
+import pytest
+
+from impactdem.analysis import scenes
+from impactdem.errors import SceneError
+from impactdem.models.contact.coulomb import damping_ratio, restitution_of
+from impactdem.models.links.elastic import half_link_stiffness
+
+E, RHO, NU = 200e9, 8000.0, 0.25
+R = 0.5e-3  # m
+
+
+def two_particles(restitution: float = 1.0, speed: float = 2.0, gap: float = 0.2):
+    """Two single-element plane-strain bodies approaching head-on along y at +-speed [m/s]."""
+    cell = {"shape": "rectangle", "width": math.sqrt(3.0) * R, "height": 2 * R}
+    parts = [dict(cell, name="a", y0=0.0, velocity=[0.0, speed]),
+             dict(cell, name="b", y0=2 * R + gap * R, velocity=[0.0, -speed])]
+    return {"name": "pair", "body": {"shape": "bodies", "parts": parts},
+            "lattice": {"section_radius": R},
+            "material": {"model": "elastic", "density": RHO, "youngs_modulus": E,
+                         "poisson_ratio": NU},
+            "link_law": {"model": "elastic"},
+            "contact": {"model": "coulomb", "restitution": restitution,
+                        "steps_per_contact": 30},
+            "time": {"end": 1e-6}}
+
+
+def collide(restitution: float):
+    """Run the pair through its collision; return (sim, contact time [s], v_b after, steps)."""
+    sim = scenes.make(two_particles(restitution))
+    a = sim.arrays
+    assert a["x"].shape[0] == 2
+    sim.compute_forces()
+    dt = 0.5 * sim.dt_crit  # the default time-step law (safety factor 0.5)
+    touching, t_in, t_out = False, None, None
+    for _ in range(200000):
+        sim.advance(1, dt)
+        d = np.linalg.norm(a["x"][1] - a["x"][0])
+        if d < 2 * R and not touching:
+            touching, t_in = True, sim.time
+        if touching and d >= 2 * R:
+            t_out = sim.time
+            break
+    assert t_out is not None, "the particles never separated"
+    return sim, t_out - t_in
+
+
+def test_two_particles_bounce_like_the_penalty_spring():
+    """e = 1: momentum is conserved to round-off, the kinetic energy comes back to 0.5 %, and
+    the contact lasts pi sqrt(m_eff / k) with k the series link stiffness (tolerance 5 %: the
+    entry and exit are resolved to one step, 1/30 of the contact)."""
+    sim, t_c = collide(1.0)
+    a = sim.arrays
+    m = a["mass"]
+    p = (m[:, None] * a["v"]).sum(0)
+    assert np.all(np.abs(p) < 1e-12 * m.sum() * 2.0)
+    ke = 0.5 * float((m[:, None] * a["v"] ** 2).sum())
+    assert ke == pytest.approx(0.5 * 2 * m[0] * 4.0, rel=5e-3)
+    kappa = half_link_stiffness(E, NU, 2 * math.sqrt(3) * R * R, R)
+    k = 0.5 * kappa * 1.0  # series of two equal halves, unit thickness
+    expected = math.pi * math.sqrt(0.5 * m[0] / k)
+    assert t_c == pytest.approx(expected, rel=5e-2)
+    assert abs(sim.energies()["total"] - 0.5 * 2 * m[0] * 4.0) < 5e-3 * ke
+
+
+@pytest.mark.parametrize("e", [0.9, 0.5, 0.2])
+def test_restitution_is_what_was_asked(e):
+    """The damping ratio zeta(e) of the never-attractive spring-dashpot gives rebound speed /
+    impact speed = e within 2 % (the issue's band) at 30 steps per contact.
+    Dissipation is booked: the balance closes to 0.5 %."""
+    sim, _ = collide(e)
+    v = sim.arrays["v"][:, 1]
+    measured = (v[1] - v[0]) / (2 * 2.0)
+    assert measured == pytest.approx(e, rel=0.02)
+    m = sim.arrays["mass"]
+    ke0 = 0.5 * 2 * m[0] * 4.0
+    assert abs(sim.energies()["total"] - ke0) < 5e-3 * ke0
+    assert sim.energies()["dissipated"] > 0.5 * (1 - e * e) * ke0
+
+
+def test_damping_ratio_inverts_the_clipped_dashpot():
+    """restitution_of(zeta) against a direct integration of m x'' = -k x - c x' (force >= 0)."""
+    assert damping_ratio(1.0) == 0.0
+    for e in (0.8, 0.4, 0.15):
+        z = damping_ratio(e)
+        assert restitution_of(z) == pytest.approx(e, rel=1e-10)
+        w, dt = 1.0, 1e-5
+        x, v = 0.0, 1.0
+        while True:  # semi-implicit Euler of the unit oscillator until the force vanishes
+            force = -(w * w * x + 2 * z * w * v)
+            if x > 0 and force > 0:
+                break
+            v += dt * force
+            x += dt * v
+        assert -v == pytest.approx(e, rel=1e-3)
+
+
+def test_overlapping_bodies_and_bad_contact_values_are_refused():
+    data = two_particles()
+    data["body"]["parts"][1]["y0"] = 1.5 * R
+    with pytest.raises(SceneError, match="overlap at t = 0"):
+        scenes.make(data)
+    for key, value in (("friction", -0.1), ("restitution", 0.0), ("restitution", 0.1),
+                       ("restitution", 1.5),
+                       ("skin", 0.0)):
+        data = two_particles()
+        data["contact"][key] = value
+        with pytest.raises(SceneError, match=f"contact.{key}"):
+            scenes.make(data)

@@ -22,7 +22,6 @@ from ...params import in_range, non_negative, param, positive
 from ..links.elastic import half_link_stiffness
 from .kernels import spring_dashpot_coulomb
 
-
 #: Smallest restitution a never-attractive linear spring-dashpot reaches while underdamped
 #: (zeta -> 1): e^-2.
 MIN_RESTITUTION = math.exp(-2.0)

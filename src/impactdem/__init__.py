@@ -17,4 +17,12 @@ def load_scene(path, overrides=()):
     return _load(path, overrides)
 
 
-__all__ = ["__version__", "load_scene", "open_run"]
+def fragments(ds, time=-1):
+    """One row per fragment of a run at frame index ``time`` (see
+    :func:`impactdem.analysis.fragments.fragments`)."""
+    from .analysis.fragments import fragments as _fragments
+
+    return _fragments(ds, time=time)
+
+
+__all__ = ["__version__", "fragments", "load_scene", "open_run"]

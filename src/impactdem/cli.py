@@ -239,5 +239,10 @@ def bench(n_links, repeat):
     run_benchmarks(n_links=n_links, repeat=repeat, echo=click.echo)
 
 
+from .cli_fragments import register as _register_fragments  # noqa: E402
+
+_register_fragments(main)
+
+
 if __name__ == "__main__":
     main()

@@ -5,6 +5,27 @@ elements at (2m+1) R, odd columns at 2m R (m = 0..M), so every link has length 2
 direction is along axis 1 (docs/theory.md §1). The rectangles [a_k ± sqrt(3)R/2] x [b ± R] tile the
 body exactly; the elements of odd columns that sit on an end face own half a cell. A ring element
 has volume V = 2 pi r A_cell (Pappus), A_cell = 2 sqrt(3) R^2.
+
+Shapes that do not fill their bounding box (disc, polygon, csg; ``fills_box`` False): the lattice
+of the bounding box is built as above and only the elements whose centre lies inside the shape
+(or on its boundary, within 1e-9 R) are kept, with the links between kept elements only. Their
+cells keep the box lattice's areas (half cells on the box's bottom and top rows, surface offset
+0 there, R elsewhere), except that an element whose centre lies on the boundary owns only the
+inner half of its cell along each axis the boundary cuts (a quarter at a corner; surface offset
+0 on a face normal to axis 1). The volumes then sum to the shape's area (x thickness, or
+revolved) up to the boundary cells that the centre rule puts in or out: an error of order
+perimeter x R that shrinks with R (tests/test_shapes.py). As for the rectangle, a flat top is
+only met exactly when the height is a whole number of 2R steps or with ``fit_length``.
+
+Faces (element index sets, for boundary conditions):
+
+- ``bottom`` / ``top``: the lowest / highest element of every column (for non-box shapes, the
+  lower / upper silhouette of the body);
+- ``axis`` / ``outer`` (axisymmetric) or ``left`` / ``right`` (plane strain): every element of
+  the first / last column (for non-box shapes the first / last column that has elements; in
+  axisymmetry ``axis`` is called ``inner`` when that column is not the one next to the axis,
+  i.e. when the body does not reach r = 0);
+- ``boundary``: every element with fewer than 6 links (the whole surface, holes included).
 """
 
 from __future__ import annotations
@@ -33,7 +54,8 @@ class Hexagonal(Model):
     name = "hexagonal"
 
     elements_across: int | None = param(
-        None, units="1", doc="columns across the radius (cylinder) or width (rectangle)",
+        None, units="1", doc="columns across the radius (cylinder), width (rectangle) or "
+                  "bounding-box width (other shapes)",
         validator=_positive_or_none)
     section_radius: float | None = param(
         None, units="m", doc="element section radius R (link length 2R); overrides elements_across",
@@ -70,10 +92,20 @@ class Hexagonal(Model):
                 rows.append(zi)
         cols = np.asarray(cols, dtype=np.int64)
         rows = np.asarray(rows, dtype=np.int64)
+        stretch = along / (2.0 * M * R) if self.fit_length else 1.0
+        clip = not getattr(shape, "fills_box", True)
+        if clip:  # keep the centres inside the shape
+            centres = np.stack([a0 + (cols + 0.5) * math.sqrt(3.0) * R,
+                                b0 + rows * R * stretch], axis=1)
+            keep = shape.contains(centres, tol=1e-9 * R)
+            if not keep.any():
+                raise SceneError("lattice", "no element centre lies inside the body; use a "
+                                 "finer lattice (smaller section_radius or more "
+                                 "elements_across)")
+            cols, rows = cols[keep], rows[keep]
         n = cols.size
         X = np.empty((n, 2))
         X[:, 0] = a0 + (cols + 0.5) * math.sqrt(3.0) * R
-        stretch = along / (2.0 * M * R) if self.fit_length else 1.0
         X[:, 1] = b0 + rows * R * stretch
         index = {(int(c), int(z)): i for i, (c, z) in enumerate(zip(cols, rows, strict=True))}
         links = []
@@ -88,6 +120,8 @@ class Hexagonal(Model):
         cell_area[end] *= 0.5
         cell_area *= stretch
         surface_offset = np.where(end, 0.0, R * stretch)
+        if clip:
+            _halve_on_boundary(shape, X, end, cell_area, surface_offset, R, stretch)
         axisym = shape.space == "axisymmetric"
         thickness = getattr(shape, "thickness", 1.0)
         if self.perturbation > 0:
@@ -96,16 +130,42 @@ class Hexagonal(Model):
             if axisym:
                 X[:, 0] = np.abs(X[:, 0])
         volume = cell_area * (2.0 * math.pi * X[:, 0] if axisym else thickness)
+        c_lo, c_hi = (int(cols.min()), int(cols.max())) if clip else (0, K - 1)
+        inner = "axis" if c_lo == 0 and a0 == 0.0 else "inner"
         faces = {
             "bottom": _column_ends(cols, rows, first=True),
             "top": _column_ends(cols, rows, first=False),
-            ("axis" if axisym else "left"): np.flatnonzero(cols == 0),
-            ("outer" if axisym else "right"): np.flatnonzero(cols == K - 1),
+            (inner if axisym else "left"): np.flatnonzero(cols == c_lo),
+            ("outer" if axisym else "right"): np.flatnonzero(cols == c_hi),
+            "boundary": np.flatnonzero(np.bincount(links.ravel(), minlength=n) < 6),
         }
         return LatticeData(space=shape.space, positions=X, section_radius=R, volume=volume,
                            cell_area=cell_area, links=links, faces=faces,
                            surface_offset=surface_offset, thickness=thickness,
                            axis_names=("r", "z") if axisym else ("x", "y"))
+
+
+def _halve_on_boundary(shape, X, end, cell_area, surface_offset, R, stretch) -> None:
+    """Elements whose centre lies on the shape's boundary (within 1e-9 R) own the half of the
+    cell on the inside along each axis where the boundary cuts the cell through its centre
+    (a quarter at a corner); on a face normal to axis 1 the surface offset is 0. Probes at
+    half the cell's half-size on either side of the centre tell where the outside is."""
+    tol = 1e-9 * R
+    on = np.abs(shape.signed_distance(X)) <= tol
+    if not on.any():
+        return
+    idx = np.flatnonzero(on)
+    half = (math.sqrt(3.0) * R / 4.0, R * stretch / 2.0)
+    for c in (0, 1):
+        step = np.zeros(2)
+        step[c] = half[c]
+        out_hi = ~shape.contains(X[idx] + step, tol=tol)
+        out_lo = ~shape.contains(X[idx] - step, tol=tol)
+        cut = out_hi | out_lo
+        if c == 1:
+            cut &= ~end[idx]  # the box's end rows are half cells already
+            surface_offset[idx[cut]] = 0.0
+        cell_area[idx[cut]] *= 0.5
 
 
 def _column_ends(cols, rows, *, first: bool) -> np.ndarray:

@@ -261,3 +261,30 @@ def test_bad_shapes_name_the_key(registry, case):
 def test_lattice_too_coarse_for_the_shape():
     with pytest.raises(SceneError, match="no element centre"):
         Hexagonal(section_radius=1.0).build(Polygon(vertices=[[0, 0], [1e-3, 0], [0, 1e-3]]))
+
+
+def test_plate_with_hole_example_checks_and_runs(tmp_path):
+    """examples/plate_with_hole.toml as is (shortened to 2 us): check, run, one fragment, and
+    the lattice mass within 0.5 % of rho x (plate - 24-gon hole) x thickness (measured +0.27 %
+    at R = 0.72 mm, of the order of perimeter x R / area x 0.1)."""
+    from pathlib import Path
+
+    from click.testing import CliRunner
+
+    from impactdem import fragments, load_scene, open_run
+    from impactdem.cli import main
+
+    example = Path(__file__).resolve().parents[1] / "examples" / "plate_with_hole.toml"
+    r = CliRunner().invoke(main, ["check", str(example)])
+    assert r.exit_code == 0, r.output
+    out = tmp_path / "pwh.nc"
+    r = CliRunner().invoke(main, ["run", str(example), "-o", str(out), "--set",
+                                  "time.end=2e-6", "--set", "output.frames=2"])
+    assert r.exit_code == 0, r.output
+    ds = open_run(out)
+    assert fragments(ds).sizes["fragment"] == 1
+    shape = load_scene(example).shape
+    exact = 7850.0 * shape.area * shape.thickness
+    assert abs(float(ds.mass.sum()) / exact - 1) < 5e-3
+    centre = np.array([10e-3, 20e-3])
+    assert np.linalg.norm(ds.reference_position.values - centre, axis=1).min() > 3.9e-3

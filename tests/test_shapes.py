@@ -288,3 +288,22 @@ def test_plate_with_hole_example_checks_and_runs(tmp_path):
     assert abs(float(ds.mass.sum()) / exact - 1) < 5e-3
     centre = np.array([10e-3, 20e-3])
     assert np.linalg.norm(ds.reference_position.values - centre, axis=1).min() > 3.9e-3
+
+
+def volume_table(resolutions=(16, 32, 64, 128)):
+    """Print the cell-volume error table of docs/validation.md (not a test):
+    python -c "import sys; sys.path.insert(0, 'tests'); import test_shapes as t; t.volume_table()"
+    """
+    print("| shape | " + " | ".join(f"{n} across: error (bound)" for n in resolutions) + " |")
+    print("|---|" + "---|" * len(resolutions))
+    for name, (shape, exact, measure) in CASES.items():
+        exact = shape.volume if exact is None else exact
+        area_like = exact / (2 * math.pi) if shape.space == "axisymmetric" else \
+            exact / shape.thickness
+        cells = []
+        for n in resolutions:
+            lat = Hexagonal(elements_across=n, fit_length=True).build(shape)
+            err = lat.volume.sum() / exact - 1.0
+            bound = 0.5 * measure * lat.section_radius / area_like
+            cells.append(f"{100 * err:+.3f} % ({100 * bound:.2f} %)")
+        print(f"| {name} | " + " | ".join(cells) + " |")

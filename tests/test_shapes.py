@@ -307,3 +307,26 @@ def volume_table(resolutions=(16, 32, 64, 128)):
             bound = 0.5 * measure * lat.section_radius / area_like
             cells.append(f"{100 * err:+.3f} % ({100 * bound:.2f} %)")
         print(f"| {name} | " + " | ".join(cells) + " |")
+
+
+@pytest.mark.parametrize("body,across,wall_axis", [
+    ({"shape": "csg", "space": "axisymmetric",
+      "parts": [{"shape": "disc", "center": [0.0, 3e-3], "radius": 3e-3}]}, 12, "z"),
+    ({"shape": "disc", "radius": 3e-3, "center": [0.0, 3e-3]}, 20, "y"),
+])
+def test_general_shapes_run_through_the_engine(body, across, wall_axis):
+    """An elastic sphere (axisymmetric csg) and a disc (plane strain) hit a rigid wall at 50 m/s
+    and bounce. Energy balance within 1 % (the health-check limit used by the other scenes;
+    measured < 0.04 %); after 6 us they move away at more than 0.85 of the impact speed
+    (measured 0.98 and 0.96; the rest stays in vibration)."""
+    from impactdem.analysis.scenes import make
+
+    mat = {"model": "elastic", "density": 7850.0, "youngs_modulus": 210e9, "poisson_ratio": 0.3}
+    sim = make({"body": body, "lattice": {"elements_across": across}, "material": mat,
+                "initial": {"velocity": [0.0, -50.0]},
+                "boundary": [{"model": "rigid-wall", "axis": wall_axis, "position": 0.0}],
+                "time": {"end": 6e-6}})
+    s = sim.run()
+    assert abs(s["energy_balance_error"]) < 0.01
+    m, v = sim.arrays["mass"], sim.arrays["v"][:, 1]
+    assert (m * v).sum() / m.sum() > 0.85 * 50.0

@@ -225,8 +225,10 @@ class Rectangle(_Region, Model):
 
 @attrs.frozen
 class Disc(_Region, Model):
-    """Circular disc in the (x, y) plane, plane strain (a cylinder lying across the plane: the
-    Brazilian disc, a rod projectile)."""
+    """Circular disc in the (x, y) plane, plane strain.
+
+    A cylinder lying across the plane: the Brazilian disc, a rod projectile.
+    """
 
     kind = "shape"
     name = "disc"
@@ -264,9 +266,12 @@ class Disc(_Region, Model):
 
 @attrs.frozen
 class Polygon(_Region, Model):
-    """Simple polygon with optional polygonal holes. Plane strain: in the (x, y) plane;
-    axisymmetric: in the (r, z) half-plane (every vertex r >= 0), revolved about z (a hole
-    then is a toroidal cavity)."""
+    """Polygon with optional polygonal holes, plane strain or axisymmetric.
+
+    Plane strain: in the (x, y) plane; axisymmetric: in the (r, z) half-plane (every vertex
+    r >= 0), revolved about z (a hole then is a toroidal cavity). The boundary must be simple
+    (no self-intersection); holes lie strictly inside it and do not touch each other.
+    """
 
     kind = "shape"
     name = "polygon"
@@ -359,12 +364,15 @@ PART_OPS = ("union", "difference", "intersection")
 
 @attrs.frozen
 class Csg(_Region, Model):
-    """Union, difference and intersection of primitive parts, applied in order: the first part
-    is the start, each later one is added (``op = "union"``), cut out (``"difference"``) or
-    intersected (``"intersection"``). Parts are tables with ``shape`` = rectangle (x0, y0,
-    width, height), disc (center, radius) or polygon (vertices, holes), in the body's plane; in
-    axisymmetry x is r, y is z and the result is clipped to r >= 0. ``space`` and ``thickness``
-    belong to the body, not to the parts."""
+    """Unions, differences and intersections of rectangles, discs and polygons.
+
+    Parts are applied in order: the first part is the start, each later one is added
+    (``op = "union"``, the default), cut out (``"difference"``) or intersected
+    (``"intersection"``). Parts are tables with ``shape`` = rectangle (x0, y0, width, height),
+    disc (center, radius) or polygon (vertices, holes), in the body's plane; in axisymmetry x
+    is r, y is z and the result is clipped to r >= 0. ``space`` and ``thickness`` belong to the
+    body, not to the parts. The bounding box is that of the union parts.
+    """
 
     kind = "shape"
     name = "csg"

@@ -94,6 +94,17 @@ def main():
         print(f"| {r['n']:,} | {r['links']:,} | {1e9 * ti / r['n']:.0f} | {pi:,} | "
               f"{1e9 * tb / r['n']:.0f} | {pb:,} |")
         n *= 10
+    # sparse cells: the same lattice of 1e5 plus one element 1e4 body sizes away
+    x, links = hex_lattice(100_000, rng)
+    x = np.concatenate([x, [[1e4 * np.ptp(x[:, 0]), 0.0]]])
+    ptr, idx = exclusion_csr(x.shape[0], links)
+    best = math.inf
+    for _ in range(args.repeat):
+        t0 = time.perf_counter()
+        candidate_pairs(x, 2.2 * R, ptr, idx)
+        best = min(best, time.perf_counter() - t0)
+    print(f"\nsparse cells (1e5 lattice + 1 element 1e4 body sizes away), intact: "
+          f"{1e9 * best / x.shape[0]:.0f} ns / element")
     print()
     print(f"dt = {DT:.3g} s; rebuilds per 1000 steps "
           f"(expected 1000 // (floor(skin / (2 v_max dt)) + 1))")

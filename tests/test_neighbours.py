@@ -94,6 +94,20 @@ def test_hexagonal_lattice_links_excluded():
     np.testing.assert_array_equal(candidate_pairs(x, cutoff, ptr, idx), every[~half])
 
 
+def test_far_apart_bodies_use_sparse_cells():
+    """Two clouds 1e6 cutoffs apart: the box would need ~1e12 cells, so only the occupied ones
+    are kept (sorted keys); the pairs still equal the brute force, in 2D and 3D."""
+    rng = np.random.default_rng(11)
+    for d in (2, 3):
+        a = rng.random((150, d))
+        b = rng.random((150, d)) + 1e5
+        x = np.concatenate([a, b])
+        ptr, idx = np.zeros(x.shape[0] + 1, dtype=np.int64), np.zeros(0, dtype=np.int64)
+        got = candidate_pairs(x, 0.1, ptr, idx)
+        np.testing.assert_array_equal(got, brute_force(x, 0.1, set()))
+        assert got.shape[0] > 50  # ~350 (2D), ~90 (3D) pairs expected
+
+
 def test_rebuild_rule_catches_every_new_contact():
     """Move a random cloud in small random steps; rebuild only when the largest displacement
     exceeds skin/2. At every step, every pair within the contact range must be in the list."""

@@ -11,10 +11,13 @@ so no missing pair is yet within ``contact_range``. Hence: rebuild when
 newly broken link's pair must enter the list). The contact force kernel still tests the actual
 distance of every candidate against ``contact_range``.
 
-The search bins the points into cubic cells of edge ``h >= cutoff`` (grown when the bounding
-box would need more than ``4 n`` cells, so that sparse scenes do not allocate a huge grid),
-then compares each point only with the points of its own and the ``3^d - 1`` adjacent cells:
-O(n) work for bounded density, never an all-pairs loop.
+The search bins the points into cubic cells of edge ``h = cutoff`` and compares each point only
+with the points of its own and the ``3^d - 1`` adjacent cells: O(n) work for bounded density,
+never an all-pairs loop. While the bounding box needs at most ``4 n`` cells the bins are a
+dense array (counting sort); beyond that (fragments flown far apart, a projectile far from its
+target) only the occupied cells are kept, sorted by key and found by binary search, so memory
+stays O(n) and the cost per point O(3^d log n), with the same cell edge (no slowdown from
+coarser cells).
 
 Per-pair state (the tangential spring of Coulomb friction) is carried from one list to the next
 by :func:`remap_history`, a merge of the two lexicographically sorted pair lists.
@@ -47,7 +50,9 @@ def _excluded(i, j, excl_ptr, excl_idx):
 
 @njit(cache=True)
 def _cell_grid(x, cutoff):
-    """Cell edge, cell counts per axis, strides and the cell of every point."""
+    """Cells of edge h = cutoff: counts per axis, strides, integer cell coordinates and the
+    linear cell key of every point. The edge only grows (x 1.5 steps) if the keys would not
+    fit in int64 (a bounding box over ~1e9 cutoffs in 3D)."""
     n, d = x.shape
     lo = np.empty(d)
     hi = np.empty(d)
@@ -61,14 +66,14 @@ def _cell_grid(x, cutoff):
             if x[i, c] > hi[c]:
                 hi[c] = x[i, c]
     h = cutoff
-    dims = np.empty(d, dtype=np.int64)
-    while True:  # grow the cell edge until the grid has at most ~4n cells (float: no overflow)
+    while True:  # float arithmetic: no overflow while testing
         total = 1.0
         for c in range(d):
             total *= np.floor((hi[c] - lo[c]) / h) + 1.0
-        if total <= MAX_CELLS_PER_POINT * n + 8:
+        if total < 2.0 ** 62:
             break
         h *= 1.5
+    dims = np.empty(d, dtype=np.int64)
     for c in range(d):
         dims[c] = int((hi[c] - lo[c]) / h) + 1
     strides = np.empty(d, dtype=np.int64)
@@ -76,7 +81,7 @@ def _cell_grid(x, cutoff):
     for c in range(d - 1, -1, -1):
         strides[c] = s
         s *= dims[c]
-    cell = np.empty(n, dtype=np.int64)
+    key = np.empty(n, dtype=np.int64)
     coords = np.empty((n, d), dtype=np.int64)
     for i in range(n):
         k = 0
@@ -86,8 +91,65 @@ def _cell_grid(x, cutoff):
                 q = dims[c] - 1
             coords[i, c] = q
             k += q * strides[c]
-        cell[i] = k
-    return s, dims, strides, cell, coords
+        key[i] = k
+    return s, dims, strides, key, coords
+
+
+@njit(cache=True)
+def _find(ukeys, k):
+    """Index of k in the sorted unique keys, or -1."""
+    lo = 0
+    hi = ukeys.shape[0]
+    while lo < hi:
+        mid = (lo + hi) // 2
+        if ukeys[mid] < k:
+            lo = mid + 1
+        else:
+            hi = mid
+    if lo < ukeys.shape[0] and ukeys[lo] == k:
+        return lo
+    return -1
+
+
+@njit(cache=True)
+def _bins(n_cells, key, dense):
+    """Points sorted by cell (by index within a cell) and the CSR start of every cell.
+
+    Dense (at most ~4 n cells): a counting sort over all cells, looked up by key directly.
+    Sparse (a bounding box mostly empty, e.g. fragments flown apart): a stable sort of the keys
+    and the list of occupied cells, looked up by binary search; memory O(n) whatever the box.
+    """
+    n = key.shape[0]
+    if dense:
+        start = np.zeros(n_cells + 1, dtype=np.int64)
+        for i in range(n):
+            start[key[i] + 1] += 1
+        for k in range(n_cells):
+            start[k + 1] += start[k]
+        fill = start[:-1].copy()
+        order = np.empty(n, dtype=np.int64)
+        for i in range(n):
+            order[fill[key[i]]] = i
+            fill[key[i]] += 1
+        return order, start, np.empty(0, dtype=np.int64)
+    order = np.argsort(key, kind="mergesort")
+    sk = key[order]
+    n_u = 1
+    for p in range(1, n):
+        if sk[p] != sk[p - 1]:
+            n_u += 1
+    ukeys = np.empty(n_u, dtype=np.int64)
+    start = np.empty(n_u + 1, dtype=np.int64)
+    u = 0
+    ukeys[0] = sk[0]
+    start[0] = 0
+    for p in range(1, n):
+        if sk[p] != sk[p - 1]:
+            u += 1
+            ukeys[u] = sk[p]
+            start[u] = p
+    start[n_u] = n
+    return order, start, ukeys
 
 
 @njit(cache=True)
@@ -95,18 +157,9 @@ def _candidate_pairs(x, cutoff, excl_ptr, excl_idx):
     n, d = x.shape
     if n < 2:
         return np.empty((0, 2), dtype=np.int64)
-    n_cells, dims, strides, cell, coords = _cell_grid(x, cutoff)
-    # counting sort of the points by cell; within a cell, by index (i runs upward)
-    start = np.zeros(n_cells + 1, dtype=np.int64)
-    for i in range(n):
-        start[cell[i] + 1] += 1
-    for k in range(n_cells):
-        start[k + 1] += start[k]
-    fill = start[:-1].copy()
-    order = np.empty(n, dtype=np.int64)
-    for i in range(n):
-        order[fill[cell[i]]] = i
-        fill[cell[i]] += 1
+    n_cells, dims, strides, key, coords = _cell_grid(x, cutoff)
+    dense = n_cells <= MAX_CELLS_PER_POINT * n + 8
+    order, start, ukeys = _bins(n_cells, key, dense)
     n_off = 3 ** d
     cut2 = cutoff * cutoff
     cap = 4 * n + 16
@@ -128,6 +181,10 @@ def _candidate_pairs(x, cutoff, excl_ptr, excl_idx):
                 k += q * strides[c]
             if not inside:
                 continue
+            if not dense:
+                k = _find(ukeys, k)
+                if k < 0:
+                    continue
             for p in range(start[k], start[k + 1]):
                 j = order[p]
                 if j <= i:

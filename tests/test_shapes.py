@@ -330,3 +330,42 @@ def test_general_shapes_run_through_the_engine(body, across, wall_axis):
     assert abs(s["energy_balance_error"]) < 0.01
     m, v = sim.arrays["mass"], sim.arrays["v"][:, 1]
     assert (m * v).sum() / m.sum() > 0.85 * 50.0
+
+
+@pytest.mark.xfail(strict=True, raises=TypeError,
+                   reason="io/tomlwrite.py cannot write the csg parts (a list of tables inside "
+                          "[body]) into the resolved scene of the run file yet")
+def test_csg_scene_runs_and_writes(tmp_path):
+    from click.testing import CliRunner
+
+    from impactdem.cli import main
+    path = tmp_path / "csg.toml"
+    path.write_text("""
+[body]
+shape = "csg"
+[[body.parts]]
+shape = "rectangle"
+width = 10e-3
+height = 20e-3
+[[body.parts]]
+shape = "disc"
+op = "difference"
+center = [5e-3, 10e-3]
+radius = 2.5e-3
+[lattice]
+elements_across = 8
+[material]
+model = "elastic"
+density = 7850.0
+youngs_modulus = 210e9
+poisson_ratio = 0.3
+[time]
+end = 1e-6
+[output]
+frames = 1
+""")
+    assert CliRunner().invoke(main, ["check", str(path)]).exit_code == 0
+    r = CliRunner().invoke(main, ["run", str(path), "-o", str(tmp_path / "csg.nc")])
+    if r.exception is not None and not isinstance(r.exception, SystemExit):
+        raise r.exception
+    assert r.exit_code == 0, r.output

@@ -159,8 +159,11 @@ def test_remap_history_round_trips(seed):
                     dtype=bool)
     np.testing.assert_array_equal(back[kept], hist[kept])
     assert np.all(back[~kept] == 0.0)
-    # identity
+    # identity; one value per pair stays 1-D
     np.testing.assert_array_equal(remap_history(old, hist, old), hist)
+    flat = remap_history(old, hist[:, 0], new)
+    assert flat.shape == (new.shape[0],)
+    np.testing.assert_array_equal(flat, got[:, 0])
 
 
 def test_remap_history_refuses_unsorted():

@@ -214,6 +214,11 @@ def _candidate_pairs(x, cutoff, excl_ptr, excl_idx):
     return out[:m].copy()
 
 
+#: The compiled search without input checks, callable from other numba code (same arguments
+#: and result as :func:`candidate_pairs`; x must be C-contiguous float64, the CSR int64).
+candidate_pairs_nb = _candidate_pairs
+
+
 def candidate_pairs(x: np.ndarray, cutoff: float, excl_ptr: np.ndarray,
                     excl_idx: np.ndarray) -> np.ndarray:
     """All pairs (i, j), i < j, with |x_i - x_j| < ``cutoff`` [m], except the excluded ones.
@@ -301,11 +306,13 @@ def remap_history(old_pairs: np.ndarray, old_hist: np.ndarray,
     """Per-pair state (m, k) on ``old_pairs`` carried over to ``new_pairs`` (p, k): rows of
     pairs present in both keep their values, new pairs start at zero, vanished pairs are
     dropped. Both pair lists must be sorted lexicographically without repeats (as
-    :func:`candidate_pairs` returns them); one merge pass, O(m + p)."""
+    :func:`candidate_pairs` returns them); one merge pass, O(m + p). A 1-D ``old_hist`` (one
+    value per pair) gives a 1-D result."""
     old_pairs = np.ascontiguousarray(old_pairs, dtype=np.int64).reshape(-1, 2)
     new_pairs = np.ascontiguousarray(new_pairs, dtype=np.int64).reshape(-1, 2)
     old_hist = np.ascontiguousarray(old_hist, dtype=np.float64)
-    if old_hist.ndim == 1:
+    flat = old_hist.ndim == 1
+    if flat:
         old_hist = old_hist.reshape(-1, 1)
     if old_hist.shape[0] != old_pairs.shape[0]:
         raise ValueError(f"old_hist has {old_hist.shape[0]} rows for {old_pairs.shape[0]} pairs")
@@ -314,4 +321,4 @@ def remap_history(old_pairs: np.ndarray, old_hist: np.ndarray,
             raise ValueError(f"{name} must be sorted lexicographically without repeats")
     new_hist = np.zeros((new_pairs.shape[0], old_hist.shape[1]))
     _remap(old_pairs, old_hist, new_pairs, new_hist)
-    return new_hist
+    return new_hist[:, 0] if flat else new_hist

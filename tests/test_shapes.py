@@ -332,9 +332,6 @@ def test_general_shapes_run_through_the_engine(body, across, wall_axis):
     assert (m * v).sum() / m.sum() > 0.85 * 50.0
 
 
-@pytest.mark.xfail(strict=True, raises=TypeError,
-                   reason="io/tomlwrite.py cannot write the csg parts (a list of tables inside "
-                          "[body]) into the resolved scene of the run file yet")
 def test_csg_scene_runs_and_writes(tmp_path):
     from click.testing import CliRunner
 

@@ -239,5 +239,10 @@ def bench(n_links, repeat):
     run_benchmarks(n_links=n_links, repeat=repeat, echo=click.echo)
 
 
+from .cli_results import register as _register_results  # noqa: E402
+
+_register_results(main)
+
+
 if __name__ == "__main__":
     main()

@@ -47,6 +47,101 @@ def _usage(key, problem, value):
     return SceneError(key, problem, value=value)
 
 
+_cluster_opts = [
+    click.option("--scheduler", metavar="ADDRESS",
+                 help="an existing dask.distributed scheduler (e.g. tcp://host:8786); "
+                      "default: a local cluster"),
+    click.option("--workers", type=int, default=None,
+                 help="local cluster: worker processes (default: the study's [cluster])"),
+    click.option("--threads-per-worker", "threads", type=int, default=None,
+                 help="local cluster: threads per worker (default: the study's [cluster])"),
+    click.option("--progress/--no-progress", default=None,
+                 help="progress bar on stderr (default: when stderr is a terminal; "
+                      "otherwise a line per finished point)"),
+]
+
+
+def _with_cluster_opts(f):
+    for opt in reversed(_cluster_opts):
+        f = opt(f)
+    return f
+
+
+@click.command()
+@click.argument("study_path", type=click.Path())
+@click.option("-o", "--output", "out_dir", type=click.Path(file_okay=False),
+              help="results directory (default: the study's output.dir, next to it)")
+@click.option("--set", "overrides", multiple=True, metavar="KEY=VALUE",
+              help="override a scene key for every point")
+@_with_cluster_opts
+def study(study_path, out_dir, overrides, scheduler, workers, threads, progress):
+    """Run STUDY.toml: a scene over a grid of overrides (or resolutions) on dask.distributed.
+
+    Writes DIR/study.nc (one Dataset indexed by the study parameters) and keeps each point's run
+    file in DIR/runs/. A convergence study also writes DIR/convergence.md and .png. Exit status
+    1 if any point failed (each failure is reported and the others still run).
+    """
+    import attrs
+
+    from .study import Cluster, load_study, run_study
+    from .study import convergence as conv
+
+    try:
+        spec = load_study(study_path, out_dir=out_dir)
+        if workers is not None or threads is not None:
+            spec = attrs.evolve(spec, workers=workers or spec.workers,
+                                threads_per_worker=threads or spec.threads_per_worker)
+        if workers is not None and workers < 1 or threads is not None and threads < 1:
+            raise _usage("--workers", "must be at least 1", workers or threads)
+        if spec.kind == "convergence":
+            conv.check_reference(spec, overrides)
+        from .config import load_scene
+
+        load_scene(spec.scene, spec.overrides(spec.points()[0][1], overrides))  # fail early
+    except ImpactDEMError as e:
+        _fail(e)
+    where = scheduler or f"a local cluster ({spec.workers} workers x {spec.threads_per_worker} "\
+        f"threads)"
+    click.echo(f"study {spec.name!r}: {len(spec.points())} points of {spec.scene.name} on "
+               f"{where}", err=True)
+    spec.out_dir.mkdir(parents=True, exist_ok=True)
+    with Cluster(scheduler, spec.workers, spec.threads_per_worker) as client:
+        ref_future = None
+        task = conv.reference_task(spec, overrides) if spec.kind == "convergence" else None
+        if task is not None:
+            ref_future = client.submit(task[0], *task[1], pure=False)
+        ds = run_study(spec, client, extra_overrides=overrides, progress=progress,
+                       echo=lambda s: click.echo(s, err=True))
+        ref = None
+        if ref_future is not None:
+            try:
+                ref = ref_future.result()
+            except Exception as e:  # noqa: BLE001 -- report, keep the study's results
+                click.echo(f"impactdem: the reference failed: {e}", err=True)
+                ref = {}
+    failed = int(ds.attrs["failed_points"])
+    for status, err, rf in zip(ds["status"].values.ravel(), ds["error"].values.ravel(),
+                               ds["run_file"].values.ravel(), strict=True):
+        if status != "ok":
+            click.echo(f"impactdem: point {rf}: {status}: {err}", err=True)
+    if spec.kind == "convergence":
+        try:
+            ds = conv.add_errors(spec, ds, ref)
+        except ImpactDEMError as e:
+            _fail(e)
+        ds.to_netcdf(spec.out_dir / "study.nc")
+        text = conv.table(spec, ds)
+        (spec.out_dir / "convergence.md").write_text(text)
+        conv.figure(spec, ds, spec.out_dir / "convergence.png")
+        click.echo(text)
+        click.echo(f"wrote {spec.out_dir / 'convergence.md'}, {spec.out_dir / 'convergence.png'}")
+    click.echo(f"wrote {spec.out_dir / 'study.nc'} ({len(spec.points()) - failed} of "
+               f"{len(spec.points())} points ok; run files in {spec.out_dir / 'runs'})")
+    if failed:
+        sys.exit(1)
+
+
 def register(main: click.Group) -> None:
     """Add the result commands to the ``impactdem`` group."""
     main.add_command(export)
+    main.add_command(study)

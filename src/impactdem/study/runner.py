@@ -90,7 +90,7 @@ class Cluster:
         else:
             self.cluster = LocalCluster(n_workers=self.workers,
                                         threads_per_worker=self.threads, processes=True,
-                                        dashboard_address=None, silence_logs=logging.ERROR)
+                                        dashboard_address=":0", silence_logs=logging.ERROR)
             self.client = Client(self.cluster)
         return self.client
 
@@ -120,13 +120,15 @@ def _reporter(total: int, progress: bool | None, echo):
 
 
 def run_points(client, tasks: list[tuple[str, list[str], str]], labels: list[str],
-               progress: bool | None = None, echo=None) -> list[dict]:
-    """Submit ``tasks`` (scene, overrides, run file) and wait for all; results in task order.
-    A task whose worker died is reported as failed, like any other failure."""
+               progress: bool | None = None, echo=None, function=run_point) -> list[dict]:
+    """Submit ``function(*task)`` for each of ``tasks`` (scene, overrides, run file) and wait
+    for all; results in task order. A task whose worker died is reported as failed, like any
+    other failure."""
     from dask.distributed import as_completed
 
     echo = echo or (lambda s: print(s, file=sys.stderr, flush=True))
-    futures = [client.submit(run_point, *t, pure=False, key=f"impactdem-point-{i}-{time.time_ns()}")
+    stamp = time.time_ns()
+    futures = [client.submit(function, *t, pure=False, key=f"impactdem-point-{i}-{stamp}")
                for i, t in enumerate(tasks)]
     index = {f.key: i for i, f in enumerate(futures)}
     results: list[dict | None] = [None] * len(tasks)
@@ -147,7 +149,8 @@ def run_points(client, tasks: list[tuple[str, list[str], str]], labels: list[str
 
 
 def point_label(point: dict) -> str:
-    return " ".join(f"{k}={v}" for k, v in point.items())
+    return " ".join(f"{k}={v:g}" if isinstance(v, float) else f"{k}={v}"
+                    for k, v in point.items())
 
 
 def gather(spec: StudySpec, points, results: list[dict], extra_overrides=()) -> xr.Dataset:

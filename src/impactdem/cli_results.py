@@ -141,7 +141,128 @@ def study(study_path, out_dir, overrides, scheduler, workers, threads, progress)
         sys.exit(1)
 
 
+def _si(name, help_):
+    return click.option(name, type=float, default=None, help=help_)
+
+
+@click.command("taylor-yield")
+@click.option("--run", "run_path", type=click.Path(exists=True, dir_okay=False),
+              help="take the measurement from a run file of a Taylor bar (explicit options "
+                   "override its values)")
+@_si("--length", "initial length L0 [m]")
+@_si("--radius", "initial radius R0 [m]")
+@_si("--density", "density rho [kg/m^3]")
+@_si("--velocity", "impact speed V [m/s]")
+@_si("--final-length", "final length L_f [m]")
+@_si("--undeformed-length", "length X of the undeformed rear part [m] (classical formula)")
+@_si("--max-radius", "maximum final radius R_max [m] (reported)")
+@click.option("--profile", "profile_path", type=click.Path(exists=True, dir_okay=False),
+              help="final outer profile, two columns z r [m] (energy estimate)")
+@_si("--hardening", "hardening modulus H [Pa] for the energy estimate (default: the run's)")
+@click.option("--x-strain", default=0.01, show_default=True,
+              help="X from a run's profile: where the slice strain 2 ln(r/r_rear) falls below "
+                   "this")
+@click.option("--fit/--no-fit", default=False, help="also fit sigma_y with the engine itself")
+@click.option("--scene", "scene_path", type=click.Path(exists=True, dir_okay=False),
+              help="scene for the engine fit (default: the run's own scene); its geometry, "
+                   "density and speed are set to the measurement's")
+@click.option("--set", "overrides", multiple=True, metavar="KEY=VALUE",
+              help="override a scene key of the fit runs, e.g. lattice.elements_across=8")
+@click.option("--points", default=3, show_default=True, help="engine runs per fit round")
+@click.option("-o", "--output", "out_dir", type=click.Path(file_okay=False),
+              default="taylor_yield", show_default=True,
+              help="directory for the fit runs and taylor_yield.md")
+@_with_cluster_opts
+def taylor_yield(run_path, length, radius, density, velocity, final_length, undeformed_length,
+                 max_radius, profile_path, hardening, x_strain, fit, scene_path, overrides,
+                 points, out_dir, scheduler, workers, threads, progress):
+    """Yield stress from a Taylor test: classical formula, full 1D theory from L_f, energy
+    profile (upper estimate) and, with --fit, an inverse fit with the engine (physics notes §6).
+    Inputs are SI: lengths in m, density in kg/m^3, speed in m/s, stresses in Pa."""
+    from pathlib import Path
+
+    import attrs
+    import numpy as np
+
+    from .study import Cluster
+    from .study import taylor_fit as tf
+
+    scene_toml = None
+    try:
+        if run_path:
+            m, scene_toml = tf.measurement_from_run(run_path, x_strain)
+        else:
+            missing = [n for n, v in (("--length", length), ("--radius", radius),
+                                      ("--density", density), ("--velocity", velocity),
+                                      ("--final-length", final_length)) if v is None]
+            if missing:
+                raise _usage(missing[0], "required without --run (all of "
+                             + ", ".join(missing) + ")", None)
+            m = tf.TaylorMeasurement(length, radius, density, velocity, final_length)
+        given = {"length": length, "radius": radius, "density": density,
+                 "velocity": velocity, "final_length": final_length,
+                 "undeformed_length": undeformed_length, "max_radius": max_radius,
+                 "hardening_modulus": hardening}
+        m = attrs.evolve(m, **{k: v for k, v in given.items() if v is not None})
+        if profile_path:
+            zr = np.loadtxt(profile_path, ndmin=2)
+            if zr.shape[1] != 2:
+                raise _usage("--profile", "needs two columns: z r [m]", profile_path)
+            m = attrs.evolve(m, profile=(zr[:, 0], zr[:, 1]))
+        for key, v in (("--length", m.length), ("--radius", m.radius),
+                       ("--density", m.density), ("--velocity", m.velocity)):
+            if not v > 0:
+                raise _usage(key, "must be positive", v)
+        if not 0 < m.final_length < m.length:
+            raise _usage("--final-length", f"must lie in (0, L0 = {m.length:g} m)",
+                         m.final_length)
+        if m.undeformed_length is not None and not 0 < m.undeformed_length < m.length:
+            raise _usage("--undeformed-length", "must lie in (0, L0)", m.undeformed_length)
+        estimates = tf.theory_estimates(m)
+    except ImpactDEMError as e:
+        _fail(e)
+    except ValueError as e:
+        _fail(_usage("measurement", str(e), None))
+    out = Path(out_dir)
+    if fit:
+        if scene_path is None and scene_toml is None:
+            _fail(_usage("--scene", "the engine fit needs a scene (or --run)", None))
+        out.mkdir(parents=True, exist_ok=True)
+        if scene_path is None:
+            scene_path = out / "scene.toml"
+            scene_path.write_text(scene_toml)
+        fixed = [f"body.length={m.length!r}", f"body.radius={m.radius!r}",
+                 f"material.density={m.density!r}", f"initial.velocity=[0.0, {-m.velocity!r}]",
+                 *overrides]
+        try:
+            from .config import load_scene
+
+            load_scene(scene_path, fixed)
+        except ImpactDEMError as e:
+            _fail(e)
+        start = estimates["full 1D theory from L_f"]
+        with Cluster(scheduler, workers or 2, threads or 1) as client:
+            try:
+                res = tf.engine_fit(client, str(scene_path), fixed, m.final_length, start,
+                                    out_dir=out / "fit", points=points, progress=progress,
+                                    echo=lambda s: click.echo(s, err=True))
+            except ImpactDEMError as e:
+                _fail(e)
+        label = (f"engine fit ({len(res.runs)} runs, {res.rounds} rounds"
+                 + ("" if res.converged else ", NOT converged") + ")")
+        estimates[label] = res.yield_stress
+        click.echo("engine runs: " + "; ".join(
+            f"{Y / 1e6:.5g} MPa -> L_f {L * 1e3:.4f} mm ({st})" for Y, L, _, st in res.runs),
+            err=True)
+    text = tf.report(m, estimates)
+    click.echo(text)
+    if fit:
+        (out / "taylor_yield.md").write_text(text)
+        click.echo(f"wrote {out / 'taylor_yield.md'}")
+
+
 def register(main: click.Group) -> None:
     """Add the result commands to the ``impactdem`` group."""
     main.add_command(export)
     main.add_command(study)
+    main.add_command(taylor_yield)

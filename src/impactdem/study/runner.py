@@ -114,7 +114,8 @@ def _reporter(total: int, progress: bool | None, echo):
     def line(label, res):
         done[0] += 1
         wall = res.get("wall_time_s")
-        extra = f", {res['steps']} steps, {wall:.2f} s" if wall is not None else ""
+        extra = (f", {res['steps']} steps, {wall:.2f} s" if wall is not None
+                 else f": {res.get('error', '')}")
         echo(f"study: {done[0]}/{total} {label}: {res['status']}{extra}")
     return line, lambda: None
 

@@ -27,6 +27,9 @@ import xarray as xr
 from ..errors import SceneError
 from .spec import StudySpec
 
+#: below this estimated order a Richardson limit is flagged as untrustworthy
+MIN_ORDER = 0.5
+
 #: FE result attribute compared with each DEM observable of a Taylor bar
 FE_OBSERVABLES = {"length_m": "length_m", "max_radius_m": "max_radius_m",
                   "max_radius_surface_m": "max_radius_m"}
@@ -150,6 +153,10 @@ def add_errors(spec: StudySpec, ds: xr.Dataset, fe: dict | None = None) -> xr.Da
             if good.size >= (2 if conv.order else 3):
                 ref, p = richardson(1.0 / res[good], f[good], conv.order)
                 ds.attrs[f"{obs}_richardson_order"] = p
+                if math.isfinite(p) and p < MIN_ORDER:
+                    notes.append(f"{obs}: estimated order p = {p:.3g} < {MIN_ORDER}: the points "
+                                 "are not in the asymptotic range, the extrapolation is not "
+                                 "trustworthy (add finer resolutions or use reference = fe)")
                 if not math.isfinite(ref):
                     notes.append(f"{obs}: Richardson extrapolation undefined (the three finest "
                                  "points do not converge monotonically)")
@@ -203,7 +210,8 @@ def table(spec: StudySpec, ds: xr.Dataset) -> str:
             cells += [f"{float(pt[o]) * scale:.4g}", f"{100 * float(pt[o + '_error']):+.2f} %"]
         rows.append("| " + " | ".join(cells) + " |")
     ref = [f"{o} = {float(ds[o + '_reference']) * (1e3 if o.endswith('_m') else 1):.5g}"
-           for o in obs]
+           + (f" (order p = {ds.attrs[o + '_richardson_order']:.3g})"
+              if o + "_richardson_order" in ds.attrs else "") for o in obs]
     label = ds.attrs.get("reference_label", spec.convergence.reference)
     rows.append("")
     rows.append(f"reference ({label}): " + ", ".join(ref) + (" (lengths in mm)" if ref else ""))

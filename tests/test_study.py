@@ -203,3 +203,19 @@ def test_fe_reference_refused_for_other_scenes(tmp_path):
     bad.write_text(f'scene = "{TAYLOR}"\n[grid]\n"lattice.elements_acros" = [3]\n')
     r = _cli("study", bad)  # a bad override key is refused before the cluster starts
     assert r.exit_code == 2 and "elements_acros" in r.output
+
+
+def test_existing_scheduler_and_command_line_overrides(tmp_path, client):
+    """--scheduler ADDRESS runs the points on that cluster (which stays up afterwards), and
+    --set applies to every point."""
+    path = _study(tmp_path, '[grid]\n"lattice.elements_across" = [3, 4]\n')
+    r = _cli("study", path, "-o", tmp_path / "x", "--scheduler", client.scheduler_info()["address"],
+             "--set", "material.yield_stress=350e6", "--no-progress")
+    assert r.exit_code == 0, r.output
+    assert client.scheduler_info()["address"] in r.output.splitlines()[0]
+    ds = xr.load_dataset(tmp_path / "x" / "study.nc")
+    for f in ds["run_file"].values:
+        run = impactdem.open_run(str(f))
+        assert "material.yield_stress=350e6" in run.attrs["study_overrides"]
+        assert "yield_stress = 350000000.0" in run.attrs["scene_toml"]
+    assert client.submit(sum, [1, 2]).result() == 3  # the cluster is still there

@@ -147,3 +147,21 @@ def test_engine_fit_validation_of_docs(tmp_path):
              "-o", tmp_path / "fit", "--no-progress")
     assert r.exit_code == 0, r.output
     assert _fit_row(r.output) == pytest.approx(400e6, rel=0.03)
+
+
+def test_engine_fit_of_yield_and_hardening(tmp_path):
+    """--fit-hardening: sigma_y and E_t from L_f and R_max together, started 10 % and 120 % off
+    (full-theory Y, E_t = Y/2). Same resolution as the 'measured' bar (K = 4), so the answer
+    is known exactly: 400 and 100 MPa within 1 % and 3 % (the Newton steps stop at 0.2 %; E_t
+    is the weaker-determined parameter, d R_max / d ln E_t = -1.1 mm against -2.8 for Y)."""
+    run = _measured_bar(tmp_path / "bar4.nc", 4)
+    r = _cli("taylor-yield", "--run", run, "--fit-hardening", "--set",
+             "lattice.elements_across=4", "--set", "output.frames=2", "--set",
+             "output.interval=0.0", "-o", tmp_path / "fitH", "--no-progress")
+    assert r.exit_code == 0, r.output
+    row = [ln for ln in r.output.splitlines() if ln.startswith("| engine fit with E_t")]
+    assert row, r.output
+    assert float(row[0].split("|")[2]) * 1e6 == pytest.approx(400e6, rel=0.01)
+    Et = float(row[0].split("E_t = ")[1].split(" MPa")[0]) * 1e6
+    assert Et == pytest.approx(100e6, rel=0.03)
+    assert "NOT converged" not in row[0]

@@ -163,6 +163,11 @@ def _si(name, help_):
               help="X from a run's profile: where the slice strain 2 ln(r/r_rear) falls below "
                    "this")
 @click.option("--fit/--no-fit", default=False, help="also fit sigma_y with the engine itself")
+@click.option("--fit-hardening", is_flag=True,
+              help="fit sigma_y and the tangent modulus E_t together to L_f and R_max "
+                   "(implies --fit; needs R_max)")
+@_si("--hardening-start", "start value of E_t for --fit-hardening [Pa] (default: half the "
+     "full-theory yield stress)")
 @click.option("--scene", "scene_path", type=click.Path(exists=True, dir_okay=False),
               help="scene for the engine fit (default: the run's own scene); its geometry, "
                    "density and speed are set to the measurement's")
@@ -174,8 +179,9 @@ def _si(name, help_):
               help="directory for the fit runs and taylor_yield.md")
 @_with_cluster_opts
 def taylor_yield(run_path, length, radius, density, velocity, final_length, undeformed_length,
-                 max_radius, profile_path, hardening, x_strain, fit, scene_path, overrides,
-                 points, out_dir, scheduler, workers, threads, progress):
+                 max_radius, profile_path, hardening, x_strain, fit, fit_hardening,
+                 hardening_start, scene_path, overrides, points, out_dir, scheduler, workers,
+                 threads, progress):
     """Yield stress from a Taylor test: classical formula, full 1D theory from L_f, energy
     profile (upper estimate) and, with --fit, an inverse fit with the engine (physics notes §6).
     Inputs are SI: lengths in m, density in kg/m^3, speed in m/s, stresses in Pa."""
@@ -224,6 +230,9 @@ def taylor_yield(run_path, length, radius, density, velocity, final_length, unde
     except ValueError as e:
         _fail(_usage("measurement", str(e), None))
     out = Path(out_dir)
+    fit = fit or fit_hardening
+    if fit_hardening and m.max_radius is None:
+        _fail(_usage("--max-radius", "required by --fit-hardening (or --run)", None))
     if fit:
         if scene_path is None and scene_toml is None:
             _fail(_usage("--scene", "the engine fit needs a scene (or --run)", None))
@@ -241,19 +250,34 @@ def taylor_yield(run_path, length, radius, density, velocity, final_length, unde
         except ImpactDEMError as e:
             _fail(e)
         start = estimates["full 1D theory from L_f"]
+        echo = lambda s: click.echo(s, err=True)  # noqa: E731
         with Cluster(scheduler, workers or 2, threads or 1) as client:
             try:
-                res = tf.engine_fit(client, str(scene_path), fixed, m.final_length, start,
-                                    out_dir=out / "fit", points=points, progress=progress,
-                                    echo=lambda s: click.echo(s, err=True))
+                if fit_hardening:
+                    resH = tf.engine_fit_hardening(
+                        client, str(scene_path), fixed, m.final_length, m.max_radius, start,
+                        hardening_start or 0.5 * start, out_dir=out / "fit", progress=progress,
+                        echo=echo)
+                else:
+                    res = tf.engine_fit(client, str(scene_path), fixed, m.final_length, start,
+                                        out_dir=out / "fit", points=points, progress=progress,
+                                        echo=echo)
             except ImpactDEMError as e:
                 _fail(e)
-        label = (f"engine fit ({len(res.runs)} runs, {res.rounds} rounds"
-                 + ("" if res.converged else ", NOT converged") + ")")
-        estimates[label] = res.yield_stress
-        click.echo("engine runs: " + "; ".join(
-            f"{Y / 1e6:.5g} MPa -> L_f {L * 1e3:.4f} mm ({st})" for Y, L, _, st in res.runs),
-            err=True)
+        if fit_hardening:
+            note = "" if resH.converged else ", NOT converged"
+            estimates[f"engine fit with E_t = {resH.tangent_modulus / 1e6:.4g} MPa "
+                      f"({len(resH.runs)} runs, {resH.rounds} rounds{note})"] = resH.yield_stress
+            click.echo("engine runs: " + "; ".join(
+                f"({Y / 1e6:.5g}, {Et / 1e6:.4g}) MPa -> L_f {L * 1e3:.4f} mm, R_max "
+                f"{R * 1e3:.4f} mm ({st})" for Y, Et, L, R, st in resH.runs), err=True)
+        else:
+            label = (f"engine fit ({len(res.runs)} runs, {res.rounds} rounds"
+                     + ("" if res.converged else ", NOT converged") + ")")
+            estimates[label] = res.yield_stress
+            click.echo("engine runs: " + "; ".join(
+                f"{Y / 1e6:.5g} MPa -> L_f {L * 1e3:.4f} mm ({st})" for Y, L, _, st in res.runs),
+                err=True)
     text = tf.report(m, estimates)
     click.echo(text)
     if fit:

@@ -7,7 +7,8 @@ parallel); the final length L_f(Y) is interpolated (quadratic in ln Y through th
 the target, linear when only two bracket it) and solved for the measured L_f; the next round
 is centred on that root with a 5x narrower spread, until two successive roots agree within
 ``rtol`` (default 0.2 %) or ``rounds`` is reached. L_f rises monotonically with Y (0.4 % per
-1 % of Y for the copper bar), so the fit is well conditioned.
+1 % of Y for the copper bar), so the fit is well conditioned. :func:`engine_fit_hardening`
+fits the yield stress and the tangent modulus together to L_f and R_max (Gauss-Newton).
 """
 
 from __future__ import annotations
@@ -170,6 +171,63 @@ def engine_fit(client, scene_path: str, overrides: list[str], target_length: flo
             return FitResult(centre, tuple(runs), rnd, True)
         previous = centre
     return FitResult(centre, tuple(runs), rounds, False)
+
+
+@attrs.frozen
+class HardeningFitResult:
+    yield_stress: float
+    tangent_modulus: float
+    runs: tuple  #: (Y [Pa], E_t [Pa], L_f [m], R_max [m], status) of every engine run
+    rounds: int
+    converged: bool
+
+
+def engine_fit_hardening(client, scene_path: str, overrides: list[str], target_length: float,
+                         target_radius: float, start_yield: float, start_tangent: float, *,
+                         out_dir: Path, step: float = 0.05, rounds: int = 6, rtol: float = 2e-3,
+                         progress=None, echo=None) -> HardeningFitResult:
+    """Fit ``material.yield_stress`` and ``material.tangent_modulus`` together so that the
+    engine's final length and maximum radius (reconstructed surface) match the measurement.
+
+    Gauss-Newton in (ln Y, ln E_t): each round runs the current point and one point displaced
+    by ``step`` in each parameter (3 runs in parallel), takes the finite-difference Jacobian and
+    moves by the Newton step (at most 0.3 in each log); converged when the step is below
+    ``rtol``. For the copper bar (K = 8) d(L_f, R_max)/d ln(Y, E_t) = [[7.7, 0.67],
+    [-2.8, -1.1]] mm: radius and length together pin both parameters down."""
+    from .runner import run_points
+
+    runs: list[tuple] = []
+    y = np.log([start_yield, start_tangent])
+    target = np.array([target_length, target_radius])
+    out_dir.mkdir(parents=True, exist_ok=True)
+    for rnd in range(1, rounds + 1):
+        trial = [y, y + [step, 0.0], y + [0.0, step]]
+        tasks = [(scene_path, [*overrides, f"material.yield_stress={float(np.exp(t[0]))!r}",
+                               f"material.tangent_modulus={float(np.exp(t[1]))!r}"],
+                  str((out_dir / f"fitH_r{rnd}_{k}.nc").resolve())) for k, t in enumerate(trial)]
+        labels = [f"round {rnd}: yield_stress={np.exp(t[0]) / 1e6:.5g} MPa, tangent_modulus="
+                  f"{np.exp(t[1]) / 1e6:.4g} MPa" for t in trial]
+        res = run_points(client, tasks, labels, progress, echo)
+        for t, r in zip(trial, res, strict=True):
+            runs.append((float(np.exp(t[0])), float(np.exp(t[1])), r.get("length_m", math.nan),
+                         r.get("max_radius_surface_m", math.nan), r["status"]))
+        if any(r["status"] != "ok" for r in res):
+            raise SceneError("fit", "an engine run of the hardening fit failed",
+                             value=[r["status"] for r in res])
+        f = np.array([[r["length_m"], r["max_radius_surface_m"]] for r in res])
+        J = (f[1:] - f[0]).T / step  # columns: d/d ln Y, d/d ln E_t
+        try:
+            delta = np.linalg.solve(J, target - f[0])
+        except np.linalg.LinAlgError:
+            raise SceneError("fit", "the length and the radius do not determine both "
+                             "parameters (singular sensitivity)") from None
+        delta = np.clip(delta, -0.3, 0.3)
+        y = y + delta
+        if np.all(np.abs(delta) < rtol):
+            return HardeningFitResult(float(np.exp(y[0])), float(np.exp(y[1])), tuple(runs),
+                                      rnd, True)
+    return HardeningFitResult(float(np.exp(y[0])), float(np.exp(y[1])), tuple(runs), rounds,
+                              False)
 
 
 def report(m: TaylorMeasurement, estimates: dict[str, float]) -> str:

@@ -240,8 +240,10 @@ def bench(n_links, repeat):
 
 
 from .cli_fragments import register as _register_fragments  # noqa: E402
+from .cli_results import register as _register_results  # noqa: E402
 
 _register_fragments(main)
+_register_results(main)
 
 
 if __name__ == "__main__":

@@ -1,5 +1,5 @@
-"""Boundary conditions: rigid planar wall (frictionless penalty), fixed face, prescribed
-velocity."""
+"""Boundary conditions: rigid planar wall (penalty, optional Coulomb friction), fixed face,
+prescribed velocity."""
 
 from __future__ import annotations
 
@@ -49,9 +49,49 @@ def wall_forces(x, f, offset, stiffness, params):
     return e
 
 
+@njit(cache=True)
+def wall_forces_friction(x, v, f, offset, stiffness, slip, energy, params, dt):
+    """Penalty wall with Coulomb friction: an incremental tangential spring per element (slip,
+    the elastic tangential displacement [m]) of stiffness params[5] x the normal penalty, capped
+    at mu f_n (params[4]); friction dissipation (cap x slip distance) goes to energy[7]. Returns
+    the normal and tangential spring energy [J]."""
+    axis = int(params[0])
+    tang = 1 - axis
+    pos = params[1]
+    sign = params[2]
+    mu = params[4]
+    kt_ratio = params[5]
+    e = 0.0
+    total = 0.0
+    fric = 0.0
+    for i in range(x.shape[0]):
+        pen = sign * (pos - x[i, axis]) + offset[i]
+        if pen > 0.0:
+            fn = stiffness[i] * pen
+            f[i, axis] += sign * fn
+            total += fn
+            e += 0.5 * stiffness[i] * pen * pen
+            kt = kt_ratio * stiffness[i]
+            xi = slip[i] + v[i, tang] * dt
+            ft = -kt * xi
+            cap = mu * fn
+            if abs(ft) > cap:
+                fric += cap * (abs(xi) - cap / kt)
+                ft = cap if ft > 0.0 else -cap
+                xi = -ft / kt
+            slip[i] = xi
+            f[i, tang] += ft
+            e += 0.5 * kt * xi * xi
+        else:
+            slip[i] = 0.0
+    params[3] = total
+    energy[7] += fric
+    return e
+
+
 @attrs.frozen
 class RigidWall(Model):
-    """Fixed rigid planar wall normal to ``axis``; frictionless, penalty contact.
+    """Fixed rigid planar wall normal to ``axis``; penalty contact, optional Coulomb friction.
 
     An element touches the wall when its surface (centre minus its offset to the body's end face,
     R for a full cell) reaches the wall. The penalty stiffness is ``stiffness_factor`` times the
@@ -65,8 +105,13 @@ class RigidWall(Model):
     position: float = param(0.0, units="m", doc="coordinate of the wall plane", validator=finite)
     side: str = param("below", doc="side of the plane the wall occupies",
                       choices=("below", "above"))
-    stiffness_factor: float = param(1.0, doc="penalty stiffness / element half-link stiffness",
+    stiffness_factor: float = param(1.0, doc="penalty stiffness / element half-link stiffness "
+                                    "(larger: less compliance, smaller stable step)",
                                     validator=positive)
+    friction: float = param(0.0, doc="Coulomb friction coefficient mu against the wall",
+                            validator=non_negative)
+    tangential_ratio: float | None = param(None, doc="tangential / normal penalty; default "
+                                           "Mindlin's 2(1 - nu)/(2 - nu)")
 
     def setup(self, ctx: SetupContext) -> Setup:
         key = ctx.key
@@ -80,13 +125,24 @@ class RigidWall(Model):
         stiffness = self.stiffness_factor * kappa * measure
         offset = lat.surface_offset if axis == 1 else np.full(lat.n_elements, R)
         sign = 1.0 if self.side == "below" else -1.0
-        params = np.array([axis, self.position, sign, 0.0])
-        kernel = Kernel("boundary", wall_forces,
-                        ("x", "f", "self.offset", "self.stiffness", "self.params"),
-                        energy="boundary_potential")
+        nu = mat.poisson_ratio
+        kt = self.tangential_ratio if self.tangential_ratio is not None else \
+            2.0 * (1.0 - nu) / (2.0 - nu)
+        params = np.array([axis, self.position, sign, 0.0, self.friction, kt])
+        arrays = {"offset": offset.astype(float), "stiffness": stiffness, "params": params}
         omega2 = float(np.max(stiffness / (ctx.arrays["mass"])))
-        return Setup(arrays={"offset": offset.astype(float), "stiffness": stiffness,
-                             "params": params}, kernels=[kernel], omega2_bound=omega2,
+        if self.friction > 0.0:  # only a scene with wall friction pays for it
+            arrays["slip"] = np.zeros(lat.n_elements)
+            kernel = Kernel("boundary", wall_forces_friction,
+                            ("x", "v", "f", "self.offset", "self.stiffness", "self.slip",
+                             "energy", "self.params", "dt"), energy="boundary_potential")
+            omega2 *= 1.0 + kt
+        else:
+            kernel = Kernel("boundary", wall_forces,
+                            ("x", "f", "self.offset", "self.stiffness", "self.params"),
+                            energy="boundary_potential")
+        return Setup(arrays=arrays, kernels=[kernel], omega2_bound=omega2,
+                     state=("slip",) if self.friction > 0.0 else (),
                      derived={"wall penalty stiffness (max) [N/m]": float(stiffness.max())})
 
 

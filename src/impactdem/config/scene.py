@@ -61,6 +61,10 @@ class Health:
 
     energy_growth: float = param(0.02, doc="stop if total energy grows by more than this fraction "
                                             "of the largest energy seen", validator=positive)
+    inversion: str = param("stop", doc="a lattice triangle (three mutually linked elements) "
+                           "turned inside out means material passed through itself: stop the "
+                           "run, warn once and go on, or do not check",
+                           choices=("stop", "warn", "off"))
 
 
 class _SceneBase:

@@ -395,7 +395,8 @@ class Simulation:
         """
         times, _, _ = self.frame_plan()
         self.compute_forces()
-        health = HealthMonitor(self.scene.health.energy_growth)
+        health = HealthMonitor(self.scene.health.energy_growth, self.scene.health.inversion,
+                               self)
         e = self.energies()
         health.check(self, e, 0.0)
         if writer is not None:
@@ -429,7 +430,11 @@ class Simulation:
         wall = _time.perf_counter() - t0
         summary = {"steps": n_steps, "dt": self.dt, "dt_min": dt_min, "wall_time_s": wall,
                    "element_steps_per_s": n_steps * self.lattice.n_elements / max(wall, 1e-12),
-                   "energy": e, "energy_balance_error": health.balance_error(e)}
+                   "energy": e, "energy_balance_error": health.balance_error(e),
+                   "inverted_triangles": health.inverted,
+                   "first_inversion_s": health.first_inversion}
+        if "pairs" in self.arrays:
+            summary["contact_rebuilds"] = self.contact_rebuilds
         summary.update(self.observables())
         return summary
 
@@ -491,13 +496,67 @@ class _StressOf:
         return self.material.stress_setup(ctx)
 
 
-class HealthMonitor:
-    """NaN/Inf and energy-growth checks at every frame (stop instead of writing garbage)."""
+def lattice_triangles(n: int, links: np.ndarray) -> np.ndarray:
+    """(t, 3) int64: every triple of mutually linked elements (the lattice's triangles)."""
+    from ..models.strain.operator import neighbour_csr
 
-    def __init__(self, growth: float):
+    ptr, idx = neighbour_csr(n, links)
+    nbrs = [set(idx[ptr[i]:ptr[i + 1]].tolist()) for i in range(n)]
+    tri = [(i, j, k) for i in range(n) for j in nbrs[i] if j > i
+           for k in nbrs[i] & nbrs[j] if k > j]
+    return np.asarray(tri, dtype=np.int64).reshape(-1, 3)
+
+
+def signed_areas(x: np.ndarray, tri: np.ndarray) -> np.ndarray:
+    a, b, c = x[tri[:, 0]], x[tri[:, 1]], x[tri[:, 2]]
+    return (b[:, 0] - a[:, 0]) * (c[:, 1] - a[:, 1]) - (b[:, 1] - a[:, 1]) * (c[:, 0] - a[:, 0])
+
+
+class HealthMonitor:
+    """NaN/Inf, energy-growth and lattice-inversion checks at every frame (stop instead of
+    writing garbage)."""
+
+    def __init__(self, growth: float, inversion: str = "off", sim=None):
         self.growth = growth
         self.e0 = None
         self.scale = 0.0
+        self.inversion = inversion
+        self.inverted = 0
+        self.first_inversion = math.nan
+        if inversion != "off" and sim is not None:
+            a = sim.arrays
+            self._tri = lattice_triangles(sim.lattice.n_elements, a["links"])
+            self._ref_sign = np.sign(signed_areas(a["X"], self._tri))
+            li = {tuple(p): k for k, p in enumerate(a["links"].tolist())}
+            self._tri_links = np.array([[li[(t[0], t[1])], li[(t[1], t[2])], li[(t[0], t[2])]]
+                                        for t in self._tri.tolist()], dtype=np.int64
+                                       ).reshape(-1, 3)
+
+    def check_inversion(self, sim, t: float) -> None:
+        """Count the triangles of intact links whose orientation has flipped."""
+        if self.inversion == "off" or self._tri.shape[0] == 0:
+            return
+        a = sim.arrays
+        flipped = signed_areas(a["x"], self._tri) * self._ref_sign <= 0.0
+        if "intact" in a:
+            flipped &= a["intact"][self._tri_links].all(axis=1)
+        count = int(flipped.sum())
+        if count == 0:
+            return
+        if self.inverted == 0:
+            self.first_inversion = t
+            i = int(self._tri[np.flatnonzero(flipped)[0], 0])
+            msg = (f"t = {t:.6g} s: {count} lattice triangles are inverted (the material has "
+                   f"passed through itself; first near element {i}, reference "
+                   f"{a['X'][i].tolist()} m). Use a contact law so that unlinked elements "
+                   f"repel, a finer lattice or a smaller step; health.inversion = \"warn\" "
+                   f"goes on regardless")
+            if self.inversion == "stop":
+                raise HealthError(msg)
+            import warnings
+
+            warnings.warn(msg, RuntimeWarning, stacklevel=2)
+        self.inverted = max(self.inverted, count)
 
     def balance_error(self, e: dict) -> float:
         return (e["total"] - self.e0) / self.scale if self.scale > 0 else 0.0
@@ -512,6 +571,7 @@ class HealthMonitor:
                                   f"element {i} (reference {a['X'][i].tolist()} m) is not finite; "
                                   f"{int(bad.sum())} elements affected. The step is unstable: "
                                   f"lower time.safety_factor or check the model combination.")
+        self.check_inversion(sim, t)
         if self.e0 is None:
             self.e0 = e["total"]
         self.scale = max(self.scale, e["kinetic"] + e["elastic"] + e["boundary_potential"],

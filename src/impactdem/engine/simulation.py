@@ -247,23 +247,15 @@ class Simulation:
         return self.arrays[name]
 
     def _update_topology_outputs(self) -> None:
-        from scipy.sparse import coo_matrix
-        from scipy.sparse.csgraph import connected_components
+        from ..analysis.fragments import fragment_labels
 
-        a, lat = self.arrays, self.lattice
-        n = lat.n_elements
+        a, n = self.arrays, self.lattice.n_elements
         intact = a["intact"].astype(bool)
         links = a["links"]
         total = np.bincount(links.ravel(), minlength=n)
         broken = np.bincount(links[~intact].ravel(), minlength=n)
         a["damage"][:] = broken / np.maximum(total, 1)
-        li = links[intact]
-        graph = coo_matrix((np.ones(li.shape[0]), (li[:, 0], li[:, 1])), shape=(n, n))
-        _, labels = connected_components(graph, directed=False)
-        # renumber by smallest element index: deterministic ids
-        first = np.full(labels.max() + 1, n)
-        np.minimum.at(first, labels, np.arange(n))
-        a["fragment"][:] = np.argsort(np.argsort(first))[labels]
+        a["fragment"][:] = fragment_labels(n, links, intact)
 
     def _links_broken(self) -> None:
         """Links broke in the last step: rebuild the strain operator rows they affect, mark

@@ -4,8 +4,10 @@ Each part is a shape table (``shape = "..."`` and that shape's keys) with an opt
 (default ``body<k>``) and initial ``velocity`` [m/s] (default: ``initial.velocity``). Every part
 is filled with the scene's lattice at one section radius R (that of the first part, or
 ``lattice.section_radius``); the bodies are joined by no links and interact only through the
-scene's contact law. Faces are named ``<body>.<face>`` (e.g. ``target.bottom``). Bodies closer
-than 2R at t = 0 are refused. All bodies share the material and the link law (one per scene in
+scene's contact law. Faces are named ``<body>.<face>`` (e.g. ``target.bottom``). Elements are
+discs (rings) of radius R: two bodies touch when element centres come within 2R, and the centres
+of end-row elements lie on the body's end faces, so place facing end faces more than 2R apart;
+bodies closer than that at t = 0 are refused. All bodies share the material and the link law (one per scene in
 this release).
 """
 

@@ -143,3 +143,31 @@ def test_bad_failure_parameters_name_the_key():
         scenes.make(tension("elastic", tensile_strength=-1.0))
     with pytest.raises(SceneError, match="failure.compressive_strength"):
         scenes.make(tension("elastic", compressive_strength=1e6))
+
+
+def test_smeared_hoop_cracking_of_an_expanding_cylinder():
+    """Mode H, axisymmetric alumina-like disc expanding radially at 20 m/s at the rim (hoop
+    stress rho c v ~ 0.8 GPa > sigma_t = 300 MPa, links made unbreakable): every ring cracks
+    along its meridians, the hoop stress then stays at or below sigma_t (up to the one-step
+    overshoot at the onset), the cracks release energy and the balance closes within 1 %. The
+    balance error is first order in dt (3.6 %, 1.7 %, 0.7 % at safety factors 0.5, 0.25, 0.1
+    with K = 8; docs/validation.md), so the test runs at 0.1."""
+    st = 300e6
+    data = {"name": "ring", "body": {"shape": "cylinder", "radius": 2e-3, "length": 1e-3},
+            "lattice": {"elements_across": 8},
+            "material": {"model": "elastic", "density": 3900.0, "youngs_modulus": 370e9,
+                         "poisson_ratio": 0.22},
+            "link_law": {"model": "mls-stress"},
+            "failure": {"model": "max-stress", "tensile_strength": st,
+                        "compressive_strength": 10 * st},
+            "time": {"end": 2e-6, "safety_factor": 0.1}, "output": {"frames": 20}}
+    sim = scenes.make(data)
+    a = sim.arrays
+    a["failure.strength"][:] = 1e20
+    a["v"][:, 0] = 20.0 * a["X"][:, 0] / 2e-3
+    summary = sim.run()
+    assert np.isfinite(a["hoop_time"]).all()
+    assert (a["hoop_crack"] > 0).any()
+    assert a["sigma"][:, 3].max() <= 1.05 * st
+    assert summary["energy"]["fracture"] > 0
+    assert abs(summary["energy_balance_error"]) < 0.01

@@ -131,6 +131,14 @@ def render(kernels: list[tuple[str, Kernel]], arg_names: list[str], dim: int = 2
             force_lines.append(line)
             if kern.phase in ("strain", "stress", "link", "internal"):
                 internal_lines.append(f"    {call}")
+        if kern.phase == "strain" and "hoop_crack" in arg_names:
+            # smeared hoop cracking: the crack takes the hoop strain c, the ring material sees
+            # F_tt / (1 + c); the failure model's stress-phase kernel maps P back and updates c
+            # (docs/theory.md §9)
+            hoop = ["    for i in range(hoop_crack.shape[0]):",
+                    "        F[i, 2, 2] /= 1.0 + hoop_crack[i]"]
+            force_lines += hoop
+            internal_lines += hoop
         if kern.phase == "strain" and "free" in arg_names and "F" in arg_names:
             # a free element has no strain: its stored energy stays constant (booked as fracture
             # energy at the event that freed it) and it adds nothing to the hoop terms

@@ -166,6 +166,12 @@ class Simulation:
         a["free"] = np.zeros(n, dtype=np.uint8)
         a["damage"] = np.zeros(n)
         a["fragment"] = np.zeros(n, dtype=np.int64)
+        if lat.axisymmetric:
+            a["hoop_crack"] = np.zeros(n)
+            a["hoop_time"] = np.full(n, np.nan)
+            self.state_names.update(("hoop_crack", "hoop_time"))
+            self.outputs["hoop_crack"] = ("hoop_crack", None, "1", "smeared hoop crack strain "
+                                          "(rings cracked along meridians)")
         self._intact_seen = np.ones(m, dtype=bool)
         self.state_names.update(("intact", "break_time", "break_mode", "free", "damage",
                                  "fragment", "strain.ptr", "strain.idx", "strain.grad",
@@ -266,12 +272,18 @@ class Simulation:
         new = np.flatnonzero(self._intact_seen & ~intact)
         if new.size == 0:
             return
-        self._intact_seen = intact.copy()
         for l in new:
             self.events.append((float(a["break_time"][l]), int(l), int(a["break_mode"][l])))
         e = a["energy"]
         held = [ENERGY_BUCKETS.index(b) for b in POTENTIAL_BUCKETS]
+        # potential energy with the old topology at the current state (the failure pass may
+        # have changed other state, e.g. hoop crack strains, which book their own energy)
+        mask = a["intact"].copy()
+        a["intact"][:] = self._intact_seen
+        self.compute_forces()
         before = float(e[held].sum())
+        a["intact"][:] = mask
+        self._intact_seen = intact.copy()
         if self.strain_model is not None and "strain.ptr" in a:
             shared = self.strain_model.rebuild(self.lattice, a, intact, a["links"][new])
             a.update(shared)

@@ -27,7 +27,13 @@ from ...errors import ModelError
 from ...interfaces import Kernel, Model, Setup, SetupContext
 from ...params import non_negative, param, positive
 from ..strain.operator import neighbour_csr_links
-from .kernels import COMPRESSION, HOOP, TENSION, element_stress_check, virial_stress
+from .kernels import (
+    COMPRESSION,
+    TENSION,
+    element_stress_check,
+    hoop_crack_check,
+    virial_stress,
+)
 
 
 def link_area(lattice) -> np.ndarray:
@@ -52,7 +58,7 @@ class MaxStress(Model):
 
     kind = "failure"
     name = "max-stress"
-    modes = {TENSION: "tension", COMPRESSION: "compression", HOOP: "hoop"}
+    modes = {TENSION: "tension", COMPRESSION: "compression"}
 
     tensile_strength: float = param(units="Pa", doc="sigma_t: a link breaks when the normal "
                                     "stress across it exceeds this", validator=positive)
@@ -64,6 +70,9 @@ class MaxStress(Model):
     reference_volume: float = param(0.0, units="m^3", doc="V0 of the Weibull scaling; 0: the "
                                     "mean link volume", validator=non_negative)
     seed: int = param(0, doc="random seed of the strength scatter")
+    hoop_cracking: bool = param(True, doc="axisymmetry, stress-based link laws: a ring whose "
+                                "hoop stress exceeds sigma_t cracks along its meridians "
+                                "(smeared: no hoop tension from then on)")
 
     def validate(self, scene) -> None:
         if self.compressive_strength < self.tensile_strength:
@@ -96,13 +105,23 @@ class MaxStress(Model):
             kernels.append(Kernel("failure", virial_stress,
                                   ("x", "X", "links", "intact", "link_f", "volume", F,
                                    "self.sigma", "self.virial")))
+        hoop = stress_based and lat.axisymmetric and self.hoop_cracking
+        if hoop:
+            mat = ctx.material
+            arrays["hoop"] = np.array([self.tensile_strength,
+                                       mat.lame_lambda + 2.0 * mat.shear_modulus,
+                                       mat.lame_lambda])
+            kernels.append(Kernel("stress", hoop_crack_check,
+                                  ("t", "sigma", "free", "F", "P", "volume", "hoop_crack",
+                                   "hoop_time", "energy", "self.hoop")))
         kernels.append(Kernel("failure", element_stress_check,
                               ("t", "x", "X", "links", "intact", "break_time", "break_mode", sigma,
                                "free", "self.eptr", "self.elid", "self.strength",
                                "self.params")))
         derived = {"link strength (min/median/max) [Pa]": (
             float(strength.min()), float(np.median(strength)), float(strength.max())),
-            "criterion": "element stresses" if stress_based else "virial stress of the links"}
+            "criterion": "element stresses" if stress_based else "virial stress of the links",
+            "hoop cracking": "smeared (stress-based law, axisymmetry)" if hoop else "off"}
         return Setup(arrays=arrays, kernels=kernels, derived=derived, state=())
 
 

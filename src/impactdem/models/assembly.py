@@ -7,8 +7,8 @@ is filled with the scene's lattice at one section radius R (that of the first pa
 scene's contact law. Faces are named ``<body>.<face>`` (e.g. ``target.bottom``). Elements are
 discs (rings) of radius R: two bodies touch when element centres come within 2R, and the centres
 of end-row elements lie on the body's end faces, so place facing end faces more than 2R apart;
-bodies closer than that at t = 0 are refused. All bodies share the material and the link law (one per scene in
-this release).
+bodies closer than that at t = 0 are refused. All bodies share the material and the link law
+(one per scene in this release).
 """
 
 from __future__ import annotations

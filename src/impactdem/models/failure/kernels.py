@@ -76,9 +76,10 @@ def hoop_crack_check(t, sigma, free, F, P, volume, hoop_crack, hoop_time, energy
     hoop stress exceeds sigma_t (params[0]): it cannot open in theta, so the crack is smeared as
     a hoop crack strain c that takes the hoop stretch, F_tt -> F_tt / (1 + c) (the engine divides
     F before the stress update). At every force evaluation c moves to zero hoop stress,
-    c += P_tt,eff (1 + c) / (M F_tt,eff) with M = lambda + 2 mu (params[1], lambda params[2]), never below 0 (a
-    closed crack carries compression); P_tt and the in-plane normal stresses (coupling
-    lambda) are corrected to the new c (linearised, so the forces of this step already see it) and the stored energy is that of the corrected state,
+    c += P_tt,eff (1 + c) / (M F_tt,eff) with M = lambda + 2 mu (params[1]; lambda params[2]),
+    never below 0 (a closed crack carries compression); P_tt and the in-plane normal stresses
+    (coupling lambda) are corrected to the new c (linearised, so the forces of this step already
+    see it) and the stored energy is that of the corrected state,
     W - V0 (P_tt,eff dF - ½ M dF^2) with dF the drop of F_tt,eff. At the onset the ring's hoop
     energy at sigma_t is released: fracture energy (energy[6]). Later updates follow the
     opening at zero hoop stress, which dissipates nothing: the trial energy they remove was

@@ -171,3 +171,48 @@ def test_smeared_hoop_cracking_of_an_expanding_cylinder():
     assert a["sigma"][:, 3].max() <= 1.05 * st
     assert summary["energy"]["fracture"] > 0
     assert abs(summary["energy_balance_error"]) < 0.01
+
+
+def test_cohesive_link_dissipates_its_fracture_energy():
+    """A chain of 20 elements (one column: vertical links only) pulled to three times the
+    failure strain, one link weaker (sigma_t) than the others (2 sigma_t): only that link
+    softens and breaks, and the work of separation it dissipates is G_c a_l (a_l its
+    crack-area share) within 5 %. The error is first order in the step (+12 % at the default
+    safety factor 0.5, +2.5 % at 0.1, +0.5 % at 0.02, measured), so the test runs at 0.1; the
+    balance, which books the softening and corrects the step's forces, closes within 1 %."""
+    R, Gc, st = 1e-4, 50.0, SIGMA_T
+    height = 40 * R
+    T = 200 * height / (E / RHO) ** 0.5
+    data = {"name": "chain",
+            "body": {"shape": "rectangle", "width": np.sqrt(3) * R, "height": height},
+            "lattice": {"section_radius": R},
+            "material": {"model": "elastic", "density": RHO, "youngs_modulus": E,
+                         "poisson_ratio": NU},
+            "link_law": {"model": "elastic"},
+            "failure": {"model": "cohesive", "tensile_strength": st,
+                        "compressive_strength": 10 * st, "fracture_energy": Gc},
+            "boundary": [{"model": "fixed", "face": "bottom"},
+                         {"model": "velocity", "face": "top",
+                          "velocity": [0.0, 3 * st / E * height / T], "ramp_time": 0.1 * T}],
+            "time": {"end": T, "safety_factor": 0.1}, "output": {"frames": 20}}
+    sim = scenes.make(data)
+    a = sim.arrays
+    weak = a["links"].shape[0] // 2
+    a["failure.strength"][:] = 2 * st
+    a["failure.strength"][weak] = st
+    summary = sim.run()
+    assert np.flatnonzero(a["intact"] == 0).tolist() == [weak]
+    assert np.flatnonzero(a["link_scale"] < 1).tolist() == [weak]
+    share = a["failure.onset"][weak, 3]
+    assert summary["energy"]["fracture"] == pytest.approx(Gc * share, rel=0.05)
+    assert abs(summary["energy_balance_error"]) < 0.01
+
+
+def test_cohesive_refuses_the_stress_based_law():
+    from impactdem.errors import ModelError
+
+    data = tension("mls-stress")
+    data["failure"] = {"model": "cohesive", "tensile_strength": SIGMA_T,
+                       "compressive_strength": 10 * SIGMA_T, "fracture_energy": 40.0}
+    with pytest.raises(ModelError, match="softens the links"):
+        scenes.make(data)

@@ -16,7 +16,7 @@ NOTHING = attrs.NOTHING
 
 
 def param(default=NOTHING, *, units: str = "1", doc: str = "", validator=None,
-          choices: Sequence | None = None, converter=None):
+          choices: Sequence | None = None, converter=None, kw_only: bool = False):
     """An attrs field with ``units``/``doc``/``choices`` metadata and optional validators."""
     validators = []
     if choices is not None:
@@ -24,6 +24,7 @@ def param(default=NOTHING, *, units: str = "1", doc: str = "", validator=None,
     if validator is not None:
         validators.extend(validator if isinstance(validator, list | tuple) else [validator])
     return attrs.field(default=default, validator=validators or None, converter=converter,
+                       kw_only=kw_only,
                        metadata={"units": units, "doc": doc,
                                  "choices": tuple(choices) if choices else None})
 

@@ -48,30 +48,34 @@ def _call(k: int, prefix: str, kernel: Kernel) -> str:
     return f"k{k}({_arglist(prefix, kernel)})"
 
 
+#: Per-link arrays the engine-written loops use when a scene has them: the intact mask, the
+#: force record (link_f, for virial stresses), a force/energy scale (link_scale: 1 - damage of
+#: softening links) and the unscaled energy record (link_e).
+LINK_LOOP_ARRAYS = ("intact", "link_f", "link_scale", "link_e")
+
+
 def link_loop_params(prefix: str, kern: Kernel, arg_names) -> list[str]:
     """Array names (``arrays`` keys) of the generated loop around a ``link`` body, in order."""
-    sig = ["x", "f", "links"] + [a for a in ("intact", "link_f") if a in arg_names]
+    sig = ["x", "f", "links"] + [a for a in LINK_LOOP_ARRAYS if a in arg_names]
     own = [resolve(prefix, s) for s in kern.args if s not in SCALARS]
     return sig + [a for a in own if a not in sig] + [s for s in kern.args if s in SCALARS]
 
 
-def _link_loop(k: int, prefix: str, kern: Kernel, dim: int, masked: bool, record_fn: bool):
+def _link_loop(k: int, prefix: str, kern: Kernel, dim: int, present: set):
     """The loop over the links around the per-link body of a ``link`` kernel (written once, here).
 
     The body is called as ``body(l, i, j, dx, dy[, dz], d, *args)`` with the current link vector
     x_j - x_i and its length, and returns the force on i (minus the force on j) and the link's
     energy: ``(fx, fy[, fz], e)``.
     """
-    names = ["x", "f", "links"] + (["intact"] if masked else []) + (["link_f"] if record_fn
-                                                                     else [])
-    params = [ident(a) for a in link_loop_params(prefix, kern, names)]
+    params = [ident(a) for a in link_loop_params(prefix, kern, present)]
     ax = AXES[:dim]
     comps = [f"d{a}" for a in ax]
     fm = f", fastmath={FASTMATH}" if kern.fastmath else ""
     lines = [f"@njit(cache=True{fm})", f"def link_loop{k}({', '.join(params)}):"]
     lines += [f"    {ident(resolve(prefix, z))}.fill(0.0)" for z in kern.zero]
     lines += ["    e = 0.0", "    for l in range(links.shape[0]):"]
-    if masked:
+    if "intact" in present:
         lines += ["        if intact[l] == 0:", "            continue"]
     lines += ["        i = links[l, 0]", "        j = links[l, 1]"]
     lines += [f"        d{a} = x[j, {c}] - x[i, {c}]" for c, a in enumerate(ax)]
@@ -80,9 +84,14 @@ def _link_loop(k: int, prefix: str, kern: Kernel, dim: int, masked: bool, record
     lines += [f"        {', '.join(outs)}, el = k{k}(l, i, j, {', '.join(comps)}, d"
               + "".join(f", {ident(resolve(prefix, s)) if s not in SCALARS else s}"
                         for s in kern.args) + ")"]
+    if "link_e" in present:
+        lines += ["        link_e[l] += el"]
+    if "link_scale" in present:
+        lines += ["        s = link_scale[l]", *(f"        f{a} *= s" for a in ax),
+                  "        el *= s"]
     for c, a in enumerate(ax):
         lines += [f"        f[i, {c}] += f{a}", f"        f[j, {c}] -= f{a}"]
-    if record_fn:  # the force of the link on element i [N], for virial stresses
+    if "link_f" in present:  # the force of the link on element i [N], for virial stresses
         lines += [f"        link_f[l, {c}] += f{a}" for c, a in enumerate(ax)]
     lines += ["        e += el", "    return e", "", ""]
     call = f"link_loop{k}({', '.join(params)})"
@@ -112,12 +121,12 @@ def render(kernels: list[tuple[str, Kernel]], arg_names: list[str], dim: int = 2
     spatial dimension of the position arrays (n, dim)."""
     imports, loops, force_lines, internal_lines, constrain_lines, failure_lines = \
         [], [], [], [], [], []
-    masked = "intact" in arg_names
+    present = {a for a in LINK_LOOP_ARRAYS if a in arg_names}
     record_fn = "link_f" in arg_names
     for k, (prefix, kern) in enumerate(kernels):
         imports.append(f"from {kern.module} import {kern.name} as k{k}")
         if kern.phase == "link":
-            loop, call = _link_loop(k, prefix, kern, dim, masked, record_fn)
+            loop, call = _link_loop(k, prefix, kern, dim, present)
             loops += loop
         else:
             call = _call(k, prefix, kern)
@@ -175,6 +184,7 @@ def render(kernels: list[tuple[str, Kernel]], arg_names: list[str], dim: int = 2
         f"def forces(t, dt, {args}):",
         "    f[:, :] = 0.0",
         *(["    link_f[:, :] = 0.0"] if record_fn else []),
+        *(["    link_e[:] = 0.0"] if "link_e" in arg_names else []),
         zero,
         *force_lines,
         "",
@@ -184,6 +194,7 @@ def render(kernels: list[tuple[str, Kernel]], arg_names: list[str], dim: int = 2
         '    """Strain, stress, link and internal phases only (used for the stable time step)."""',
         "    f[:, :] = 0.0",
         *(["    link_f[:, :] = 0.0"] if record_fn else []),
+        *(["    link_e[:] = 0.0"] if "link_e" in arg_names else []),
         *(internal_lines or ["    pass"]),
         "",
         "",

@@ -182,6 +182,10 @@ class Simulation:
             "break_mode": ("1", "how the link broke: 0 intact, "
                            + ", ".join(f"{k} {v}" for k, v in sorted(modes.items()))),
         }
+        if "link_scale" in a:
+            self.state_names.add("link_scale")
+            self.link_outputs["link_damage"] = ("1", "softening damage of the link (1 - force "
+                                                     "scale; 1 when broken)")
         self.outputs.update({
             "damage": ("damage", None, "1", "fraction of the element's links that are broken"),
             "fragment": ("fragment", None, "1", "fragment id (connected components of intact "
@@ -250,6 +254,8 @@ class Simulation:
 
     def link_output(self, name: str) -> np.ndarray:
         """Current values of a per-link output field (``link_outputs``)."""
+        if name == "link_damage":
+            return 1.0 - self.arrays["link_scale"]
         return self.arrays[name]
 
     def _update_topology_outputs(self) -> None:

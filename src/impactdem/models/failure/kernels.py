@@ -172,3 +172,91 @@ def element_stress_check(t, x, X, links, intact, break_time, break_mode, sigma, 
             _break(l, t, TENSION, intact, break_time, break_mode)
             nb += 1
     return nb
+
+
+@njit(cache=True)
+def _rescale_link_force(f, links, link_f, l, s_old, s_new):
+    """The step's forces already hold the link at scale s_old: move them to s_new (the next
+    half kick uses f; without this it would act with the old stiffness for half a step)."""
+    if s_old <= 0.0:
+        return
+    c = (s_new - s_old) / s_old
+    i = links[l, 0]
+    j = links[l, 1]
+    for a in range(link_f.shape[1]):
+        df = c * link_f[l, a]
+        f[i, a] += df
+        f[j, a] -= df
+        link_f[l, a] += df
+
+
+@njit(cache=True)
+def cohesive_check(t, x, X, f, links, intact, break_time, break_mode, sigma, free, eptr, elid,
+                   strength, link_f, link_e, link_scale, onset, energy, params):
+    """Linear-softening links (link-force laws). Compression as in :func:`element_stress_check`
+    (brittle). A link whose normal stress n . sigma_bar . n reaches strength[l] starts to soften:
+    its force at that moment, f_p = f_l . n, and normal stretch u_p = d - L0 are kept in onset[l]
+    and it unloads along a line to zero force at u_c = 2 G_c a_l / f_p (onset[l, 2], a_l its
+    crack-area share, params[1] = G_c [J/m^2], onset[l, 3] = a_l), so that the work of
+    separation, ½ f_p u_c, is G_c a_l whatever the element size. The link's forces and energy
+    are scaled by s = 1 - D, the secant damage D = 1 - (u_p / u)(u_c - u)/(u_c - u_p), never
+    decreasing; the released energy dD x (unscaled link energy) is fracture energy
+    (energy[6]). At u >= u_c the link breaks (mode 1). Returns the number of links broken."""
+    sc = params[0]
+    nb = 0
+    dissipated = 0.0
+    for i in range(sigma.shape[0]):
+        if free[i]:
+            continue
+        s00 = sigma[i, 0]
+        s11 = sigma[i, 1]
+        mean = 0.5 * (s00 + s11)
+        rad = math.sqrt(0.25 * (s00 - s11) ** 2 + sigma[i, 2] ** 2)
+        if min(mean - rad, sigma[i, 3]) < -sc:
+            for k in range(eptr[i], eptr[i + 1]):
+                l = elid[k]
+                if intact[l]:
+                    dissipated += link_scale[l] * link_e[l]
+                    _rescale_link_force(f, links, link_f, l, link_scale[l], 0.0)
+                    link_scale[l] = 0.0
+                    _break(l, t, COMPRESSION, intact, break_time, break_mode)
+                    nb += 1
+    for l in range(links.shape[0]):
+        if intact[l] == 0:
+            continue
+        i = links[l, 0]
+        j = links[l, 1]
+        dx = x[j, 0] - x[i, 0]
+        dy = x[j, 1] - x[i, 1]
+        d = math.sqrt(dx * dx + dy * dy)
+        L0 = math.sqrt((X[j, 0] - X[i, 0]) ** 2 + (X[j, 1] - X[i, 1]) ** 2)
+        u = d - L0
+        if onset[l, 0] <= 0.0:  # not softening yet
+            s00 = 0.5 * (sigma[i, 0] + sigma[j, 0])
+            s11 = 0.5 * (sigma[i, 1] + sigma[j, 1])
+            s01 = 0.5 * (sigma[i, 2] + sigma[j, 2])
+            sn = (s00 * dx * dx + 2.0 * s01 * dx * dy + s11 * dy * dy) / (d * d)
+            fp = (link_f[l, 0] * dx + link_f[l, 1] * dy) / d
+            if sn < strength[l] or u <= 0.0 or fp <= 0.0:
+                continue
+            onset[l, 0] = fp
+            onset[l, 1] = u
+            onset[l, 2] = max(2.0 * params[1] * onset[l, 3] / fp, u)  # no snap-back
+        up = onset[l, 1]
+        uc = onset[l, 2]
+        if u >= uc:
+            dissipated += link_scale[l] * link_e[l]
+            _rescale_link_force(f, links, link_f, l, link_scale[l], 0.0)
+            link_scale[l] = 0.0
+            _break(l, t, TENSION, intact, break_time, break_mode)
+            nb += 1
+            continue
+        if u <= up:
+            continue
+        s_new = (up / u) * (uc - u) / (uc - up)
+        if s_new < link_scale[l]:
+            dissipated += (link_scale[l] - s_new) * link_e[l]
+            _rescale_link_force(f, links, link_f, l, link_scale[l], s_new)
+            link_scale[l] = s_new
+    energy[6] += dissipated
+    return nb

@@ -1,0 +1,92 @@
+"""Failure criterion ``cohesive``: the max-stress onset with linear softening and a fracture
+energy G_c [J/m^2], so that the energy dissipated per unit crack area is G_c whatever the
+element size (Hillerborg's fictitious crack, on the links; docs/theory.md §9).
+
+Each link owns a share a_l of the area of a crack that crosses it: a crack normal to a lattice
+link direction is crossed by 2/(sqrt(3) R) links per unit length (the three link families
+together), so a_l = (sqrt(3)/2) R w_l (w_l the out-of-plane measure); for a crack along a link
+direction the share is R w_l, 15 % more (the lattice anisotropy of the dissipation). Softening
+works on the link forces, so it needs a link-force law (``elastic``, ``paper``, ``mls-shear``
+or a plugin link body); the stress-based ``mls-stress`` carries its stress in the elements and
+is refused. The element must be small enough for softening: 2R < 2 E G_c / sigma_t^2 (twice
+Hillerborg's characteristic length), else a link snaps back and breaks brittle at the onset
+(``check`` prints the limit).
+"""
+
+from __future__ import annotations
+
+import math
+
+import attrs
+import numpy as np
+
+from ...errors import ModelError
+from ...interfaces import Kernel, Setup, SetupContext
+from ...params import param, positive
+from ..strain.operator import neighbour_csr_links
+from .kernels import cohesive_check, virial_stress
+from .max_stress import MaxStress, weibull_strengths
+
+
+@attrs.frozen
+class Cohesive(MaxStress):
+    """Max-stress onset, then linear softening of the links with fracture energy G_c."""
+
+    name = "cohesive"
+
+    fracture_energy: float = param(units="J/m^2", doc="G_c: work of separation per unit crack "
+                                   "area (K_IC^2 (1 - nu^2) / E in plane strain)",
+                                   validator=positive, kw_only=True)
+
+    def validate(self, scene) -> None:
+        super().validate(scene)
+        if getattr(scene.link_law, "needs_stress", False):
+            raise ModelError("failure.model", f"'cohesive' softens the links, but link law "
+                             f"{scene.link_law.name!r} carries the stress in the elements; use "
+                             f"a link-force law ('elastic', 'paper', 'mls-shear') or "
+                             f"'max-stress'", value=self.name)
+
+    def setup(self, ctx: SetupContext) -> Setup:
+        lat, mat = ctx.lattice, ctx.material
+        R = lat.section_radius
+        w = lat.link_ring_factor()
+        share = 0.5 * math.sqrt(3.0) * R * w
+        volume = math.sqrt(3.0) * R * w * 2.0 * R
+        v0 = self.reference_volume or float(volume.mean()) if volume.size else 1.0
+        strength = weibull_strengths(self.tensile_strength, self.weibull_modulus, volume, v0,
+                                     self.seed)
+        eptr, _, elid = neighbour_csr_links(lat.n_elements, lat.links)
+        onset = np.zeros((lat.n_links, 4))
+        onset[:, 3] = share
+        virial = np.array([mat.lame_lambda, mat.shear_modulus,
+                           1.0 if lat.axisymmetric else 0.0])
+        F = "F" if "F" in ctx.arrays else "self.F"
+        arrays = {"strength": strength, "eptr": eptr, "elid": elid, "onset": onset,
+                  "sigma": np.zeros((lat.n_elements, 4)), "virial": virial,
+                  "params": np.array([self.compressive_strength, self.fracture_energy])}
+        if F == "self.F":
+            arrays["F"] = np.tile(np.eye(3), (1, 1, 1))
+        shared = {"link_scale": np.ones(lat.n_links), "link_e": np.zeros(lat.n_links)}
+        kernels = [
+            Kernel("failure", virial_stress, ("x", "X", "links", "intact", "link_f", "volume",
+                                              F, "self.sigma", "self.virial")),
+            Kernel("failure", cohesive_check,
+                   ("t", "x", "X", "f", "links", "intact", "break_time", "break_mode",
+                    "self.sigma",
+                    "free", "self.eptr", "self.elid", "self.strength", "link_f", "link_e",
+                    "link_scale", "self.onset", "energy", "self.params")),
+        ]
+        E = mat.youngs_modulus
+        limit = 2.0 * E * self.fracture_energy / self.tensile_strength ** 2
+        derived = {"link strength (min/median/max) [Pa]": (
+            float(strength.min()), float(np.median(strength)), float(strength.max()))
+            if strength.size else (0.0, 0.0, 0.0),
+            "link length 2R / softening limit 2 E G_c / sigma_t^2": (2.0 * R, limit)}
+        if 2.0 * R >= limit:
+            derived["warning"] = ("links longer than the softening limit snap back: they break "
+                                  "brittle at the onset (refine the lattice)")
+        return Setup(arrays=arrays, shared=shared, kernels=kernels, derived=derived,
+                     state=("onset",))
+
+
+MODELS = (Cohesive,)

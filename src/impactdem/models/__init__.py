@@ -9,8 +9,8 @@ from ..hookspecs import hookimpl
 
 BUILTIN_MODULES = (
     "shapes", "assembly", "lattices.hexagonal", "materials", "strain.least_squares", "strain.mls",
-    "links.elastic", "links.paper", "links.mls_shear", "links.mls_stress", "failure.max_stress", "failure.cohesive",
-    "contact.coulomb", "body_forces", "boundaries",
+    "links.elastic", "links.paper", "links.mls_shear", "links.mls_stress",
+    "failure.max_stress", "failure.cohesive", "contact.coulomb", "body_forces", "boundaries",
 )
 
 

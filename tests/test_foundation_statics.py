@@ -185,14 +185,17 @@ def test_uniform_radial_expansion_is_force_free(registry, cylinder_scene, weight
     to < 1e-10 of k_n |u| on every element that is neither on the free surface (outer radius, end
     faces) nor a link neighbour of a surface element -- INCLUDING the column next to the axis.
     Measured: 3.5e-12 (axis column 1.8e-12). Control: the uniformly weighted operator fails this
-    at the axis column (3e-3), which is what the ring weight is for.
+    at the axis column (3e-3), which is what the ring weight is for (the plain fit is asked for:
+    ``integration = "auto"`` would correct the uniform operator too,
+    tests/test_consistent_integration.py).
 
     The layer adjacent to the free surface is excluded: there the coupling term sums the one-sided
     gradient weights of surface neighbours, a smeared discrete boundary traction (measured 4e-2
     next to the outer column), not an interior residual.
     """
     scene = cylinder_scene(across=6, length=8e-3,
-                           strain_recovery={"model": "least-squares", "weighting": weighting})
+                           strain_recovery={"model": "least-squares", "weighting": weighting,
+                                            "integration": "nodal"})
     sim = Simulation(scene_from_dict(scene, registry))
     a, lat = sim.arrays, sim.lattice
     X = a["X"]

@@ -226,15 +226,20 @@ def _off_surface(lat, d):
 
 def test_integration_consistency_least_squares_ring():
     """Ring-weighted LSQ: sum_k V_k dgrad_k/du_i = -(V_i/r_i) e_r off the free surface (regular
-    lattice), axis column included (1e-12); uniform LSQ gives 5/4 of it at the axis column."""
+    lattice), axis column included (1e-12); the plain uniform LSQ gives 5/4 of it at the axis
+    column."""
     lat = build_lattice("axisymmetric", 10, 2.5, width=1e-3)
     off = _off_surface(lat, 1.0)
     axis = np.zeros(lat.n_elements, dtype=bool)
     axis[lat.faces["axis"]] = True
     res = integration_residual(gradient_operator(LeastSquares(weighting="ring"), lat), lat)
     assert res["full"][off].max() < 1e-12
-    res = integration_residual(gradient_operator(LeastSquares(weighting="uniform"), lat), lat)
+    uniform = LeastSquares(weighting="uniform", integration="nodal")
+    res = integration_residual(gradient_operator(uniform, lat), lat)
     assert np.allclose(res["trace"][off & axis], 0.25, atol=1e-12)
+    # the default integration = "auto" corrects the uniform operator there
+    res = integration_residual(gradient_operator(LeastSquares(weighting="uniform"), lat), lat)
+    assert res["full"][off].max() < 1e-9
 
 
 def test_integration_consistency_mls_interior_regular():

@@ -12,8 +12,10 @@ axisymmetry on the *regular* lattice the ring weight makes the operator integrat
 sum_k V_k dtr(eps_k)/du_i = -V_i/r_i e_r at every element off the free surface, including the
 column next to the axis (uniform weights: 5/4 of it in the first two columns), which is what makes
 a uniform radial expansion force-free in the energy-consistent hoop coupling (theory.md §3.3).
-On a perturbed lattice no nodal operator is (residual O(1) at 10 % perturbation, see
-benchmarks/bench_strain.py).
+On a perturbed lattice no plain nodal operator is (residual O(1) at 10 % perturbation, see
+benchmarks/bench_strain.py); ``integration`` corrects the weights by the least-norm change that
+restores consistency at every interior element while keeping the fit exact for affine fields
+(variationally consistent integration, operator.consistent_gradients).
 """
 
 from __future__ import annotations
@@ -23,10 +25,20 @@ import numpy as np
 
 from ...interfaces import Kernel, Model, Setup, SetupContext
 from ...params import param
-from .operator import FLAG_NONE, apply_gradient, neighbour_csr_links
+from .operator import (
+    FLAG_NONE,
+    apply_gradient,
+    consistency_residual,
+    consistent_gradients,
+    interior_elements,
+    neighbour_csr_links,
+)
 
 #: Elements whose moment matrix has a condition number above this are flagged.
 COND_LIMIT = 1e8
+#: ``integration = "auto"`` corrects the operator when its interior consistency residual exceeds
+#: this fraction of V/r (axisymmetry) or V/R (plane strain); the regular lattice is at 1e-15.
+AUTO_CONSISTENCY = 1e-9
 
 
 def least_squares_operator(X: np.ndarray, links: np.ndarray, weight: np.ndarray | None = None,
@@ -74,6 +86,11 @@ class LeastSquares(Model):
                            "integration-consistent in axisymmetry), uniform, or auto (ring in "
                            "axisymmetry, uniform in plane strain)",
                            choices=("auto", "ring", "uniform"))
+    integration: str = param("auto", doc="consistent: correct the weights (least norm) so that "
+                             "the nodal integration passes the patch test on any lattice "
+                             "(perturbed, cracked; docs/theory.md §4.4); nodal: the plain fit; "
+                             "auto: consistent where the plain fit is not (1e-9 of V/r)",
+                             choices=("auto", "consistent", "nodal"))
 
     def _weight(self, lat):
         mode = self.weighting
@@ -84,19 +101,35 @@ class LeastSquares(Model):
             return 0.5 * (r[lat.links[:, 0]] + r[lat.links[:, 1]])
         return None
 
+    def operator(self, lattice, intact=None):
+        """(ptr, idx, grad, flag) over the intact links, integration-corrected as asked."""
+        X, links = lattice.positions, lattice.links
+        ptr, idx, grad, flag = least_squares_operator(X, links, self._weight(lattice),
+                                                      intact=intact)
+        if self.integration == "nodal" or idx.size == 0:
+            return ptr, idx, grad, flag
+        interior = interior_elements(lattice.n_elements, links, intact,
+                                     lattice.faces.get("axis") if lattice.axisymmetric else None)
+        res = consistency_residual(ptr, idx, grad, X, lattice.volume, lattice.axisymmetric)
+        scale = lattice.volume / (X[:, 0] if lattice.axisymmetric else lattice.section_radius)
+        if self.integration == "consistent" or (
+                interior.size and np.max(np.abs(res[interior]).max(axis=1)
+                                         / scale[interior]) > AUTO_CONSISTENCY):
+            grad = consistent_gradients(ptr, idx, grad, np.ones(idx.size), flag, X,
+                                        lattice.volume, lattice.axisymmetric, interior)
+        return ptr, idx, grad, flag
+
     def rebuild(self, lattice, arrays, intact, broken_links) -> dict:
         """The operator over the intact links after ``broken_links`` broke (full vectorised
-        rebuild, ~0.1 s per 1e5 elements; the fit is per element, so only rows touching a broken
-        link change)."""
-        ptr, idx, grad, flag = least_squares_operator(lattice.positions, lattice.links,
-                                                      self._weight(lattice), intact=intact)
+        rebuild, ~0.1 s per 1e5 elements, and the integration correction over the new interior:
+        crack faces are free surfaces)."""
+        ptr, idx, grad, flag = self.operator(lattice, intact)
         return {"strain.ptr": ptr, "strain.idx": idx, "strain.grad": grad,
                 "strain.sign": np.ones(idx.size), "strain.flag": flag}
 
     def setup(self, ctx: SetupContext) -> Setup:
         lat = ctx.lattice
-        ptr, idx, grad, flag = least_squares_operator(lat.positions, lat.links,
-                                                      self._weight(lat))
+        ptr, idx, grad, flag = self.operator(lat)
         shared = {"strain.ptr": ptr, "strain.idx": idx, "strain.grad": grad,
                   "strain.sign": np.ones(idx.size),
                   "strain.flag": flag, "F": np.tile(np.eye(3), (lat.n_elements, 1, 1))}

@@ -263,3 +263,97 @@ def recover(model, lattice, u: np.ndarray, *, setup=None) -> np.ndarray:
         if kern.phase == "strain":
             kern.function(*(arrays[a] for a in kern.args))
     return arrays["F"]
+
+
+def interior_elements(n: int, links: np.ndarray, intact=None, axis=None) -> np.ndarray:
+    """Elements whose own link star and every neighbour's are complete (6 intact links, or for
+    the ``axis`` elements of a ring lattice all their links intact: the axis is a symmetry line,
+    not a surface): the shape function of such an element reaches no free surface or crack."""
+    links = np.asarray(links, dtype=np.int64).reshape(-1, 2)
+    total = np.bincount(links.ravel(), minlength=n)
+    if intact is not None:
+        links = links[np.asarray(intact, dtype=bool)]
+    count = np.bincount(links.ravel(), minlength=n)
+    full = count >= 6
+    if axis is not None:
+        on_axis = np.zeros(n, dtype=bool)
+        on_axis[np.asarray(axis, dtype=np.int64)] = True
+        full |= on_axis & (count == total) & (total >= 4)  # up, down and two outwards
+    ok = full.copy()
+    np.logical_and.at(ok, links[:, 0], full[links[:, 1]])
+    np.logical_and.at(ok, links[:, 1], full[links[:, 0]])
+    return np.flatnonzero(ok)
+
+
+def consistency_residual(ptr, idx, grad, X, volume, axisymmetric: bool) -> np.ndarray:
+    """B_j - b_j (n, 2): the integration-consistency residual of the operator at every element,
+    B_j = sum_k V_k d(grad u_k)/du_j and b_j = -(V_j / r_j) e_r in axisymmetry, 0 in plane strain
+    (the divergence theorem for a shape function off the boundary, docs/theory.md §4.4)."""
+    n = X.shape[0]
+    owner = np.repeat(np.arange(n), np.diff(ptr))
+    B = np.zeros((n, 2))
+    np.add.at(B, idx, volume[owner, None] * grad)
+    np.add.at(B, owner, -volume[owner, None] * grad)
+    if axisymmetric:
+        B[:, 0] += volume / X[:, 0]
+    return B
+
+
+def consistent_gradients(ptr, idx, grad, sign, flag, X, volume, axisymmetric: bool,
+                         interior: np.ndarray, *, tol: float = 1e-12) -> np.ndarray:
+    """The smallest correction of the operator weights (least norm, sparse LSQR) that makes it
+    integration consistent at the ``interior`` elements while keeping every fitted row exact
+    for affine fields (sum_k g_k (x) d_k = I): variationally consistent nodal integration
+    (Chen, Hillman & Ruter 2013, in its Galerkin form: the same operator gives strains and
+    forces, so the forces stay energy consistent). Mirror ghosts are not supported."""
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.linalg import lsqr
+
+    if np.any(sign < 0):
+        raise ValueError("consistent integration needs an operator without mirror ghosts")
+    n = X.shape[0]
+    nnz = idx.size
+    owner = np.repeat(np.arange(n), np.diff(ptr))
+    # nondimensional: unknowns dg L, exactness rows in d / L, consistency rows in V / V_mean
+    L = float(np.median(np.linalg.norm(X[idx] - X[owner], axis=1))) if nnz else 1.0
+    vol = volume / float(np.mean(volume))
+    d = (X[idx] - X[owner]) / L
+    rows, cols, vals = [], [], []
+    # (a) affine exactness of every fitted row: sum_k dg_k[b] d_k[a] = 0 (4 per row)
+    fitted = flag[owner] < FLAG_NONE
+    k = np.flatnonzero(fitted)
+    for a in range(2):
+        for b in range(2):
+            rows.append(4 * owner[k] + 2 * a + b)
+            cols.append(2 * k + b)
+            vals.append(d[k, a])
+    # (b) consistency at the interior elements: sum over the entries that touch j (2 per j)
+    pos = np.full(n, -1, dtype=np.int64)
+    pos[interior] = np.arange(interior.size)
+    base = 4 * n
+    for comp in range(2):
+        hit = pos[idx] >= 0  # entry k contributes V_owner dg_k to B_idx[k]
+        rows.append(base + 2 * pos[idx[hit]] + comp)
+        cols.append(2 * np.flatnonzero(hit) + comp)
+        vals.append(vol[owner[hit]])
+        hit = pos[owner] >= 0  # and -V_owner dg_k to B_owner[k]
+        rows.append(base + 2 * pos[owner[hit]] + comp)
+        cols.append(2 * np.flatnonzero(hit) + comp)
+        vals.append(-vol[owner[hit]])
+    A = coo_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))),
+                   shape=(base + 2 * interior.size, 2 * nnz)).tocsr()
+    rhs = np.zeros(A.shape[0])
+    R = consistency_residual(ptr, idx, grad, X, volume, axisymmetric)
+    rhs[base:] = -R[interior].ravel() * L / float(np.mean(volume))
+    scale = float(np.abs(rhs).max()) if rhs.size else 0.0
+    if scale == 0.0:
+        return grad
+    sol = lsqr(A, rhs / scale, atol=tol, btol=tol, conlim=1e12, iter_lim=20 * A.shape[0])[0]
+    out = grad + sol.reshape(nnz, 2) * scale / L
+    # restore exactness to round-off row by row: g_k <- M_i^-1 g_k, M_i = sum_k g_k (x) d_k
+    M = np.zeros((n, 2, 2))
+    np.add.at(M, owner, out[:, :, None] * (d * L)[:, None, :])
+    ok = flag < FLAG_NONE
+    Minv = np.tile(np.eye(2), (n, 1, 1))
+    Minv[ok] = np.linalg.inv(M[ok])
+    return np.einsum("kab,kb->ka", Minv[owner], out)

@@ -301,13 +301,14 @@ def consistency_residual(ptr, idx, grad, X, volume, axisymmetric: bool) -> np.nd
 
 def consistent_gradients(ptr, idx, grad, sign, flag, X, volume, axisymmetric: bool,
                          interior: np.ndarray, *, tol: float = 1e-12) -> np.ndarray:
-    """The smallest correction of the operator weights (least norm, sparse LSQR) that makes it
+    """The smallest correction of the operator weights (least norm) that makes it
     integration consistent at the ``interior`` elements while keeping every fitted row exact
     for affine fields (sum_k g_k (x) d_k = I): variationally consistent nodal integration
     (Chen, Hillman & Ruter 2013, in its Galerkin form: the same operator gives strains and
-    forces, so the forces stay energy consistent). Mirror ghosts are not supported."""
-    from scipy.sparse import coo_matrix
-    from scipy.sparse.linalg import lsqr
+    forces, so the forces stay energy consistent), by a sparse direct solve of the normal
+    equations. Mirror ghosts are not supported."""
+    from scipy.sparse import coo_matrix, identity
+    from scipy.sparse.linalg import splu
 
     if np.any(sign < 0):
         raise ValueError("consistent integration needs an operator without mirror ghosts")
@@ -348,7 +349,15 @@ def consistent_gradients(ptr, idx, grad, sign, flag, X, volume, axisymmetric: bo
     scale = float(np.abs(rhs).max()) if rhs.size else 0.0
     if scale == 0.0:
         return grad
-    sol = lsqr(A, rhs / scale, atol=tol, btol=tol, conlim=1e12, iter_lim=20 * A.shape[0])[0]
+    # least norm: dg = A^T lam with (A A^T + eps I) lam = rhs (sparse direct solve; the tiny
+    # eps regularises the redundant constraints, the row fix below restores exactness)
+    AAt = (A @ A.T).tocsc()
+    eps = tol * float(AAt.diagonal().max())
+    lu = splu(AAt + eps * identity(AAt.shape[0], format="csc"))
+    b = rhs / scale
+    sol = A.T @ lu.solve(b)
+    for _ in range(2):  # iterative refinement against the regularisation
+        sol += A.T @ lu.solve(b - A @ sol)
     out = grad + sol.reshape(nnz, 2) * scale / L
     # restore exactness to round-off row by row: g_k <- M_i^-1 g_k, M_i = sum_k g_k (x) d_k
     M = np.zeros((n, 2, 2))

@@ -22,7 +22,6 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
 
 import test_contact as tc  # noqa: E402
 import test_failure as tf  # noqa: E402
-
 from impactdem.analysis import scenes  # noqa: E402
 
 

@@ -1,13 +1,14 @@
 """Command line: ``impactdem run | check | plugins | models | bench``.
 
-Exit status: 0 success, 1 runtime failure (health check), 2 bad scene or usage, 130 interrupted.
+Exit status: 0 success, 1 runtime failure (health check), 2 bad scene, path or usage,
+130 interrupted (SIGINT), 143 terminated (SIGTERM).
 """
 
 from __future__ import annotations
 
 import math
+import signal
 import sys
-from pathlib import Path
 
 import click
 
@@ -23,10 +24,10 @@ def _fail(e: ImpactDEMError, scene_path=None):
     sys.exit(e.exit_code)
 
 
-def _load(scene_path, overrides):
+def _load(scene_path, overrides, notes=None):
     from .config import load_scene
 
-    return load_scene(scene_path, overrides)
+    return load_scene(scene_path, overrides, notes=notes)
 
 
 def _fmt(v) -> str:
@@ -71,82 +72,235 @@ def derived_quantities(sim) -> dict:
     return d
 
 
+#: Above this many elements ``run`` estimates the memory before building the lattice (below it
+#: the set-up needs well under 1 GiB: ~1 kB per element measured, docs/validation.md).
+PREFLIGHT_ELEMENTS = 200_000
+
+_out = click.option("-o", "--output", "out", type=click.Path(), help="netCDF output file")
+_overwrite = click.option("--overwrite", is_flag=True, help="replace an existing output file")
+_force = click.option("--force", is_flag=True,
+                      help="go ahead even if the memory estimate exceeds the available memory")
+
+
+class _Signals:
+    """SIGINT and SIGTERM both raise KeyboardInterrupt in the main thread (whatever is running,
+    numba's compiler included) and remember which signal came; a second signal while the run
+    cleans up is ignored, so the file is always closed with its status."""
+
+    CODES = {signal.SIGINT: (130, "interrupted"), signal.SIGTERM: (143, "terminated")}
+
+    def __init__(self):
+        self.received = None
+        self._old = {}
+
+    def _handle(self, signum, frame):
+        if self.received is None:
+            self.received = signum
+            raise KeyboardInterrupt
+
+    def __enter__(self):
+        try:
+            self._old = {s: signal.signal(s, self._handle) for s in self.CODES}
+        except ValueError:  # not the main thread: leave the handlers alone
+            self._old = {}
+        return self
+
+    def __exit__(self, *exc):
+        for s, h in self._old.items():
+            signal.signal(s, h)
+
+    @property
+    def outcome(self) -> tuple[int, str]:
+        return self.CODES.get(self.received, (130, "interrupted"))
+
+
+def _check_path(path, overwrite: bool, *, for_run: bool):
+    from .io.outpath import check_output_path
+
+    return check_output_path(path, overwrite=overwrite, must_not_exist=for_run)
+
+
+def _preflight(scene, force: bool, echo):
+    """Memory estimate before the lattice is built; refuses (exit 2) if it exceeds the
+    available memory unless ``force``. Returns the Estimate or None for small scenes."""
+    from .engine.estimate import counts, estimate
+    from .errors import SceneError
+
+    n, nl, _ = counts(scene)
+    if n <= PREFLIGHT_ELEMENTS:
+        return None
+    est = estimate(scene)
+    for k, v in est.lines():
+        echo(f"  {k}: {_fmt(v)}")
+    if not est.fits and not force:
+        gib = 2.0 ** 30
+        raise SceneError("lattice", f"the scene needs about {est.peak_bytes / gib:.3g} GiB at "
+                         f"set-up ({est.elements:,} elements, {est.links:,} links, "
+                         f"{est.state_bytes / gib:.3g} GiB of state) but "
+                         f"{est.available_bytes / gib:.3g} GiB are available; use a coarser "
+                         f"lattice (elements_across / section_radius) or pass --force")
+    return est
+
+
 @main.command()
 @click.argument("scene_path", type=click.Path())
 @_set
-def check(scene_path, overrides):
-    """Validate SCENE and print the derived quantities (nothing is run)."""
-    from .engine import Simulation
+@_out
+@_overwrite
+@_force
+def check(scene_path, overrides, out, overwrite, force):
+    """Validate SCENE and print the derived quantities and the cost estimate (nothing is run).
 
-    try:
-        sim = Simulation(_load(scene_path, overrides))
-    except ImpactDEMError as e:
-        _fail(e, scene_path)
+    The output path is checked as `run` would check it."""
+    from .engine import Simulation
+    from .engine.estimate import estimate
+    from .io.netcdf import plan_fields
+    from .io.outpath import output_path
+
+    notes: list[str] = []
+    with _Signals() as sig:
+        try:
+            scene = _load(scene_path, overrides, notes)
+            path = output_path(scene, out)
+            abspath = _check_path(path, overwrite, for_run=False)
+            if abspath.exists() and not overwrite:
+                notes.append(f"output {str(path)!r} exists: run will refuse it without "
+                             f"--overwrite")
+            est = _preflight(scene, force, click.echo)
+            if est is not None and not est.fits:
+                notes.append("the memory estimate exceeds the available memory (--force)")
+            sim = Simulation(scene)
+            _, field_notes = plan_fields(sim)
+            est = estimate(scene, sim=sim)
+        except ImpactDEMError as e:
+            _fail(e, scene_path)
+        except KeyboardInterrupt:
+            code, what = sig.outcome
+            click.echo(f"impactdem: {what}", err=True)
+            sys.exit(code)
+        except BaseException:
+            if sig.received is None:
+                raise
+            code, what = sig.outcome
+            click.echo(f"impactdem: {what} (during set-up)", err=True)
+            sys.exit(code)
     click.echo(f"scene {sim.scene.name!r} ({scene_path}): OK")
-    for note in sim.notes:
+    for note in [*notes, *sim.notes, *field_notes]:
         click.echo(f"note: {note}")
+    click.echo(f"  output: {path}")
     for k, v in derived_quantities(sim).items():
+        click.echo(f"  {k}: {_fmt(v)}")
+    for k, v in est.lines():
         click.echo(f"  {k}: {_fmt(v)}")
 
 
-@main.command()
-@click.argument("scene_path", type=click.Path())
-@click.option("-o", "--output", "out", type=click.Path(), help="netCDF output file")
-@_set
-@click.option("--progress/--no-progress", default=None,
-              help="progress bar on stderr (default: when stderr is a terminal)")
-def run(scene_path, out, overrides, progress):
-    """Run SCENE and write the frames to a netCDF file."""
-    from tqdm import tqdm
+class _Progress:
+    """A tqdm bar on a terminal; otherwise (CI, nohup, a batch queue) one plain line per output
+    frame on stderr with time, step, dt and energies, like LAMMPS' thermo output."""
 
-    from .engine import Simulation
-    from .io import RunWriter
-
-    try:
-        scene = _load(scene_path, overrides)
-        sim = Simulation(scene)
-    except ImpactDEMError as e:
-        _fail(e, scene_path)
-    path = Path(out or scene.output.path or f"{scene.name}.nc")
-    for note in sim.notes:
-        click.echo(f"note: {note}", err=True)
-    show = sys.stderr.isatty() if progress is None else progress
-    bar = tqdm(total=scene.time.end * 1e6, unit="us", disable=not show, file=sys.stderr,
-               bar_format="{l_bar}{bar}| {n:.2f}/{total:.2f} us [{elapsed}<{remaining}"
-                          "{postfix}]")
-    state = {"last": 0.0, "steps": 0, "t0": None}
-
-    def advance(t, steps):
+    def __init__(self, sim, writer, mode):
         import time
 
-        now = time.perf_counter()
-        state["steps"] += steps
-        if state["t0"] is None:
-            state["t0"] = now
-        elapsed = max(now - state["t0"], 1e-9)
-        bar.set_postfix_str(f"{state['steps'] / elapsed:.3g} steps/s")
-        bar.update(t * 1e6 - state["last"])
-        state["last"] = t * 1e6
+        from tqdm import tqdm
 
-    writer = RunWriter(path, sim)
-    try:
-        summary = sim.run(writer=writer, progress=advance)
-    except KeyboardInterrupt:
-        writer.set_attrs(status="interrupted")
-        writer.close()
-        bar.close()
-        click.echo(f"impactdem: interrupted at t = {sim.time:.6g} s; {writer.frame} frames kept "
-                   f"in {path}", err=True)
-        sys.exit(130)
-    except ImpactDEMError as e:
-        writer.set_attrs(status=f"stopped: {e}")
-        writer.close()
-        bar.close()
-        click.echo(f"impactdem: {writer.frame} frames kept in {path}", err=True)
-        _fail(e)
-    writer.set_attrs(status="complete", **{f"summary_{k}": v for k, v in summary.items()
-                                           if isinstance(v, int | float)})
-    writer.close()
+        self.sim, self.writer, self.steps, self.t0 = sim, writer, 0, time.perf_counter()
+        self.mode = mode if mode != "auto" else ("bar" if sys.stderr.isatty() else "lines")
+        self.last = 0.0
+        self.bar = None
+        if self.mode == "bar":
+            self.bar = tqdm(total=sim.scene.time.end * 1e6, unit="us", file=sys.stderr,
+                            bar_format="{l_bar}{bar}| {n:.2f}/{total:.2f} us [{elapsed}<"
+                                       "{remaining}{postfix}]")
+
+    def __call__(self, t, steps):
+        import time
+
+        self.steps += steps
+        elapsed = max(time.perf_counter() - self.t0, 1e-9)
+        if self.bar is not None:
+            self.bar.set_postfix_str(f"{self.steps / elapsed:.3g} steps/s")
+            self.bar.update(t * 1e6 - self.last)
+            self.last = t * 1e6
+        elif self.mode == "lines":
+            e = self.writer.last_energies
+            energies = "  ".join(f"{k} {v:.5g}" for k, v in e.items() if v or k == "total")
+            click.echo(f"frame {self.writer.frame - 1}  t {t:.6e} s  step {self.steps}  "
+                       f"dt {self.sim.dt:.4e} s  wall {elapsed:.1f} s  E[J]: {energies}",
+                       err=True)
+
+    def close(self):
+        if self.bar is not None:
+            self.bar.close()
+
+
+@main.command()
+@click.argument("scene_path", type=click.Path())
+@_out
+@_set
+@click.option("--progress/--no-progress", default=None,
+              help="progress bar (default: a bar on a terminal, else a line per frame)")
+@_overwrite
+@_force
+def run(scene_path, out, overrides, progress, overwrite, force):
+    """Run SCENE and write the frames to a netCDF file.
+
+    The output must not exist (or --overwrite) and is locked for the run: a second run on the
+    same file is refused. The file's `status` attribute says how the run ended. Exit status: 0
+    complete, 1 stopped by a health check, 2 bad scene / path / too large, 130 SIGINT, 143
+    SIGTERM (frames written so far are kept)."""
+    from .engine import Simulation
+    from .io import RunWriter
+    from .io.outpath import OutputLock, output_path
+    from .io.provenance import provenance
+
+    notes: list[str] = []
+    lock = writer = sim = bar = None
+    with _Signals() as sig:
+        try:
+            scene = _load(scene_path, overrides, notes)
+            path = output_path(scene, out)
+            _check_path(path, overwrite, for_run=False)
+            lock = OutputLock(path).acquire()
+            _check_path(path, overwrite, for_run=True)  # exists? (now that no one else writes)
+            _preflight(scene, force, lambda s: click.echo(s, err=True))
+            sim = Simulation(scene)
+            writer = RunWriter(path, sim, extra_attrs=provenance())
+            for note in [*notes, *sim.notes, *writer.notes]:
+                click.echo(f"note: {note}", err=True)
+            mode = {None: "auto", True: "bar", False: "none"}[progress]
+            bar = _Progress(sim, writer, mode)
+            summary = sim.run(writer=writer, progress=bar)
+            writer.finish("complete", **{f"summary_{k}": v for k, v in summary.items()
+                                         if isinstance(v, int | float)})
+        except ImpactDEMError as e:
+            if writer is not None:
+                writer.finish(f"stopped: {e}")
+                click.echo(f"impactdem: {writer.frame} frames kept in {path}", err=True)
+            if bar is not None:
+                bar.close()
+            if lock is not None:
+                lock.release()
+            _fail(e, None if writer is not None else scene_path)
+        except BaseException as e:
+            if sig.received is None and not isinstance(e, KeyboardInterrupt):
+                if writer is not None:
+                    writer.finish(f"stopped: internal error: {type(e).__name__}: {e}")
+                if lock is not None:
+                    lock.release()
+                raise
+            code, what = sig.outcome
+            if bar is not None:
+                bar.close()
+            if writer is not None:
+                writer.finish(what)
+                click.echo(f"impactdem: {what} at t = {sim.time:.6g} s; {writer.frame} frames "
+                           f"kept in {path}", err=True)
+            else:
+                click.echo(f"impactdem: {what} during set-up; nothing was written", err=True)
+            if lock is not None:
+                lock.release()
+            sys.exit(code)
+    lock.release()
     bar.close()
     click.echo(f"wrote {path} ({writer.frame} frames)")
     click.echo(f"  steps: {summary['steps']}  dt: {summary['dt']:.4g} s  wall: "
@@ -164,9 +318,11 @@ def run(scene_path, out, overrides, progress):
 @main.command()
 @click.argument("run_path", type=click.Path(exists=True, dir_okay=False))
 @click.option("-o", "--output", "out", type=click.Path(), help="PNG file (default RUN.png)")
-@click.option("--frame", default=-1, show_default=True, help="frame index to draw")
-@click.option("--fe", "fe", type=int, default=None, metavar="N",
-              help="overlay the reference FE outline run at N x 10N elements (axisymmetric bar)")
+@click.option("--frame", default=-1, show_default=True,
+              help="frame index to draw (negative: from the end)")
+@click.option("--fe", "fe", type=click.IntRange(min=1), default=None, metavar="N",
+              help="overlay the reference FE outline run at N x 10N elements (Taylor bar: "
+                   "a cylinder on a rigid wall)")
 def plot(run_path, out, frame, fe):
     """Draw the deformed section (coloured by plastic strain) and the outer profile r(z)."""
     from .plot import plot_run
@@ -175,7 +331,7 @@ def plot(run_path, out, frame, fe):
         click.echo(f"wrote {plot_run(run_path, out, frame=frame, fe_resolution=fe)}")
     except ImpactDEMError as e:
         _fail(e)
-    except (OSError, KeyError, ValueError) as e:
+    except (OSError, KeyError, ValueError, IndexError) as e:
         click.echo(f"impactdem: error: {run_path}: not an impactdem run file ({e})", err=True)
         sys.exit(2)
 
@@ -230,8 +386,9 @@ def models(kind, show):
 
 @main.command()
 @click.option("--links", "n_links", default=100_000, show_default=True,
-              help="approximate number of links")
-@click.option("--repeat", default=5, show_default=True)
+              type=click.IntRange(min=100, max=50_000_000), help="approximate number of links")
+@click.option("--repeat", default=5, show_default=True, type=click.IntRange(min=1, max=1000),
+              help="timed repetitions (best of)")
 def bench(n_links, repeat):
     """Time the elastic link step against a STREAM-triad bandwidth measured in this process."""
     from .bench import run_benchmarks

@@ -4,6 +4,7 @@ is compiled; errors name the file, the dotted key, the bad value and the allowed
 from __future__ import annotations
 
 import difflib
+import math
 import tomllib
 import types
 import typing
@@ -63,6 +64,9 @@ def coerce(value, tp, key: str):
     if tp is float:
         if isinstance(value, bool) or not isinstance(value, int | float):
             raise SceneError(key, "must be a number", value=value)
+        if not math.isfinite(value):
+            raise SceneError(key, "must be a finite number (nan and inf are not accepted)",
+                             value=value)
         return float(value)
     if tp is int:
         if isinstance(value, bool) or not isinstance(value, int):
@@ -91,9 +95,11 @@ def structure(cls, data, key: str, *, skip=()):
         if k not in fields:
             close = difflib.get_close_matches(k, list(fields), n=1)
             hint = f". Did you mean {close[0]!r}?" if close else ""
+            owner = getattr(cls, "name", cls.__name__)
+            allowed = (f"; allowed: {', '.join(sorted(fields))}" if fields
+                       else f"; {owner!r} takes no parameters")
             raise SceneError(f"{key}.{k}" if key else k, "unknown key"
-                             + (f" for {getattr(cls, 'name', cls.__name__)}" if key else "")
-                             + f"; allowed: {', '.join(sorted(fields))}{hint}")
+                             + (f" for {owner}" if key else "") + f"{allowed}{hint}")
     kwargs = {}
     for name, f in fields.items():
         sub = f"{key}.{name}" if key else name
@@ -209,28 +215,71 @@ def _scene_from_dict(data, registry, source, base_dir):
                  source=source, raw=data, **models, **plain, **top)
 
 
-def load_scene(path, overrides=(), plugins=None) -> Scene:
-    """Read ``path`` (TOML), apply ``overrides`` (``key=value`` strings) and validate."""
+def load_scene(path, overrides=(), plugins=None, notes: list | None = None) -> Scene:
+    """Read ``path`` (TOML), apply ``overrides`` (``key=value`` strings) and validate.
+
+    An override that switches a model (``--set link_law.model=mls-shear``) drops the section's
+    parameters that the new model does not have (they belonged to the old one); each dropped
+    key is reported in ``notes`` (a list to append to), if given."""
     from ..plugins import get_plugins
 
     path = Path(path)
     source = str(path)
     try:
-        text = path.read_text()
+        raw = path.read_bytes()
     except OSError as e:
         raise SceneError("scene", f"cannot read the scene file: {e.strerror}",
                          value=source) from None
     try:
+        text = raw.decode("utf-8")
+    except UnicodeDecodeError as e:
+        raise SceneError("scene", f"not a text (UTF-8) file: byte {e.start} is "
+                         f"{raw[e.start:e.start + 1]!r}; a scene is a TOML file",
+                         source=source) from None
+    try:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as e:
         raise SceneError("scene", f"not valid TOML: {e}", source=source) from None
+    switched = []
     for text_override in overrides:
         try:
             key, value = parse_override(text_override)
-            set_dotted(data, key, value)
+            try:
+                set_dotted(data, key, value)
+            except (TypeError, AttributeError, ValueError, IndexError) as e:
+                raise SceneError(key, "cannot be set: a part of this path is a value, not a "
+                                 f"table or list ({e})") from None
         except SceneError as e:
             raise e.with_source(f"{source} (--set)") from None
+        parts = key.split(".")
+        if (len(parts) == 2 and parts[0] in MODEL_SECTIONS
+                and parts[1] == MODEL_SECTIONS[parts[0]][1]):
+            switched.append(parts[0])
     local = [str(path.parent / p) for p in data.get("plugins", []) if isinstance(p, str)]
     if plugins is None:
         plugins = get_plugins(local)
+    for section in switched:
+        for note in _drop_foreign_parameters(plugins.registry, data, section):
+            if notes is not None:
+                notes.append(note)
     return scene_from_dict(data, plugins.registry, source=source, base_dir=path.parent)
+
+
+def _drop_foreign_parameters(registry, data: dict, section: str) -> list[str]:
+    """After ``--set SECTION.model=NEW``: remove the keys of ``data[section]`` that NEW does not
+    accept; returns one note per removed key (nothing if NEW is unknown: the loader then says
+    so with the list of models)."""
+    kind, selector, _ = MODEL_SECTIONS[section]
+    table = data.get(section)
+    if not isinstance(table, dict) or not isinstance(table.get(selector), str):
+        return []
+    try:
+        cls = registry.get(kind, table[selector], f"{section}.{selector}").cls
+    except SceneError:
+        return []
+    accepted = {f.name for f in attrs.fields(cls) if f.init and not f.name.startswith("_")}
+    dropped = [k for k in table if k != selector and k not in accepted]
+    for k in dropped:
+        del table[k]
+    return [f"{section}.{k} dropped: {table[selector]!r} has no such parameter (the scene file "
+            f"set it for the model the override replaced)" for k in dropped]

@@ -172,6 +172,8 @@ def test_output_variables_have_units_and_long_names(example_run):
         assert {"position", "velocity", "strain", "force", "energy_total"} <= set(ds.variables)
         for name, var in ds.variables.items():
             assert var.getncattr("long_name"), name
+            if getattr(var, "cf_role", "") == "mesh_topology":
+                continue  # the UGRID container variable holds no quantity
             assert "units" in var.ncattrs(), name  # string labels (axis, component): "1"
         assert ds["position"].units == "m" and ds["velocity"].units == "m/s"
         assert ds["energy_kinetic"].units == "J" and ds["time"].units == "s"

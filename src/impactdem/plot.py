@@ -24,6 +24,40 @@ def outer_profile(x: np.ndarray, radius: float) -> tuple[np.ndarray, np.ndarray]
     return r[ok], zc[ok]
 
 
+def surface_profile(x: np.ndarray, X: np.ndarray, radius: float,
+                    axisymmetric: bool) -> tuple[np.ndarray, np.ndarray]:
+    """Outer surface r(z) reconstructed from the outer column, sorted by z [m].
+
+    The outer column is the set of elements at the largest reference r (or x). Its cell edge
+    sits sqrt(3)R/2 outside the centre; for rings the edge moves with the ring's own hoop
+    stretch r/r0 (the convention of ``Simulation.observables``), in plane strain it is the
+    centre plus sqrt(3)R/2."""
+    X0 = X[:, 0]
+    outer = np.flatnonzero(X0 >= X0.max() - 1e-6 * radius)
+    half = 0.5 * np.sqrt(3.0) * radius
+    r = x[outer, 0] * (X0[outer] + half) / X0[outer] if axisymmetric else x[outer, 0] + half
+    order = np.argsort(x[outer, 1])
+    return r[order], x[outer, 1][order]
+
+
+def fe_reference_problem(resolved: dict) -> str:
+    """"" if the reference FE (a cylinder striking a rigid wall along z) models this scene, else
+    the reason it does not."""
+    body = resolved.get("body", {})
+    if body.get("shape") != "cylinder":
+        return (f"the reference FE models a cylinder striking a rigid wall (Taylor bar); this "
+                f"run's body is {body.get('shape', '?')!r}")
+    if not any(b.get("model") == "rigid-wall" for b in resolved.get("boundary", [])):
+        return "the reference FE models a bar striking a rigid wall; this run has no rigid-wall"
+    v = resolved.get("initial", {}).get("velocity", [0.0, 0.0])
+    if v[0] != 0.0 or v[1] >= 0.0:
+        return f"the reference FE needs an initial velocity (0, -V) towards the wall; got {v}"
+    if resolved.get("material", {}).get("model") not in ("elastic", "j2-linear-hardening"):
+        return ("the reference FE has elastic and J2 linear-hardening materials only; got "
+                f"{resolved.get('material', {}).get('model')!r}")
+    return ""
+
+
 def plot_run(path, out=None, *, frame: int = -1, fe_resolution: int | None = None) -> Path:
     """Write a PNG: the deformed section coloured by plastic strain (or speed) beside the FE
     outline when ``fe_resolution`` is given (the reference solver is run for the same bar), and
@@ -34,14 +68,22 @@ def plot_run(path, out=None, *, frame: int = -1, fe_resolution: int | None = Non
     import matplotlib.pyplot as plt
     from matplotlib.collections import EllipseCollection
 
+    from .errors import SceneError
     from .io.netcdf import open_run
 
     ds = open_run(path)
     if "position" not in ds:
-        from .errors import SceneError
-
         raise SceneError("output.fields", "the run file has no 'position' frames to plot",
                          value=str(path))
+    n_frames = ds.sizes["time"]
+    if not -n_frames <= frame < n_frames:
+        raise SceneError("--frame", f"the run file has {n_frames} frames (0 .. {n_frames - 1}, "
+                         f"or -1 for the last)", value=frame)
+    resolved = _resolved(ds)
+    if fe_resolution:
+        why = fe_reference_problem(resolved)
+        if why:
+            raise SceneError("--fe", f"no reference solution for this run: {why}")
     a0, a1 = (str(v) for v in ds["axis"].values)
     x = ds["position"].values[frame]
     R = float(ds["section_radius"].values[0])
@@ -59,15 +101,16 @@ def plot_run(path, out=None, *, frame: int = -1, fe_resolution: int | None = Non
                                  transOffset=ax.transData, array=c, cmap="viridis")
         ax.add_collection(coll)
     fig.colorbar(coll, ax=ax, label=label)
+    axisym = ds.attrs.get("space", "axisymmetric") == "axisymmetric"
+    surf_r, surf_z = surface_profile(x, ds["reference_position"].values, R, axisym)
+    ax2.plot(surf_r * mm, surf_z * mm, "o-", ms=3, label="DEM (reconstructed surface)")
     prof_r, prof_z = outer_profile(x, R)
-    ax2.plot(prof_r * mm, prof_z * mm, "o-", ms=3, label="DEM (centre + R)")
+    ax2.plot(prof_r * mm, prof_z * mm, ":", color="0.5", lw=1,
+             label="envelope of centres + R (bins of 4R)")
     fe = None
     if fe_resolution:
-        import tomllib
-
         from .reference import FEConfig, run_taylor_fe
 
-        resolved = tomllib.loads(ds.attrs.get("scene_toml", ""))
         body, init = resolved.get("body", {}), resolved.get("initial", {})
         mat = resolved.get("material", {})
         cfg = FEConfig(radius_m=body.get("radius", 3.2e-3), length_m=body.get("length", 32.4e-3),
@@ -76,6 +119,7 @@ def plot_run(path, out=None, *, frame: int = -1, fe_resolution: int | None = Non
                        youngs_modulus=mat.get("youngs_modulus", 117e9),
                        poisson_ratio=mat.get("poisson_ratio", 0.35),
                        yield_stress=mat.get("yield_stress", 400e6),
+                       elastic=mat.get("model") == "elastic",
                        tangent_modulus=mat.get("tangent_modulus", 100e6) or 100e6,
                        end_time=t, n_radial=fe_resolution, n_axial=10 * fe_resolution)
         fe = run_taylor_fe(cfg)
@@ -103,3 +147,12 @@ def plot_run(path, out=None, *, frame: int = -1, fe_resolution: int | None = Non
     fig.savefig(out, dpi=130)
     plt.close(fig)
     return out
+
+
+def _resolved(ds) -> dict:
+    import tomllib
+
+    try:
+        return tomllib.loads(ds.attrs.get("scene_toml", ""))
+    except tomllib.TOMLDecodeError:
+        return {}

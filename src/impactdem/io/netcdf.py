@@ -293,11 +293,14 @@ def open_run(path, *, lazy: bool = False, retries: int = 5) -> xr.Dataset:
         try:
             ds = xr.open_dataset(path) if lazy else xr.load_dataset(path)
             break
-        except (OSError, RuntimeError, ValueError) as e:
+        except ValueError as e:  # no backend recognises it
+            raise RunFileError(f"{path}: not an impactdem run file (not netCDF: "
+                               f"{str(e).splitlines()[0][:120]})") from None
+        except (OSError, RuntimeError) as e:  # HDF errors: maybe a race with the writer
             if attempt == retries:
                 raise RunFileError(
-                    f"{path}: cannot be read as a netCDF run file ({e}). If another program "
-                    f"is writing it with HDF5 file locking on, read with "
+                    f"{path}: not an impactdem run file, or not readable now ({e}). If another "
+                    f"program is writing it with HDF5 file locking on, read with "
                     f"HDF5_USE_FILE_LOCKING=FALSE") from None
             _time.sleep(0.2)
     if "time" in ds.dims and ds.sizes["time"] and "time" in ds.variables:

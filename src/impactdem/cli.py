@@ -123,9 +123,10 @@ def _check_path(path, overwrite: bool, *, for_run: bool):
 def _preflight(scene, force: bool, echo):
     """Memory estimate before the lattice is built; refuses (exit 2) if it exceeds the
     available memory unless ``force``. Returns the Estimate or None for small scenes."""
-    from .engine.estimate import counts, estimate
+    from .engine.estimate import counts, estimate, frame_count
     from .errors import SceneError
 
+    frame_count(scene)
     n, nl, _ = counts(scene)
     if n <= PREFLIGHT_ELEMENTS:
         return None

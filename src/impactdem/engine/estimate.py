@@ -81,6 +81,24 @@ class Estimate:
         ]
 
 
+#: Most frames a run may write (each frame is a netCDF record and a time-step recalibration).
+MAX_FRAMES = 1_000_000
+
+
+def frame_count(scene) -> int:
+    """Frames after the initial one (as ``Simulation.frame_plan`` will make them), checked
+    before anything is allocated: refuses (SceneError) more than ``MAX_FRAMES``."""
+    from ..errors import SceneError
+
+    out, end = scene.output, scene.time.end
+    key = "output.interval" if out.interval > 0 else "output.frames"
+    n = end / out.interval if out.interval > 0 else float(out.frames)
+    if not math.isfinite(n) or n > MAX_FRAMES:
+        raise SceneError(key, f"asks for {n:.4g} frames (time.end = {end:g} s); at most "
+                         f"{MAX_FRAMES:,}", value=getattr(out, key.split(".")[1]))
+    return max(1, int(round(n)))
+
+
 def available_memory() -> float:
     """Bytes this process may still allocate: MemAvailable, capped by a cgroup limit [B]."""
     avail = math.inf
@@ -192,6 +210,7 @@ def estimate(scene, plugins=None, *, calibration_elements: int = CALIBRATION_ELE
     (then the counts and state bytes are exact and only the rates are measured on it)."""
     from .simulation import Simulation
 
+    frame_count(scene)
     n, nl, R = counts(scene)
     small, scale = _small_copy(scene, calibration_elements)
     tracemalloc.start()

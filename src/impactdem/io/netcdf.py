@@ -129,7 +129,13 @@ class RunWriter:
         self.link_outputs = dict(getattr(sim, "link_outputs", {}) or {})
         self.energy_names = list(sim.energies())
         self.last_energies: dict[str, float] = {}
-        ds = self.ds = netCDF4.Dataset(self.path, "w", format="NETCDF4")
+        # the static part goes to a hidden file that is renamed into place once complete, so
+        # the run file, whenever it exists, is a readable run file (even after SIGKILL)
+        final = os.path.abspath(self.path)
+        part = os.path.join(os.path.dirname(final),
+                            f".{os.path.basename(final)}.{os.getpid()}.part")
+        _remove_stale_parts(final)
+        ds = self.ds = netCDF4.Dataset(part, "w", format="NETCDF4")
         ds.createDimension("time", None)
         ds.createDimension("element", lat.n_elements)
         ds.createDimension("link", lat.n_links)
@@ -188,7 +194,9 @@ class RunWriter:
             if v == "":
                 continue
             ds.setncattr(k, v if not isinstance(v, dict) else json.dumps(v))
-        ds.sync()
+        ds.close()
+        os.replace(part, final)
+        self.ds = netCDF4.Dataset(final, "a")
         self.frame = 0
 
     def _mesh(self, lat, a) -> None:
@@ -272,6 +280,19 @@ class RunWriter:
 
     def __exit__(self, *exc):
         self.close()
+
+
+def _remove_stale_parts(final: str) -> None:
+    """Remove half-written static parts left by writers of ``final`` that were killed (the
+    caller holds the output lock, so no live writer owns one)."""
+    import glob
+
+    d, name = os.path.split(final)
+    for stale in glob.glob(os.path.join(glob.escape(d), f".{glob.escape(name)}.*.part")):
+        try:
+            os.remove(stale)
+        except OSError:
+            pass
 
 
 class RunFileError(ImpactDEMError):

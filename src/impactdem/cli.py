@@ -7,6 +7,7 @@ Exit status: 0 success, 1 runtime failure (health check), 2 bad scene, path or u
 from __future__ import annotations
 
 import math
+import os
 import signal
 import sys
 
@@ -40,8 +41,13 @@ def _fmt(v) -> str:
 
 @click.group(context_settings={"help_option_names": ["-h", "--help"]})
 @click.version_option(package_name="impactdem")
-def main():
+@click.pass_context
+def main(ctx):
     """impactdem: bonded DEM with meshless strain recovery for impact and fragmentation."""
+    # from here on SIGINT / SIGTERM end the command with 130 / 143 and one line (commands that
+    # write files install their own handler, which cleans up first)
+    sig = _Signals(exit_now=True).__enter__()
+    ctx.call_on_close(sig.__exit__)
 
 
 _set = click.option("--set", "overrides", multiple=True, metavar="KEY=VALUE",
@@ -89,13 +95,22 @@ class _Signals:
 
     CODES = {signal.SIGINT: (130, "interrupted"), signal.SIGTERM: (143, "terminated")}
 
-    def __init__(self):
+    def __init__(self, exit_now: bool = False):
         self.received = None
+        self.exit_now = exit_now
         self._old = {}
 
     def _handle(self, signum, frame):
         if self.received is None:
             self.received = signum
+            if self.exit_now:  # nothing of ours is open yet: leave at once. (An exception
+                # raised here could be rewrapped, e.g. as RuntimeError by a class body
+                # being imported, and end in a traceback.)
+                code, what = self.outcome
+                sys.stdout.flush()
+                sys.stderr.write(f"impactdem: {what}; nothing was written\n")
+                sys.stderr.flush()
+                os._exit(code)
             raise KeyboardInterrupt
 
     def __enter__(self):

@@ -46,7 +46,9 @@ def coerce(value, tp, key: str):
                 continue
             try:
                 return coerce(value, alt, key)
-            except SceneError:
+            except SceneError as e:
+                if "finite" in e.problem:  # the right type, but nan or inf: say that
+                    raise
                 continue
         raise SceneError(key, "has the wrong type, expected "
                          + " or ".join(_typename(a) for a in typing.get_args(tp)

@@ -236,8 +236,9 @@ def test_signal_at_random_moments_leaves_a_readable_file(tmp_path, name):
     """Three moments per signal, drawn at random (seeded, printed) between 0.3 s and 3 s after
     the start, which spans the imports, the set-up and the first frames (the first ~0.1 s is
     the Python interpreter starting, before any impactdem code can install a handler).
-    Whatever the moment: no traceback, the documented exit status, and either no file (killed before the writer started) or a
-    readable file whose status says what happened and whose frames are all finite."""
+    Whatever the moment: no traceback, the documented exit status, and either no file (killed
+    before the writer started) or a readable file whose status says what happened and whose
+    frames are all finite."""
     sig, code, status = SIGNALS[name]
     rng = random.Random(f"impactdem-{name}")
     for k in range(3):

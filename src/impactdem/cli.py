@@ -39,7 +39,20 @@ def _fmt(v) -> str:
     return str(v)
 
 
-@click.group(context_settings={"help_option_names": ["-h", "--help"]})
+#: The arguments of the current invocation (for the run file's ``history``).
+_ARGV: list[str] = []
+
+
+class _Main(click.Group):
+    """The command group; remembers its arguments, however it is invoked (shell, CliRunner)."""
+
+    def main(self, args=None, *a, **kw):
+        global _ARGV
+        _ARGV = [str(x) for x in (sys.argv[1:] if args is None else args)]
+        return super().main(args, *a, **kw)
+
+
+@click.group(cls=_Main, context_settings={"help_option_names": ["-h", "--help"]})
 @click.version_option(package_name="impactdem")
 @click.pass_context
 def main(ctx):
@@ -280,7 +293,7 @@ def run(scene_path, out, overrides, progress, overwrite, force):
             _check_path(path, overwrite, for_run=True)  # exists? (now that no one else writes)
             _preflight(scene, force, lambda s: click.echo(s, err=True))
             sim = Simulation(scene)
-            writer = RunWriter(path, sim, extra_attrs=provenance())
+            writer = RunWriter(path, sim, extra_attrs=provenance(["impactdem", *_ARGV]))
             for note in [*notes, *sim.notes, *writer.notes]:
                 click.echo(f"note: {note}", err=True)
             mode = {None: "auto", True: "bar", False: "none"}[progress]

@@ -27,7 +27,10 @@ class SceneError(ImpactDEMError):
 
     def _render(self) -> str:
         where = f"{self.source}: " if self.source else ""
-        msg = f"{where}{self.key}: {self.problem}"
+        key = self.key or '""'  # an empty key (a TOML file may have one) still shows
+        if key.endswith("."):
+            key += '""'
+        msg = f"{where}{key}: {self.problem}"
         if self.value is not None:
             msg += f" (got {self.value!r})"
         if self.allowed:

@@ -3,8 +3,8 @@ rescale a number, NaN/inf, unknown keys, wrong nesting, binary garbage -- and ``
 (in-process, click's CliRunner) must end with exit 0, 1 or 2, never a traceback, and an exit 2
 must name the offending key or path.
 
-Bounded in time: 300 cases (derandomised, so CI is reproducible; raise IMPACTDEM_FUZZ_EXAMPLES
-to search further), and a mutated scene whose lattice would exceed ``CAP`` elements is only
+Bounded in time: 300 cases, ~15 s (derandomised, so CI is reproducible; raise
+IMPACTDEM_FUZZ_EXAMPLES and set IMPACTDEM_FUZZ_RANDOM=1 to search further), and a mutated scene whose lattice would exceed ``CAP`` elements is only
 loaded and counted (the estimate module's count from the extent), not set up.
 """
 
@@ -33,8 +33,8 @@ EXAMPLES = {p.stem: tomllib.loads(p.read_text()) for p in sorted(ROOT.glob("exam
 CAP = 4000  # elements: a case is set up in well under a second below this
 N_EXAMPLES = int(os.environ.get("IMPACTDEM_FUZZ_EXAMPLES", "300"))
 #: What an exit-2 message may name: a scene key (dotted, or a list item), the scene file itself.
-KEY_RE = re.compile(r"(?:%s|scene|output\.path)(?:[.\[:]| )" %
-                    "|".join(map(re.escape, ALL_KEYS)))
+_KEYS = "|".join(map(re.escape, [*ALL_KEYS, "scene", "output.path"]))
+KEY_RE = re.compile(rf"(?:{_KEYS})(?:[.\[:]| )")
 #: ... or the bad key itself (an unknown one), as the first thing after the file name.
 NAMED_RE = re.compile(r'(?:[\w\-]+|"")(?:\.(?:[\w\-]+|""))*(?:\[\d+\])?: ')
 OUTCOMES: dict[str, int] = {}
@@ -82,8 +82,8 @@ def _get(data, path):
 
 OTHER_VALUES = st.one_of(st.text(max_size=8), st.integers(-10, 10 ** 6),
                          st.floats(allow_nan=False, allow_infinity=False), st.booleans(),
-                         st.lists(st.integers(0, 3), max_size=3), st.just({}),
-                         st.just({"model": "elastic"}))
+                         st.lists(st.integers(0, 3), max_size=3), st.builds(dict),
+                         st.builds(lambda: {"model": "elastic"}))
 
 
 @st.composite
@@ -152,7 +152,8 @@ def _small_enough(path) -> bool:
     return n <= CAP
 
 
-@settings(max_examples=N_EXAMPLES, deadline=None, derandomize=True,
+@settings(max_examples=N_EXAMPLES, deadline=None,
+          derandomize=not os.environ.get("IMPACTDEM_FUZZ_RANDOM"),
           suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large])
 @given(case=scene_bytes())
 def test_mutated_scenes_get_a_clear_answer(case):

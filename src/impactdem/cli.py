@@ -177,7 +177,9 @@ def _preflight(scene, force: bool, echo):
 @_out
 @_overwrite
 @_force
-def check(scene_path, overrides, out, overwrite, force):
+@click.option("--pilot", is_flag=True, help="estimate the steps by running a coarse copy "
+              "(~600 elements) of the scene to the end with the same time-step law")
+def check(scene_path, overrides, out, overwrite, force, pilot):
     """Validate SCENE and print the derived quantities and the cost estimate (nothing is run).
 
     The output path is checked as `run` would check it."""
@@ -200,7 +202,7 @@ def check(scene_path, overrides, out, overwrite, force):
                 notes.append("the memory estimate exceeds the available memory (--force)")
             sim = Simulation(scene)
             _, field_notes = plan_fields(sim)
-            est = estimate(scene, sim=sim)
+            est = estimate(scene, sim=sim, pilot=pilot)
         except ImpactDEMError as e:
             _fail(e, scene_path)
         except KeyboardInterrupt:

@@ -17,8 +17,10 @@ divided by the lattice compression the auto step will follow (dt is proportional
 link stretch / singular value of F, engine/simulation.py ``stable_dt``). For a body hitting a
 rigid wall the compression at the impact face is estimated in 1D: elastic, s = 1 - v/c_0; with a
 yield stress Y, Taylor's (1948) plastic-front strain e from rho v^2 / Y = e^2 / (1 - e), s = 1 - e.
-This is a lower estimate of the steps (the axis of a Taylor bar compresses further: measured
-13,259 steps where this predicts 6,900 and the initial dt 2,480; docs/validation.md).
+This is a lower estimate of the steps (the impact corner of a Taylor bar compresses further:
+measured 13,259 steps at K = 8 where this predicts 6,926 and the initial dt 2,480).
+``check --pilot`` instead runs a coarse copy (``PILOT_ELEMENTS``) of the scene to the end with
+the same time-step law and scales its steps / initial-dt steps ratio (docs/validation.md).
 """
 
 from __future__ import annotations
@@ -57,6 +59,7 @@ class Estimate:
     steps: int  #: steps_initial / compression (auto step), steps_initial (fixed dt)
     seconds_per_element_step: float  #: measured on the calibration copy [s]
     available_bytes: float  #: memory available to this process now [B]
+    compression_basis: str = "1D impact estimate"  #: or "pilot run of N elements"
 
     @property
     def run_seconds(self) -> float:
@@ -75,12 +78,14 @@ class Estimate:
             ("estimate: state arrays [GiB]", self.state_bytes / gib),
             ("estimate: output file [GiB]", self.output_bytes / gib),
             ("estimate: steps at the initial dt", self.steps_initial),
-            ("estimate: steps with the auto step (compression s)", (self.steps,
-                                                                    self.compression)),
+            (f"estimate: steps with the auto step (dt_initial / mean dt = 1/s, "
+             f"{self.compression_basis})", (self.steps, self.compression)),
             ("estimate: run time [s] (one thread, rate of a small copy)", self.run_seconds),
         ]
 
 
+#: Elements of the pilot copy ``check --pilot`` runs to the end.
+PILOT_ELEMENTS = 600
 #: Most frames a run may write (each frame is a netCDF record and a time-step recalibration).
 MAX_FRAMES = 1_000_000
 
@@ -204,10 +209,26 @@ def output_bytes(scene, elements: int, links: int, frames: int, strain: bool) ->
     return static + per_frame * frames
 
 
+def pilot_ratio(scene, plugins=None, elements: int = PILOT_ELEMENTS) -> tuple[float, int]:
+    """Run a coarse copy of ``scene`` (about ``elements`` elements) to the end with the time-step
+    law the run will use; returns (steps taken / steps at its initial dt, elements). A finer
+    lattice compresses more locally, so this too is a lower estimate for the real lattice
+    (docs/validation.md, "Reliability")."""
+    from .simulation import Simulation
+
+    small, _ = _small_copy(scene, elements)
+    pilot = Simulation(small, plugins)
+    times, steps_per_frame, _ = pilot.frame_plan()
+    planned = steps_per_frame * (times.size - 1)
+    return pilot.run()["steps"] / planned, pilot.lattice.n_elements
+
+
 def estimate(scene, plugins=None, *, calibration_elements: int = CALIBRATION_ELEMENTS,
-             sim=None) -> Estimate:
+             sim=None, pilot: bool = False) -> Estimate:
     """Estimate the cost of ``scene``; ``sim``, if given, is its already built Simulation
-    (then the counts and state bytes are exact and only the rates are measured on it)."""
+    (then the counts and state bytes are exact and only the rates are measured on it).
+    ``pilot`` runs a coarse copy to the end for the step count (:func:`pilot_ratio`) instead of
+    the 1D compression estimate."""
     from .simulation import Simulation
 
     frame_count(scene)
@@ -235,13 +256,18 @@ def estimate(scene, plugins=None, *, calibration_elements: int = CALIBRATION_ELE
     interval = scene.time.end / frames
     steps0 = frames * max(1, math.ceil(interval / dt0 - 1e-9))
     s = compression_estimate(scene) if scene.time.dt == "auto" else 1.0
+    basis = "1D impact estimate" if scene.time.dt == "auto" else "fixed dt"
+    if pilot and scene.time.dt == "auto":
+        ratio, n_pilot = pilot_ratio(scene, plugins)
+        s, basis = 1.0 / ratio, f"pilot run of {n_pilot} elements"
     rate = _time_per_element_step(cal)
     return Estimate(elements=n, links=nl, section_radius=R, state_bytes=state_bytes,
                     peak_bytes=peak, output_bytes=output_bytes(scene, n, nl, frames + 1,
                                                                "F" in cal.arrays),
                     frames=frames + 1, dt_initial=dt0, steps_initial=int(steps0),
                     compression=s, steps=int(math.ceil(steps0 / s)),
-                    seconds_per_element_step=rate, available_bytes=available_memory())
+                    seconds_per_element_step=rate, available_bytes=available_memory(),
+                    compression_basis=basis)
 
 
 def _time_per_element_step(sim, steps: int = 20) -> float:

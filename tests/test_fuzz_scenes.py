@@ -4,8 +4,9 @@ rescale a number, NaN/inf, unknown keys, wrong nesting, binary garbage -- and ``
 must name the offending key or path.
 
 Bounded in time: 300 cases, ~15 s (derandomised, so CI is reproducible; raise
-IMPACTDEM_FUZZ_EXAMPLES and set IMPACTDEM_FUZZ_RANDOM=1 to search further), and a mutated scene whose lattice would exceed ``CAP`` elements is only
-loaded and counted (the estimate module's count from the extent), not set up.
+IMPACTDEM_FUZZ_EXAMPLES and set IMPACTDEM_FUZZ_RANDOM=1 to search further), and a mutated scene
+whose lattice would exceed ``CAP`` elements is only loaded and counted (the estimate module's
+count from the extent), not set up.
 """
 
 from __future__ import annotations
@@ -36,7 +37,8 @@ N_EXAMPLES = int(os.environ.get("IMPACTDEM_FUZZ_EXAMPLES", "300"))
 _KEYS = "|".join(map(re.escape, [*ALL_KEYS, "scene", "output.path"]))
 KEY_RE = re.compile(rf"(?:{_KEYS})(?:[.\[:]| )")
 #: ... or the bad key itself (an unknown one), as the first thing after the file name.
-NAMED_RE = re.compile(r'(?:[\w\-]+|"")(?:\.(?:[\w\-]+|""))*(?:\[\d+\])?: ')
+NAMED_RE = re.compile(r'(?:(?:[\w\-]+|"")(?:\.(?:[\w\-]+|""))*(?:\[\d+\])?'
+                      r'|"(?:[^"\\]|\\.)*"): ')
 OUTCOMES: dict[str, int] = {}
 
 

@@ -354,8 +354,9 @@ def test_binary_scene_file_is_refused(tmp_path):
 def test_plane_strain_says_which_fields_it_cannot_write(tmp_path):
     r = cli("check", EXAMPLES / "plane_strain_impact.toml")
     assert r.exit_code == 0, r.output
-    assert "not writing strain, plastic_strain, stress" in r.stdout
-    assert "strain needs a deformation gradient" in r.stdout
+    assert "not writing strain (no model of this plane-strain scene computes a deformation " \
+        "gradient" in r.stdout
+    assert "not writing plastic_strain, stress (no model of this scene declares them" in r.stdout
 
 
 def test_switching_the_link_law_drops_the_old_parameters():

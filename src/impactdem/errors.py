@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import difflib
+import json
+import re
 
 
 class ImpactDEMError(Exception):
@@ -30,6 +32,8 @@ class SceneError(ImpactDEMError):
         key = self.key or '""'  # an empty key (a TOML file may have one) still shows
         if key.endswith("."):
             key += '""'
+        if not re.fullmatch(r"[\w.\[\]\-\"]+", key):  # spaces, control characters: quoted
+            key = json.dumps(key)
         msg = f"{where}{key}: {self.problem}"
         if self.value is not None:
             msg += f" (got {self.value!r})"

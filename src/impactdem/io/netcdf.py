@@ -67,21 +67,16 @@ def plan_fields(sim) -> tuple[list[str], list[str]]:
             raise SceneError("output.fields", "unknown output field", value=name,
                              allowed=list(can))
         missing.append(name)
-    notes = []
-    if missing:
-        scene = sim.scene
-        why = []
-        if "strain" in missing:
-            why.append(f"strain needs a deformation gradient, which no model of this "
-                       f"{sim.lattice.space} scene computes (link law {scene.link_law.name!r}, "
-                       f"no strain recovery)" if "F" not in sim.arrays else "")
-        other = [m for m in missing if m != "strain"]
-        if other:
-            why.append(f"{', '.join(other)}: no model of this scene declares "
-                       f"{'it' if len(other) == 1 else 'them'} (material "
-                       f"{scene.material.name!r}, link law {scene.link_law.name!r})")
-        notes.append(f"output.fields: not writing {', '.join(missing)} -- "
-                     + "; ".join(w for w in why if w))
+    notes, scene = [], sim.scene
+    if "strain" in missing:
+        notes.append(f"output.fields: not writing strain (no model of this {sim.lattice.space} "
+                     f"scene computes a deformation gradient: link law "
+                     f"{scene.link_law.name!r}, no strain recovery)")
+    other = [m for m in missing if m != "strain"]
+    if other:
+        notes.append(f"output.fields: not writing {', '.join(other)} (no model of this scene "
+                     f"declares {'it' if len(other) == 1 else 'them'}: material "
+                     f"{scene.material.name!r}, link law {scene.link_law.name!r})")
     return [n for n in requested if n in can], notes
 
 

@@ -35,9 +35,11 @@ import numpy as np
 
 #: Elements of the calibration copy of the scene.
 CALIBRATION_ELEMENTS = 1500
-#: Copies of the state alive at the set-up peak (state + the time-step calibration's copy +
-#: temporaries of the strain operator and power iteration).
-STATE_COPIES = 2.5
+#: Copies of the state alive at the set-up peak (the state, plus part of it copied by the
+#: time-step calibration and the strain operator's temporaries). 1.5 fits the measured resident
+#: set growth of `check` on the Taylor bar at 36k and 144k elements within 10 %
+#: (docs/validation.md, "Reliability").
+STATE_COPIES = 1.5
 #: Bytes per element per frame beyond the listed fields (energies, time): negligible.
 FIELD_COMPONENTS = {"position": 2, "velocity": 2, "force": 2}
 

@@ -187,6 +187,9 @@ def test_second_writer_is_refused_and_the_first_file_survives(tmp_path):
     first = _start(out)
     try:
         _wait_frames(first, out, 3)
+        c = cli("check", ELASTIC, "-o", out)
+        assert c.exit_code == 0 and f"is being written by another run (pid {first.pid})" in \
+            c.stdout
         for extra in ([], ["--overwrite"]):
             r = cli("run", ELASTIC, "-o", out, *SHORT, *extra)
             _refused(r, "output.path", str(out), "being written by another run",

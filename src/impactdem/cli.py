@@ -186,7 +186,7 @@ def check(scene_path, overrides, out, overwrite, force, pilot):
     from .engine import Simulation
     from .engine.estimate import estimate
     from .io.netcdf import plan_fields
-    from .io.outpath import output_path
+    from .io.outpath import OutputLock, output_path
 
     notes: list[str] = []
     with _Signals() as sig:
@@ -197,6 +197,10 @@ def check(scene_path, overrides, out, overwrite, force, pilot):
             if abspath.exists() and not overwrite:
                 notes.append(f"output {str(path)!r} exists: run will refuse it without "
                              f"--overwrite")
+            holder = OutputLock(abspath).holder()
+            if holder:
+                notes.append(f"output {str(path)!r} is being written by another run (pid "
+                             f"{holder}): run will refuse it until that run ends")
             est = _preflight(scene, force, click.echo)
             if est is not None and not est.fits:
                 notes.append("the memory estimate exceeds the available memory (--force)")
@@ -312,6 +316,15 @@ def run(scene_path, out, overrides, progress, overwrite, force):
             if lock is not None:
                 lock.release()
             _fail(e, None if writer is not None else scene_path)
+        except MemoryError:
+            if writer is not None:
+                writer.finish("stopped: out of memory")
+            if lock is not None:
+                lock.release()
+            click.echo("impactdem: error: out of memory"
+                       + (f"; {writer.frame} frames kept in {path}" if writer is not None else
+                          " during set-up (check prints the memory estimate)"), err=True)
+            sys.exit(1)
         except BaseException as e:
             if sig.received is None and not isinstance(e, KeyboardInterrupt):
                 if writer is not None:

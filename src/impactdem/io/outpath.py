@@ -117,6 +117,20 @@ class OutputLock:
         self.fd = fd
         return self
 
+    def holder(self) -> str | None:
+        """The pid (as text) of a run that holds the lock now, else None; creates nothing."""
+        try:
+            fd = os.open(self.lock_path, os.O_RDONLY)
+        except OSError:
+            return None
+        try:
+            fcntl.flock(fd, fcntl.LOCK_SH | fcntl.LOCK_NB)
+        except OSError:
+            return os.pread(fd, 64, 0).decode(errors="replace").strip() or "?"
+        finally:
+            os.close(fd)  # closing drops our shared lock, if we got it
+        return None
+
     def release(self) -> None:
         if self.fd is None:
             return

@@ -266,18 +266,23 @@ def test_signal_at_random_moments_leaves_a_readable_file(tmp_path, name):
 
 @pytest.mark.parametrize("name", ["SIGINT", "SIGTERM"])
 def test_signal_during_the_first_numba_compile_exits_cleanly(tmp_path, name):
-    """A fresh numba cache makes the process compile every kernel (several seconds); the signal
-    arrives inside the compiler: exit 130 / 143, one line, no traceback, nothing written."""
-    sig, code, _ = SIGNALS[name]
+    """A fresh numba cache makes the process compile every kernel (several seconds: the set-up
+    kernels, then the step kernel on the first call of the run, after the file is created); the
+    signal arrives inside the compiler: exit 130 / 143, one line, no traceback, and either
+    nothing written or a file whose status says what happened."""
+    sig, code, status = SIGNALS[name]
     out = tmp_path / "compile.nc"
     proc = _start(out, env={"NUMBA_CACHE_DIR": str(tmp_path / "numba-cache")})
-    time.sleep(2.5)  # past the imports (~1.5 s), inside the first compile
-    assert proc.poll() is None
+    time.sleep(1.6)  # past the imports (~0.9 s), inside the compile (which ends at ~4.8 s)
+    assert proc.poll() is None and _frames(out) <= 1
     _, stderr = _stop(proc, sig)
     assert proc.returncode == code, stderr
     assert "Traceback" not in stderr and "numba" not in stderr.lower(), stderr
-    assert "during set-up; nothing was written" in stderr, stderr
-    assert not out.exists()
+    if out.exists():
+        assert impactdem.open_run(out).attrs["status"] == status
+        assert "frames kept" in stderr
+    else:
+        assert "during set-up; nothing was written" in stderr, stderr
 
 
 def test_sigkill_after_frames_marks_the_file_running_and_keeps_them(tmp_path):

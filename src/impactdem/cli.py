@@ -59,7 +59,7 @@ def main(ctx):
     """impactdem: bonded DEM with meshless strain recovery for impact and fragmentation."""
     # from here on SIGINT / SIGTERM end the command with 130 / 143 and one line (commands that
     # write files install their own handler, which cleans up first)
-    sig = _Signals(exit_now=True).__enter__()
+    sig = _Signals().__enter__()
     ctx.call_on_close(sig.__exit__)
 
 
@@ -102,29 +102,40 @@ _force = click.option("--force", is_flag=True,
 
 
 class _Signals:
-    """SIGINT and SIGTERM both raise KeyboardInterrupt in the main thread (whatever is running,
-    numba's compiler included) and remember which signal came; a second signal while the run
-    cleans up is ignored, so the file is always closed with its status."""
+    """SIGINT and SIGTERM end the command at once, whatever runs (numba's compiler included):
+    the handler runs ``cleanup(code, what)`` itself -- close the run file with its status,
+    release the lock, say so in one line -- and leaves with ``os._exit(130 / 143)``.
+
+    It does not raise: an exception raised in a signal handler can be swallowed (inside a
+    ctypes callback of llvmlite it is printed as "Exception ignored" and the compile goes on)
+    or rewrapped (during an import, as a RuntimeError from ``__set_name__``), and then ends in a
+    traceback. Python runs the handler between bytecodes, never inside a netCDF or numba call,
+    so the file is in a consistent state when ``cleanup`` closes it. While ``busy`` (the command
+    is already finishing) signals are ignored."""
 
     CODES = {signal.SIGINT: (130, "interrupted"), signal.SIGTERM: (143, "terminated")}
 
-    def __init__(self, exit_now: bool = False):
+    def __init__(self, cleanup=None):
+        self.cleanup = cleanup
         self.received = None
-        self.exit_now = exit_now
+        self.busy = False
         self._old = {}
 
     def _handle(self, signum, frame):
-        if self.received is None:
-            self.received = signum
-            if self.exit_now:  # nothing of ours is open yet: leave at once. (An exception
-                # raised here could be rewrapped, e.g. as RuntimeError by a class body
-                # being imported, and end in a traceback.)
-                code, what = self.outcome
-                sys.stdout.flush()
-                sys.stderr.write(f"impactdem: {what}; nothing was written\n")
-                sys.stderr.flush()
-                os._exit(code)
-            raise KeyboardInterrupt
+        if self.busy or self.received is not None:
+            return
+        self.received = signum
+        code, what = self.CODES[signum]
+        message = f"impactdem: {what}; nothing was written"
+        try:
+            if self.cleanup is not None:
+                message = self.cleanup(what)
+        except BaseException as e:  # noqa: BLE001 -- leaving anyway; say what went wrong
+            message = f"impactdem: {what}; closing the output failed: {e}"
+        sys.stdout.flush()
+        sys.stderr.write(message + "\n")
+        sys.stderr.flush()
+        os._exit(code)
 
     def __enter__(self):
         try:
@@ -137,9 +148,12 @@ class _Signals:
         for s, h in self._old.items():
             signal.signal(s, h)
 
-    @property
-    def outcome(self) -> tuple[int, str]:
-        return self.CODES.get(self.received, (130, "interrupted"))
+
+def _close(st) -> None:
+    if st["bar"] is not None:
+        st["bar"].close()
+    if st["lock"] is not None:
+        st["lock"].release()
 
 
 def _check_path(path, overwrite: bool, *, for_run: bool):
@@ -189,36 +203,24 @@ def check(scene_path, overrides, out, overwrite, force, pilot):
     from .io.outpath import OutputLock, output_path
 
     notes: list[str] = []
-    with _Signals() as sig:
-        try:
-            scene = _load(scene_path, overrides, notes)
-            path = output_path(scene, out)
-            abspath = _check_path(path, overwrite, for_run=False)
-            if abspath.exists() and not overwrite:
-                notes.append(f"output {str(path)!r} exists: run will refuse it without "
-                             f"--overwrite")
-            holder = OutputLock(abspath).holder()
-            if holder:
-                notes.append(f"output {str(path)!r} is being written by another run (pid "
-                             f"{holder}): run will refuse it until that run ends")
-            est = _preflight(scene, force, click.echo)
-            if est is not None and not est.fits:
-                notes.append("the memory estimate exceeds the available memory (--force)")
-            sim = Simulation(scene)
-            _, field_notes = plan_fields(sim)
-            est = estimate(scene, sim=sim, pilot=pilot)
-        except ImpactDEMError as e:
-            _fail(e, scene_path)
-        except KeyboardInterrupt:
-            code, what = sig.outcome
-            click.echo(f"impactdem: {what}", err=True)
-            sys.exit(code)
-        except BaseException:
-            if sig.received is None:
-                raise
-            code, what = sig.outcome
-            click.echo(f"impactdem: {what} (during set-up)", err=True)
-            sys.exit(code)
+    try:
+        scene = _load(scene_path, overrides, notes)
+        path = output_path(scene, out)
+        abspath = _check_path(path, overwrite, for_run=False)
+        if abspath.exists() and not overwrite:
+            notes.append(f"output {str(path)!r} exists: run will refuse it without --overwrite")
+        holder = OutputLock(abspath).holder()
+        if holder:
+            notes.append(f"output {str(path)!r} is being written by another run (pid "
+                         f"{holder}): run will refuse it until that run ends")
+        est = _preflight(scene, force, click.echo)
+        if est is not None and not est.fits:
+            notes.append("the memory estimate exceeds the available memory (--force)")
+        sim = Simulation(scene)
+        _, field_notes = plan_fields(sim)
+        est = estimate(scene, sim=sim, pilot=pilot)
+    except ImpactDEMError as e:
+        _fail(e, scene_path)
     click.echo(f"scene {sim.scene.name!r} ({scene_path}): OK")
     for note in [*notes, *sim.notes, *field_notes]:
         click.echo(f"note: {note}")
@@ -289,61 +291,69 @@ def run(scene_path, out, overrides, progress, overwrite, force):
     from .io.provenance import provenance
 
     notes: list[str] = []
-    lock = writer = sim = bar = None
-    with _Signals() as sig:
+    st = {"lock": None, "writer": None, "bar": None, "sim": None, "path": None}
+
+    def cleanup(what):
+        w, lock, bar = st["writer"], st["lock"], st["bar"]
+        if bar is not None:
+            bar.close()
+        if w is not None:
+            w.finish(what)
+            msg = (f"impactdem: {what} at t = {st['sim'].time:.6g} s; {w.frame} frames kept "
+                   f"in {st['path']}")
+        else:
+            msg = f"impactdem: {what} during set-up; nothing was written"
+        if lock is not None:
+            lock.release()
+        return msg
+
+    with _Signals(cleanup) as sig:
         try:
             scene = _load(scene_path, overrides, notes)
-            path = output_path(scene, out)
+            st["path"] = path = output_path(scene, out)
             _check_path(path, overwrite, for_run=False)
-            lock = OutputLock(path).acquire()
+            st["lock"] = lock = OutputLock(path).acquire()
             _check_path(path, overwrite, for_run=True)  # exists? (now that no one else writes)
             _preflight(scene, force, lambda s: click.echo(s, err=True))
-            sim = Simulation(scene)
-            writer = RunWriter(path, sim, extra_attrs=provenance(["impactdem", *_ARGV]))
+            st["sim"] = sim = Simulation(scene)
+            st["writer"] = writer = RunWriter(path, sim,
+                                              extra_attrs=provenance(["impactdem", *_ARGV]))
             for note in [*notes, *sim.notes, *writer.notes]:
                 click.echo(f"note: {note}", err=True)
             mode = {None: "auto", True: "bar", False: "none"}[progress]
-            bar = _Progress(sim, writer, mode)
+            st["bar"] = bar = _Progress(sim, writer, mode)
             summary = sim.run(writer=writer, progress=bar)
+            sig.busy = True
             writer.finish("complete", **{f"summary_{k}": v for k, v in summary.items()
                                          if isinstance(v, int | float)})
         except ImpactDEMError as e:
+            sig.busy = True
+            writer = st["writer"]
             if writer is not None:
                 writer.finish(f"stopped: {e}")
                 click.echo(f"impactdem: {writer.frame} frames kept in {path}", err=True)
-            if bar is not None:
-                bar.close()
-            if lock is not None:
-                lock.release()
+            _close(st)
             _fail(e, None if writer is not None else scene_path)
         except MemoryError:
+            sig.busy = True
+            writer = st["writer"]
             if writer is not None:
                 writer.finish("stopped: out of memory")
-            if lock is not None:
-                lock.release()
+            _close(st)
             click.echo("impactdem: error: out of memory"
                        + (f"; {writer.frame} frames kept in {path}" if writer is not None else
                           " during set-up (check prints the memory estimate)"), err=True)
             sys.exit(1)
+        except KeyboardInterrupt:  # only if our handler is not installed (not the main thread)
+            sig.busy = True
+            click.echo(cleanup("interrupted"), err=True)
+            sys.exit(130)
         except BaseException as e:
-            if sig.received is None and not isinstance(e, KeyboardInterrupt):
-                if writer is not None:
-                    writer.finish(f"stopped: internal error: {type(e).__name__}: {e}")
-                if lock is not None:
-                    lock.release()
-                raise
-            code, what = sig.outcome
-            if bar is not None:
-                bar.close()
-            if writer is not None:
-                writer.finish(what)
-                click.echo(f"impactdem: {what} at t = {sim.time:.6g} s; {writer.frame} frames "
-                           f"kept in {path}", err=True)
-            else:
-                click.echo(f"impactdem: {what} during set-up; nothing was written", err=True)
-            if lock is not None:
-                lock.release()
-            sys.exit(code)
+            sig.busy = True
+            if st["writer"] is not None:
+                st["writer"].finish(f"stopped: internal error: {type(e).__name__}: {e}")
+            _close(st)
+            raise
     lock.release()
     bar.close()
     click.echo(f"wrote {path} ({writer.frame} frames)")

@@ -411,6 +411,22 @@ def test_plot_fe_only_where_a_reference_exists(plane_run):
     _refused(cli("plot", plane_run, "--fe", "2"), "--fe", "no reference solution", "rectangle")
 
 
+def test_plot_to_a_missing_directory(plane_run, tmp_path):
+    _refused(cli("plot", plane_run, "-o", tmp_path / "no" / "x.png"), "does not exist")
+
+
+def test_check_pilot_runs_a_coarse_copy_with_the_same_time_step_law():
+    r = cli("check", ELASTIC, "--pilot", "--set", "time.end=4e-6")
+    assert r.exit_code == 0, r.output
+    line = next(ln for ln in r.stdout.splitlines() if "steps with the auto step" in ln)
+    n = int(line.split("pilot run of ")[1].split()[0])
+    assert 300 <= n <= 627  # a copy of about PILOT_ELEMENTS = 600 elements
+    steps, s = (float(v) for v in line.rsplit(":", 1)[1].split("/"))
+    initial = next(ln for ln in r.stdout.splitlines() if "estimate: steps at the initial dt"
+                   in ln)
+    assert steps >= int(initial.rsplit(":", 1)[1]) and 0 < s <= 1
+
+
 def test_progress_is_a_line_per_frame_when_stderr_is_not_a_terminal(tmp_path):
     r = cli("run", ELASTIC, "-o", tmp_path / "p.nc", "--set", "time.end=2e-6",
             "--set", "output.interval=0.5e-6")

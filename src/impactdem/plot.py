@@ -75,6 +75,10 @@ def plot_run(path, out=None, *, frame: int = -1, fe_resolution: int | None = Non
     if "position" not in ds:
         raise SceneError("output.fields", "the run file has no 'position' frames to plot",
                          value=str(path))
+    from .io.outpath import check_output_path
+
+    out = Path(out) if out else Path(path).with_suffix(".png")
+    check_output_path(out, overwrite=True)
     n_frames = ds.sizes["time"]
     if not -n_frames <= frame < n_frames:
         raise SceneError("--frame", f"the run file has {n_frames} frames (0 .. {n_frames - 1}, "
@@ -90,8 +94,10 @@ def plot_run(path, out=None, *, frame: int = -1, fe_resolution: int | None = Non
     t = float(ds["time"].values[frame])
     if "plastic_strain" in ds:
         c, label = ds["plastic_strain"].values[frame], "equivalent plastic strain"
-    else:
+    elif "velocity" in ds:
         c, label = np.linalg.norm(ds["velocity"].values[frame], axis=1), "speed [m/s]"
+    else:
+        c, label = np.zeros(x.shape[0]), "(no plastic strain or velocity in the file)"
     fig, (ax, ax2) = plt.subplots(1, 2, figsize=(10, 5.5),
                                   gridspec_kw={"width_ratios": [1.4, 1]})
     mm = 1e3
@@ -143,7 +149,6 @@ def plot_run(path, out=None, *, frame: int = -1, fe_resolution: int | None = Non
     ax2.grid(alpha=0.3)
     ax2.legend(fontsize=8)
     fig.tight_layout()
-    out = Path(out) if out else Path(path).with_suffix(".png")
     fig.savefig(out, dpi=130)
     plt.close(fig)
     return out

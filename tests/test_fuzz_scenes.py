@@ -187,3 +187,46 @@ def test_fuzz_outcome_summary():
     print("fuzz outcomes:", OUTCOMES)
     if OUTCOMES:
         assert sum(OUTCOMES.values()) >= min(N_EXAMPLES, 100)
+
+
+@st.composite
+def override(draw):
+    """A ``--set`` text: a real dotted path (or a mangled one) = a TOML-ish or garbage value."""
+    name = draw(st.sampled_from(sorted(EXAMPLES)))
+    paths = [".".join(map(str, p)) for p in _paths(EXAMPLES[name])]
+    key = draw(st.one_of(st.sampled_from(paths), st.sampled_from(paths).map(lambda k: k + ".x"),
+                         st.text(max_size=12)))
+    value = draw(st.one_of(st.sampled_from(["nan", "inf", "-1", "0", "1e300", "true", "[]",
+                                            "[1, 2]", "{a = 1}", "\"\"", "'", "[[1]]",
+                                            "elastic", "1e-300"]),
+                           st.text(max_size=12)))
+    sep = draw(st.sampled_from(["=", "=", "=", "", "==", " = "]))
+    return name, f"{key}{sep}{value}"
+
+
+@settings(max_examples=max(100, N_EXAMPLES // 3), deadline=None,
+          derandomize=not os.environ.get("IMPACTDEM_FUZZ_RANDOM"),
+          suppress_health_check=[HealthCheck.too_slow])
+@given(cases=st.lists(override(), min_size=1, max_size=3))
+def test_mutated_overrides_get_a_clear_answer(cases):
+    """The same contract for ``--set`` overrides (one to three, on one example scene)."""
+    name = cases[0][0]
+    path = ROOT / "examples" / f"{name}.toml"
+    args = [a for _, text in cases for a in ("--set", text)]
+    try:
+        scene = load_scene(path, [t for _, t in cases])
+        frame_count(scene)
+        if counts(scene)[0] > CAP:
+            return
+    except SceneError:
+        pass
+    with tempfile.TemporaryDirectory() as d:
+        r = CliRunner().invoke(main, ["check", str(path), *args, "-o", str(Path(d) / "o.nc")])
+    assert isinstance(r.exception, SystemExit) or r.exception is None, (
+        f"{type(r.exception).__name__}: {r.exception}\n{args}")
+    assert r.exit_code in (0, 1, 2) and "Traceback" not in r.output, r.output
+    if r.exit_code == 2:
+        msg = r.stderr.removeprefix("impactdem: error: ")
+        for source in (f"{path} (--set): ", f"{path}: "):
+            msg = msg.removeprefix(source)
+        assert KEY_RE.match(msg) or NAMED_RE.match(msg), r.stderr

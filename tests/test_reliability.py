@@ -333,6 +333,23 @@ def test_a_billion_elements_is_refused_quickly_with_the_numbers():
     print(f"refused in {time.perf_counter() - t0:.1f} s")
 
 
+def test_run_refuses_above_the_available_memory_unless_forced(tmp_path, monkeypatch):
+    """With the pre-flight threshold at 0 and 1 MB "available", the elastic example (about 1 MiB
+    at set-up) is refused with the numbers; --force runs it."""
+    import impactdem.cli as cli_mod
+    import impactdem.engine.estimate as est_mod
+
+    monkeypatch.setattr(cli_mod, "PREFLIGHT_ELEMENTS", 0)
+    monkeypatch.setattr(est_mod, "available_memory", lambda: 1e5)
+    out = tmp_path / "big.nc"
+    r = cli("run", ELASTIC, "-o", out, *SHORT)
+    _refused(r, "lattice", "627 elements", "GiB are available", "--force")
+    assert not out.exists() and not Path(f"{out}.lock").exists()
+    ok = cli("run", ELASTIC, "-o", out, *SHORT, "--force")
+    assert ok.exit_code == 0, ok.output
+    assert "estimate: memory at set-up" in ok.stderr
+
+
 def test_too_many_frames_refused_before_allocation():
     _refused(cli("check", ELASTIC, "--set", "output.interval=1e-15"), "output.interval",
              "frames", "1,000,000")

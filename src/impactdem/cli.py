@@ -149,6 +149,14 @@ class _Signals:
             signal.signal(s, h)
 
 
+def _overflow(e: ArithmeticError):
+    from .errors import SceneError
+
+    return SceneError("scene", f"the set-up failed with {type(e).__name__} ({e}): the inputs' "
+                      f"magnitudes do not combine into a computable model; check lengths, "
+                      f"moduli and densities")
+
+
 def _close(st) -> None:
     if st["bar"] is not None:
         st["bar"].close()
@@ -221,6 +229,8 @@ def check(scene_path, overrides, out, overwrite, force, pilot):
         est = estimate(scene, sim=sim, pilot=pilot)
     except ImpactDEMError as e:
         _fail(e, scene_path)
+    except ArithmeticError as e:
+        _fail(_overflow(e), scene_path)
     click.echo(f"scene {sim.scene.name!r} ({scene_path}): OK")
     for note in [*notes, *sim.notes, *field_notes]:
         click.echo(f"note: {note}")
@@ -334,6 +344,12 @@ def run(scene_path, out, overrides, progress, overwrite, force):
                 click.echo(f"impactdem: {writer.frame} frames kept in {path}", err=True)
             _close(st)
             _fail(e, None if writer is not None else scene_path)
+        except ArithmeticError as e:
+            sig.busy = True
+            if st["writer"] is not None:
+                st["writer"].finish(f"stopped: {type(e).__name__}: {e}")
+            _close(st)
+            _fail(_overflow(e) if st["writer"] is None else e, scene_path)
         except MemoryError:
             sig.busy = True
             writer = st["writer"]

@@ -31,6 +31,12 @@ TOP_KEYS = {"name": str, "description": str, "plugins": tuple[str, ...], "allow_
 ALL_KEYS = sorted([*MODEL_SECTIONS, *PLAIN_SECTIONS, *TOP_KEYS, "boundary"])
 
 
+#: Magnitudes a float input may have (SI units). Impact mechanics spans about 1e-12 .. 1e15
+#: (nanosecond steps, GPa moduli, penalty stiffnesses); beyond these bounds products of a few
+#: inputs over- or underflow float64 during set-up.
+MIN_MAGNITUDE, MAX_MAGNITUDE = 1e-30, 1e30
+
+
 def _typename(tp) -> str:
     return getattr(tp, "__name__", str(tp))
 
@@ -69,6 +75,9 @@ def coerce(value, tp, key: str):
         if not math.isfinite(value):
             raise SceneError(key, "must be a finite number (nan and inf are not accepted)",
                              value=value)
+        if value != 0 and not MIN_MAGNITUDE <= abs(value) <= MAX_MAGNITUDE:
+            raise SceneError(key, f"is outside the supported magnitude {MIN_MAGNITUDE:g} .. "
+                             f"{MAX_MAGNITUDE:g} (SI units; 0 is allowed)", value=value)
         return float(value)
     if tp is int:
         if isinstance(value, bool) or not isinstance(value, int):

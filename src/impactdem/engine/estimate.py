@@ -88,6 +88,8 @@ class Estimate:
 
 #: Elements of the pilot copy ``check --pilot`` runs to the end.
 PILOT_ELEMENTS = 600
+#: More elements than any machine of today holds (8 B x 10 arrays x 1e11 = 8 TB of state).
+MAX_ELEMENTS = 10 ** 11
 #: Most frames a run may write (each frame is a netCDF record and a time-step recalibration).
 MAX_FRAMES = 1_000_000
 
@@ -235,7 +237,21 @@ def estimate(scene, plugins=None, *, calibration_elements: int = CALIBRATION_ELE
 
     frame_count(scene)
     n, nl, R = counts(scene)
+    if n > MAX_ELEMENTS:
+        from ..errors import SceneError
+
+        raise SceneError("lattice", f"the lattice would have {float(n):.3g} elements (shape "
+                         f"extent {scene.shape.extent} m, R = {R:.3g} m); at most "
+                         f"{MAX_ELEMENTS:.0e}: use a coarser lattice")
     small, scale = _small_copy(scene, calibration_elements)
+    n_small = counts(small)[0]
+    if n_small > 20 * calibration_elements:
+        from ..errors import SceneError
+
+        raise SceneError("lattice", f"even the coarsest lattice of this body has {n_small:,} "
+                         f"elements (extent {scene.shape.extent} m: an aspect ratio of "
+                         f"{max(scene.shape.extent) / min(scene.shape.extent):.3g}); check "
+                         f"the body dimensions")
     tracemalloc.start()
     try:
         lat_small = small.lattice.build(small.shape)

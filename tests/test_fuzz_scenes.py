@@ -34,7 +34,7 @@ EXAMPLES = {p.stem: tomllib.loads(p.read_text()) for p in sorted(ROOT.glob("exam
 CAP = 4000  # elements: a case is set up in well under a second below this
 N_EXAMPLES = int(os.environ.get("IMPACTDEM_FUZZ_EXAMPLES", "300"))
 #: What an exit-2 message may name: a scene key (dotted, or a list item), the scene file itself.
-_KEYS = "|".join(map(re.escape, [*ALL_KEYS, "scene", "output.path"]))
+_KEYS = "|".join(map(re.escape, [*ALL_KEYS, "scene", "output.path", "--set"]))
 KEY_RE = re.compile(rf"(?:{_KEYS})(?:[.\[:]| )")
 #: ... or the bad key itself (an unknown one), as the first thing after the file name.
 NAMED_RE = re.compile(r'(?:(?:[\w\-]+|"")(?:\.(?:[\w\-]+|""))*(?:\[\d+\])?'

@@ -254,6 +254,9 @@ def load_scene(path, overrides=(), plugins=None, notes: list | None = None) -> S
     switched = []
     for text_override in overrides:
         try:
+            if "=" not in text_override:
+                raise SceneError("--set", "an override must look like dotted.key=value",
+                                 value=text_override)
             key, value = parse_override(text_override)
             try:
                 set_dotted(data, key, value)

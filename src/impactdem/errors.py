@@ -29,9 +29,8 @@ class SceneError(ImpactDEMError):
 
     def _render(self) -> str:
         where = f"{self.source}: " if self.source else ""
-        key = self.key or '""'  # an empty key (a TOML file may have one) still shows
-        if key.endswith("."):
-            key += '""'
+        # an empty key or key segment (a TOML file may have one) still shows, as ""
+        key = ".".join(seg or '""' for seg in self.key.split("."))
         if not re.fullmatch(r"[\w.\[\]\-\"]+", key):  # spaces, control characters: quoted
             key = json.dumps(key)
         msg = f"{where}{key}: {self.problem}"

@@ -31,8 +31,9 @@ class SceneError(ImpactDEMError):
         where = f"{self.source}: " if self.source else ""
         # an empty key or key segment (a TOML file may have one) still shows, as ""
         key = ".".join(seg or '""' for seg in self.key.split("."))
-        if not re.fullmatch(r"[\w.\[\]\-\"]+", key):  # spaces, control characters: quoted
-            key = json.dumps(key)
+        if not re.fullmatch(r'(?:[\w\-]+(?:\[\d+\])*|"")(?:\.(?:[\w\-]+(?:\[\d+\])*|""))*',
+                            key):  # spaces, brackets, control characters: the key quoted
+            key = json.dumps(self.key)
         msg = f"{where}{key}: {self.problem}"
         if self.value is not None:
             msg += f" (got {self.value!r})"

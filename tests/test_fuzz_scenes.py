@@ -193,18 +193,23 @@ def test_fuzz_outcome_summary():
 def override(draw):
     """A ``--set`` text: a real dotted path (or a mangled one) = a TOML-ish or garbage value."""
     name = draw(st.sampled_from(sorted(EXAMPLES)))
-    paths = [".".join(map(str, p)) for p in _paths(EXAMPLES[name])]
-    key = draw(st.one_of(st.sampled_from(paths), st.sampled_from(paths).map(lambda k: k + ".x"),
-                         st.text(max_size=12)))
+    tree = EXAMPLES[name]
+    path = draw(st.sampled_from(list(_paths(tree))))
+    original = _get(tree, path)
+    key = ".".join(map(str, path))
+    key = draw(st.sampled_from([key, key, key + ".x", draw(st.text(max_size=12))]))
+    plausible = []
+    if isinstance(original, int | float) and not isinstance(original, bool):
+        plausible = [repr(type(original)(original * f)) for f in (0.5, 0.9, 1.1, 2)]
     value = draw(st.one_of(st.sampled_from(["nan", "inf", "-1", "0", "1e300", "true", "[]",
                                             "[1, 2]", "{a = 1}", "\"\"", "'", "[[1]]",
                                             "elastic", "1e-300"]),
-                           st.text(max_size=12)))
+                           st.sampled_from(plausible or ["0"]), st.text(max_size=12)))
     sep = draw(st.sampled_from(["=", "=", "=", "", "==", " = "]))
     return name, f"{key}{sep}{value}"
 
 
-@settings(max_examples=max(100, N_EXAMPLES // 3), deadline=None,
+@settings(max_examples=max(100, 2 * N_EXAMPLES // 3), deadline=None,
           derandomize=not os.environ.get("IMPACTDEM_FUZZ_RANDOM"),
           suppress_health_check=[HealthCheck.too_slow])
 @given(cases=st.lists(override(), min_size=1, max_size=3))
@@ -217,6 +222,7 @@ def test_mutated_overrides_get_a_clear_answer(cases):
         scene = load_scene(path, [t for _, t in cases])
         frame_count(scene)
         if counts(scene)[0] > CAP:
+            OUTCOMES["overrides: too large"] = OUTCOMES.get("overrides: too large", 0) + 1
             return
     except SceneError:
         pass
@@ -230,3 +236,10 @@ def test_mutated_overrides_get_a_clear_answer(cases):
         for source in (f"{path} (--set): ", f"{path}: "):
             msg = msg.removeprefix(source)
         assert KEY_RE.match(msg) or NAMED_RE.match(msg), r.stderr
+    key = f"overrides: exit {r.exit_code}"
+    OUTCOMES[key] = OUTCOMES.get(key, 0) + 1
+
+
+def test_fuzz_override_summary():
+    """Prints how the override cases ended (run with -s)."""
+    print("fuzz outcomes:", OUTCOMES)

@@ -454,3 +454,25 @@ def test_progress_is_a_line_per_frame_when_stderr_is_not_a_terminal(tmp_path):
     quiet = cli("run", ELASTIC, "-o", tmp_path / "q.nc", "--set", "time.end=2e-6",
                 "--no-progress")
     assert not [ln for ln in quiet.stderr.splitlines() if ln.startswith("frame ")]
+
+
+def test_estimate_of_a_lattice_that_cannot_be_coarsened(monkeypatch):
+    """A lattice model without ``section_radius`` (a plugin's, say) is not rebuilt for the
+    estimate: measured per-element constants instead, and the rate is unknown."""
+    import attrs as _attrs
+
+    import impactdem.engine.estimate as est_mod
+
+    sc = load_scene(TAYLOR, ["lattice.elements_across=128"])
+
+    def no_evolve(inst, **changes):
+        if "section_radius" in changes:
+            raise TypeError("no such parameter")
+        return _attrs.evolve(inst, **changes)
+
+    monkeypatch.setattr(est_mod.attrs, "evolve", no_evolve)
+    e = est_mod.estimate(sc)
+    assert e.compression_basis.startswith("uncalibrated")
+    assert e.elements == 143_680
+    assert e.peak_bytes == pytest.approx(0.19 * 2 ** 30, rel=0.1)  # the calibrated value
+    assert np.isnan(e.seconds_per_element_step) and e.steps_initial > 0

@@ -86,6 +86,9 @@ class Estimate:
         ]
 
 
+#: Per-element bytes used when a lattice cannot be coarsened for calibration: the lattice-build
+#: peak and the state of the Taylor bar (mls-stress, J2) at K = 128, measured.
+FALLBACK_LATTICE_BYTES, FALLBACK_STATE_BYTES = 530.0, 620.0
 #: Elements of the pilot copy ``check --pilot`` runs to the end.
 PILOT_ELEMENTS = 600
 #: More elements than any machine of today holds (8 B x 10 arrays x 1e11 = 8 TB of state).
@@ -174,8 +177,8 @@ def _small_copy(scene, elements: int):
     lat = scene.lattice
     try:
         small_lat = attrs.evolve(lat, section_radius=R_small, elements_across=None)
-    except (TypeError, ValueError):
-        small_lat = lat
+    except (TypeError, ValueError):  # a lattice model without these parameters
+        return scene, 1.0
     return attrs.evolve(scene, lattice=small_lat), R_small / R
 
 
@@ -245,6 +248,8 @@ def estimate(scene, plugins=None, *, calibration_elements: int = CALIBRATION_ELE
                          f"{MAX_ELEMENTS:.0e}: use a coarser lattice")
     small, scale = _small_copy(scene, calibration_elements)
     n_small = counts(small)[0]
+    if n_small > 20 * calibration_elements and small is scene:
+        return _uncalibrated(scene, n, nl, R)
     if n_small > 20 * calibration_elements:
         from ..errors import SceneError
 
@@ -286,6 +291,33 @@ def estimate(scene, plugins=None, *, calibration_elements: int = CALIBRATION_ELE
                     compression=s, steps=int(math.ceil(steps0 / s)),
                     seconds_per_element_step=rate, available_bytes=available_memory(),
                     compression_basis=basis)
+
+
+def _uncalibrated(scene, n: int, nl: int, R: float) -> Estimate:
+    """For a large scene whose lattice model cannot be coarsened (no ``section_radius``
+    parameter): per-element constants measured on the hexagonal Taylor bar (K = 128) and the
+    pairwise-lattice time step; the rate is unknown (NaN)."""
+    from .timestep import lattice_estimate
+
+    frames = frame_count(scene)
+    c_p = getattr(scene.material, "p_wave_speed", None)
+    if scene.time.dt != "auto":
+        dt0 = float(scene.time.dt)
+    elif c_p:
+        dt0 = scene.time.safety_factor * lattice_estimate(R, c_p)
+    else:
+        dt0 = math.nan
+    per_frame = scene.time.end / frames
+    steps0 = frames * max(1, math.ceil(per_frame / dt0 - 1e-9)) if math.isfinite(dt0) else 0
+    s = compression_estimate(scene) if scene.time.dt == "auto" else 1.0
+    state = FALLBACK_STATE_BYTES * n
+    return Estimate(elements=n, links=nl, section_radius=R, state_bytes=state,
+                    peak_bytes=FALLBACK_LATTICE_BYTES * n + STATE_COPIES * state,
+                    output_bytes=output_bytes(scene, n, nl, frames + 1, True),
+                    frames=frames + 1, dt_initial=dt0, steps_initial=int(steps0),
+                    compression=s, steps=int(math.ceil(steps0 / s)),
+                    seconds_per_element_step=math.nan, available_bytes=available_memory(),
+                    compression_basis="uncalibrated: the lattice model cannot be coarsened")
 
 
 def _time_per_element_step(sim, steps: int = 20) -> float:

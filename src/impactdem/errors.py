@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import difflib
+import json
+import re
 
 
 class ImpactDEMError(Exception):
@@ -27,7 +29,12 @@ class SceneError(ImpactDEMError):
 
     def _render(self) -> str:
         where = f"{self.source}: " if self.source else ""
-        msg = f"{where}{self.key}: {self.problem}"
+        # an empty key or key segment (a TOML file may have one) still shows, as ""
+        key = ".".join(seg or '""' for seg in self.key.split("."))
+        if not re.fullmatch(r'(?:[\w\-]+(?:\[\d+\])*|"")(?:\.(?:[\w\-]+(?:\[\d+\])*|""))*',
+                            key):  # spaces, brackets, control characters: the key quoted
+            key = json.dumps(self.key)
+        msg = f"{where}{key}: {self.problem}"
         if self.value is not None:
             msg += f" (got {self.value!r})"
         if self.allowed:

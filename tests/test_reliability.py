@@ -302,11 +302,23 @@ def test_sigkill_after_frames_marks_the_file_running_and_keeps_them(tmp_path):
 
 @pytest.mark.parametrize("scene", sorted(EXAMPLES.glob("*.toml")), ids=lambda p: p.stem)
 def test_counts_from_the_extent_are_exact(scene):
+    """Exact for shapes that fill their box (cylinder, rectangle); for other shapes (holes,
+    polygons, several bodies) the box count times the filled fraction, within 10 % (the
+    boundary cells make the difference)."""
+    from impactdem.engine.estimate import BOX_SHAPES
+
     sc = load_scene(scene)
     n, nl, R = counts(sc)
-    lat = sc.lattice.build(sc.shape)
-    assert (n, nl) == (lat.n_elements, lat.n_links)
+    shape = sc.shape
+    lat = shape.build_lattice(sc.lattice) if hasattr(shape, "build_lattice") else \
+        sc.lattice.build(shape)
     assert R == lat.section_radius
+    shapes = getattr(shape, "shapes", (shape,))
+    if all(s.name in BOX_SHAPES for s in shapes):
+        assert (n, nl) == (lat.n_elements, lat.n_links)
+    else:
+        assert n == pytest.approx(lat.n_elements, rel=0.1)
+        assert nl == pytest.approx(lat.n_links, rel=0.1)
 
 
 def test_estimate_scales_the_state_of_a_small_copy():

@@ -32,10 +32,11 @@ def fragments_command(run_path, time_index):
     mass check and the cumulative size distribution N(>=s)."""
     from . import open_run
     from .analysis.fragments import fragments
+    from .io.netcdf import RunFileError
 
     try:
         ds = open_run(run_path)
-    except (OSError, ValueError) as e:
+    except (OSError, ValueError, RunFileError) as e:
         click.echo(f"impactdem: error: {run_path}: not a readable run file ({e})", err=True)
         sys.exit(2)
     try:

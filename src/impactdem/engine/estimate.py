@@ -158,11 +158,30 @@ def counts(scene) -> tuple[int, int, float]:
     if hasattr(lat, "estimate_counts"):
         n, nl = lat.estimate_counts(shape)
         return int(n), int(nl), R
+    if hasattr(shape, "shapes"):  # several bodies: the sum of their own counts at one R
+        parts = [_shape_counts(lat, part, R) for part in shape.shapes]
+        return sum(p[0] for p in parts), sum(p[1] for p in parts), R
+    return (*_shape_counts(lat, shape, R), R)
+
+
+#: Shapes that fill their bounding box (their counts are exact).
+BOX_SHAPES = ("cylinder", "rectangle")
+
+
+def _shape_counts(lat, shape, R: float) -> tuple[int, int]:
     across, along = shape.extent
     if getattr(lat, "name", "") == "hexagonal":
-        return (*hexagonal_counts(across, along, R), R)
-    n = max(1, int(across * along / (2.0 * math.sqrt(3.0) * R * R)))
-    return n, 3 * n, R
+        n, nl = hexagonal_counts(across, along, R)
+    else:
+        n = max(1, int(across * along / (2.0 * math.sqrt(3.0) * R * R)))
+        nl = 3 * n
+    if getattr(shape, "name", "") not in BOX_SHAPES and hasattr(shape, "contains"):
+        # the filled fraction of the box, from a seeded sample (estimate, not exact)
+        rng = np.random.default_rng(0)
+        pts = np.asarray(shape.origin) + rng.random((20000, 2)) * np.asarray(shape.extent)
+        frac = float(np.mean(shape.contains(pts)))
+        n, nl = max(1, int(round(n * frac))), int(round(nl * frac))
+    return n, nl
 
 
 def _small_copy(scene, elements: int):

@@ -153,11 +153,11 @@ def write_pvd(path: Path, entries: list[tuple[float, str]]) -> None:
 def export_vtk(run_path, out_dir, options: VTKOptions = VTKOptions()) -> Path:
     """Write ``out_dir/<stem>_<frame>.vtu`` for every ``stride``-th frame and
     ``out_dir/<stem>.pvd``; returns the .pvd path."""
-    from .netcdf import open_run
+    from .netcdf import RunFileError, open_run
 
     try:
         ds = open_run(run_path)
-    except (OSError, ValueError) as e:
+    except (OSError, ValueError, RunFileError) as e:
         raise SceneError("RUN", f"not a readable run file ({e})", value=str(run_path)) from e
     if "link_elements" not in ds or "time" not in ds.dims:
         raise SceneError("RUN", "not an impactdem run file (no link_elements / time)",

@@ -193,6 +193,8 @@ class Simulation:
             "free": ("free", None, "1", "1: element with too few intact neighbours for a "
                                         "strain fit (a free ring / particle without stress)"),
         })
+        self.always_outputs = tuple(k for k in ("damage", "fragment", "free", "hoop_crack")
+                                    if k in self.outputs)
         self.events: list[tuple[float, int, int]] = []
         self._update_topology_outputs()
 

@@ -54,6 +54,8 @@ def plan_fields(sim) -> tuple[list[str], list[str]]:
 
     Raises SceneError for a name that no model knows, listing what this scene can write."""
     requested = list(dict.fromkeys(sim.scene.output.fields))
+    # fields a model kind always writes when present (failure: damage, fragment, free, ...)
+    requested += [k for k in getattr(sim, "always_outputs", ()) if k not in requested]
     can = dict.fromkeys(CORE_FIELDS)
     if "F" in sim.arrays:
         can["strain"] = None
@@ -152,7 +154,11 @@ class RunWriter:
             if name in self.fields:
                 self._var(name, "f8", ("time", "element", "axis"), units, long_name, node=True)
         self.model_fields = {k: v for k, v in sim.outputs.items() if k in self.fields}
-        if self.has_strain or any(v[1] is None for v in self.model_fields.values()):
+        # a field is per element (one value) when it names a column or a 1-D array, a tensor
+        # (one value per component) otherwise
+        self.scalar_fields = {k for k, v in self.model_fields.items()
+                              if v[1] is not None or sim.arrays[v[0]].ndim == 1}
+        if self.has_strain or any(k not in self.scalar_fields for k in self.model_fields):
             comps = STRAIN_COMPONENTS[lat.space]
             ds.createDimension("component", len(comps))
             label = self._var("component", str, ("component",), "1", "tensor component (label)")
@@ -165,7 +171,8 @@ class RunWriter:
                           "strain fit level: 0 as requested, 1 degraded (quadratic -> linear), "
                           "2 none (singular or badly conditioned)", node=True)[:] = a["strain.flag"]
         for name, (_, col, units, long_name) in self.model_fields.items():
-            dims = ("time", "element") if col is not None else ("time", "element", "component")
+            dims = ("time", "element") if name in self.scalar_fields else \
+                ("time", "element", "component")
             self._var(name, "f4", dims, units, long_name, node=True)
         for name, (units, long_name) in self.link_outputs.items():
             var = self._var(name, "f8", ("link",), units, long_name)

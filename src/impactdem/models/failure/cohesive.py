@@ -63,7 +63,8 @@ class Cohesive(MaxStress):
         F = "F" if "F" in ctx.arrays else "self.F"
         arrays = {"strength": strength, "eptr": eptr, "elid": elid, "onset": onset,
                   "sigma": np.zeros((lat.n_elements, 4)), "virial": virial,
-                  "params": np.array([self.compressive_strength, self.fracture_energy])}
+                  "params": np.array([self.compressive_strength, self.fracture_energy,
+                                      1.0 if self.tension == "principal" else 0.0])}
         if F == "self.F":
             arrays["F"] = np.tile(np.eye(3), (1, 1, 1))
         shared = {"link_scale": np.ones(lat.n_links), "link_e": np.zeros(lat.n_links)}

@@ -124,13 +124,38 @@ def hoop_crack_check(t, sigma, free, F, P, volume, hoop_crack, hoop_time, energy
 
 
 @njit(cache=True)
+def link_tension(sigma, i, j, dx, dy, principal):
+    """The tensile stress that loads link (i, j) [Pa]. With ``principal`` the largest in-plane
+    principal stress of sigma_bar = ½(sigma_i + sigma_j) when the link lies within 30 degrees
+    of its direction (in the hexagonal lattice every direction is within 30 degrees of a link,
+    and a crack normal to it cuts exactly those links), else -inf; otherwise the normal stress
+    across the link, n . sigma_bar . n (which leaves a direction between two link families up
+    to 25 % stronger)."""
+    s00 = 0.5 * (sigma[i, 0] + sigma[j, 0])
+    s11 = 0.5 * (sigma[i, 1] + sigma[j, 1])
+    s01 = 0.5 * (sigma[i, 2] + sigma[j, 2])
+    d2 = dx * dx + dy * dy
+    if not principal:
+        return (s00 * dx * dx + 2.0 * s01 * dx * dy + s11 * dy * dy) / d2
+    mean = 0.5 * (s00 + s11)
+    rad = math.sqrt(0.25 * (s00 - s11) ** 2 + s01 * s01)
+    s1 = mean + rad
+    # principal direction e1 = (cos a, sin a), tan 2a = 2 s01 / (s00 - s11)
+    a = 0.5 * math.atan2(2.0 * s01, s00 - s11)
+    c = (dx * math.cos(a) + dy * math.sin(a)) ** 2 / d2
+    if c >= 0.75 - 1e-9:
+        return s1
+    return -math.inf
+
+
+@njit(cache=True)
 def element_stress_check(t, x, X, links, intact, break_time, break_mode, sigma, free, eptr,
                          elid, strength, params):
     """Stress-based laws (sigma from the element stress update). Compression first: an element
     whose smallest principal Cauchy stress (in-plane pair and the out-of-plane/hoop component)
     is below -sigma_c loses all its links (mode 2). Then tension: a link breaks (mode 1) when the
-    normal stress across it, n . ½(sigma_i + sigma_j) . n with n the current link direction,
-    exceeds ``strength[l]`` [Pa]. Free elements (no strain fit) carry no stress: a link
+    tensile stress that loads it (:func:`link_tension`; params[2] > 0: principal) exceeds
+    ``strength[l]`` [Pa]. Free elements (no strain fit) carry no stress: a link
     between two free elements breaks when its stretch d/L0 - 1 exceeds the failure strain
     strength[l] / E (params[1] = 1/E), so a crack band of free elements separates as it opens
     (a link from a free to a stressed element keeps the stress criterion: no cascade)."""
@@ -164,11 +189,7 @@ def element_stress_check(t, x, X, links, intact, break_time, break_mode, sigma, 
                 _break(l, t, TENSION, intact, break_time, break_mode)
                 nb += 1
             continue
-        s00 = 0.5 * (sigma[i, 0] + sigma[j, 0])
-        s11 = 0.5 * (sigma[i, 1] + sigma[j, 1])
-        s01 = 0.5 * (sigma[i, 2] + sigma[j, 2])
-        sn = (s00 * dx * dx + 2.0 * s01 * dx * dy + s11 * dy * dy) / d2
-        if sn > strength[l]:
+        if link_tension(sigma, i, j, dx, dy, params[2] > 0.0) > strength[l]:
             _break(l, t, TENSION, intact, break_time, break_mode)
             nb += 1
     return nb
@@ -232,10 +253,7 @@ def cohesive_check(t, x, X, f, links, intact, break_time, break_mode, sigma, fre
         L0 = math.sqrt((X[j, 0] - X[i, 0]) ** 2 + (X[j, 1] - X[i, 1]) ** 2)
         u = d - L0
         if onset[l, 0] <= 0.0:  # not softening yet
-            s00 = 0.5 * (sigma[i, 0] + sigma[j, 0])
-            s11 = 0.5 * (sigma[i, 1] + sigma[j, 1])
-            s01 = 0.5 * (sigma[i, 2] + sigma[j, 2])
-            sn = (s00 * dx * dx + 2.0 * s01 * dx * dy + s11 * dy * dy) / (d * d)
+            sn = link_tension(sigma, i, j, dx, dy, params[2] > 0.0)
             fp = (link_f[l, 0] * dx + link_f[l, 1] * dy) / d
             if sn < strength[l] or u <= 0.0 or fp <= 0.0:
                 continue

@@ -70,6 +70,11 @@ class MaxStress(Model):
     reference_volume: float = param(0.0, units="m^3", doc="V0 of the Weibull scaling; 0: the "
                                     "mean link volume", validator=non_negative)
     seed: int = param(0, doc="random seed of the strength scatter")
+    tension: str = param("principal", doc="principal: a link breaks when the largest principal "
+                         "stress exceeds its strength and it lies within 30 degrees of that "
+                         "direction (isotropic); normal: when the normal stress across it does "
+                         "(the paper's link criterion; up to 25 % stronger between link "
+                         "families)", choices=("principal", "normal"))
     hoop_cracking: bool = param(True, doc="axisymmetry, stress-based link laws: a ring whose "
                                 "hoop stress exceeds sigma_t cracks along its meridians "
                                 "(smeared: no hoop tension from then on)")
@@ -87,7 +92,8 @@ class MaxStress(Model):
         v0 = self.reference_volume or float(volume.mean())
         strength = weibull_strengths(self.tensile_strength, self.weibull_modulus, volume, v0,
                                      self.seed)
-        params = np.array([self.compressive_strength, 1.0 / ctx.material.youngs_modulus])
+        params = np.array([self.compressive_strength, 1.0 / ctx.material.youngs_modulus,
+                           1.0 if self.tension == "principal" else 0.0])
         stress_based = getattr(ctx.models.get("link_law"), "needs_stress", False)
         eptr, _, elid = neighbour_csr_links(lat.n_elements, lat.links)
         arrays = {"strength": strength, "params": params, "eptr": eptr, "elid": elid}

@@ -1,18 +1,22 @@
-"""Materials: density and elastic constants (and, for inelastic models, a stress update)."""
+"""Materials: density and elastic constants and the finite-strain Hencky/J2 stress update.
+
+Both satisfy the material contract (:mod:`impactdem.contracts.material`).
+"""
 
 from __future__ import annotations
 
 import attrs
 import numpy as np
 
-from ..interfaces import Kernel, Model, Setup, SetupContext
+from ..contracts.material import Material, YieldLaw
+from ..interfaces import Kernel, Setup, SetupContext
 from ..params import ParamError, in_range, param, positive
 from .plasticity import INF_YIELD, j2_hencky_stress
 
 
 @attrs.frozen
-class Elastic(Model):
-    """Isotropic linear elastic solid."""
+class Elastic(Material):
+    """Isotropic (Hencky) elastic solid."""
 
     kind = "material"
     name = "elastic"
@@ -22,36 +26,8 @@ class Elastic(Model):
     poisson_ratio: float = param(units="1", doc="Poisson's ratio nu",
                                  validator=in_range(-1.0, 0.5, lo_open=True, hi_open=True))
 
-    @property
-    def shear_modulus(self) -> float:
-        return self.youngs_modulus / (2.0 * (1.0 + self.poisson_ratio))
-
-    @property
-    def lame_lambda(self) -> float:
-        E, nu = self.youngs_modulus, self.poisson_ratio
-        return E * nu / ((1.0 + nu) * (1.0 - 2.0 * nu))
-
-    @property
-    def bulk_modulus(self) -> float:
-        return self.youngs_modulus / (3.0 * (1.0 - 2.0 * self.poisson_ratio))
-
-    @property
-    def p_wave_speed(self) -> float:
-        """c_p = sqrt((lambda + 2 mu)/rho) [m/s]."""
-        return ((self.lame_lambda + 2.0 * self.shear_modulus) / self.density) ** 0.5
-
-    @property
-    def bar_wave_speed(self) -> float:
-        """c_0 = sqrt(E/rho) [m/s]."""
-        return (self.youngs_modulus / self.density) ** 0.5
-
-    @property
-    def shear_wave_speed(self) -> float:
-        return (self.shear_modulus / self.density) ** 0.5
-
-    def yield_parameters(self) -> tuple[float, float]:
-        """(initial yield stress, plastic modulus H) [Pa]; elastic: no yield."""
-        return INF_YIELD, 0.0
+    def yield_law(self) -> YieldLaw:
+        return YieldLaw.elastic()
 
     def stress_setup(self, ctx: SetupContext) -> Setup:
         """Element stress from F (phase ``stress``): Hencky hyperelasticity + J2 return."""
@@ -109,8 +85,8 @@ class J2LinearHardening(Elastic):
             return E * Et / (E - Et)
         return 0.0
 
-    def yield_parameters(self) -> tuple[float, float]:
-        return self.yield_stress, self.hardening_modulus
+    def yield_law(self) -> YieldLaw:
+        return YieldLaw.linear(self.yield_stress, self.hardening_modulus)
 
 
 MODELS = (Elastic, J2LinearHardening)

@@ -12,6 +12,11 @@ W = mu |dev e|^2 + K/2 tr(e)^2 for the energy balance.
 Per element: F (3,3) with the hoop/out-of-plane stretch in [2,2]; P first Piola-Kirchhoff (same
 layout); sigma (4,) Cauchy (a0a0, a1a1, a0a1, out-of-plane); state (5,) = C_p^-1 (00, 11, 01, 22),
 eps_p.
+
+The kinematics are two jitted helpers shared by every isotropic J2 law (:func:`hencky_trial`,
+:func:`hencky_commit`); a law only supplies the scalar return map (how far to scale the trial
+deviator). Rate- and temperature-dependent laws (plugins such as ``impactdem-johnson-cook``) call
+the same helpers, so they inherit objectivity and the exact exponential-map update.
 """
 
 from __future__ import annotations
@@ -21,10 +26,100 @@ import math
 from numba import njit
 
 INF_YIELD = 1e300
+"""Yield stress the legacy ``yield_parameters()`` reports for a material that never yields."""
+
+_FM = {"nsz", "arcp", "contract", "reassoc"}
+
+
+@njit(cache=True, fastmath=_FM, inline="always")
+def hencky_trial(F, state, i):
+    """Trial elastic Hencky strain of element ``i`` in the principal frame of the in-plane part.
+
+    Returns (cs, sn, mean, d1, d2, d3): cos/sin of the principal angle, tr(e)/3 and the
+    deviatoric principal logarithmic strains (in-plane 1, 2 and out-of-plane 3) [1].
+    """
+    f00 = F[i, 0, 0]
+    f01 = F[i, 0, 1]
+    f10 = F[i, 1, 0]
+    f11 = F[i, 1, 1]
+    ftt = F[i, 2, 2]
+    c00 = state[i, 0]
+    c11 = state[i, 1]
+    c01 = state[i, 2]
+    ctt = state[i, 3]
+    # trial b_e = F Cp^-1 F^T (in-plane) and hoop component
+    a00 = f00 * c00 + f01 * c01
+    a01 = f00 * c01 + f01 * c11
+    a10 = f10 * c00 + f11 * c01
+    a11 = f10 * c01 + f11 * c11
+    b00 = a00 * f00 + a01 * f01
+    b11 = a10 * f10 + a11 * f11
+    b01 = a00 * f10 + a01 * f11
+    btt = ftt * ftt * ctt
+    # principal frame of the in-plane part
+    m = 0.5 * (b00 + b11)
+    d = math.sqrt(0.25 * (b00 - b11) ** 2 + b01 * b01)
+    th = 0.5 * math.atan2(2.0 * b01, b00 - b11)
+    e1 = 0.5 * math.log(m + d)
+    e2 = 0.5 * math.log(m - d)
+    e3 = 0.5 * math.log(btt)
+    mean = (e1 + e2 + e3) / 3.0
+    return math.cos(th), math.sin(th), mean, e1 - mean, e2 - mean, e3 - mean
+
+
+@njit(cache=True, fastmath=_FM, inline="always")
+def hencky_commit(F, P, sigma, state, i, K, mu, cs, sn, mean, d1, d2, d3, plastic):
+    """Write P and sigma of element ``i`` from the (returned) elastic strain; if ``plastic``,
+    also the new C_p^-1 = F^-1 b_e F^-T into state[i, :4]. Returns the stored energy density
+    mu |dev e|^2 + K/2 tr(e)^2 [J/m^3]."""
+    f00 = F[i, 0, 0]
+    f01 = F[i, 0, 1]
+    f10 = F[i, 1, 0]
+    f11 = F[i, 1, 1]
+    ftt = F[i, 2, 2]
+    det = f00 * f11 - f01 * f10
+    if plastic:
+        l1 = math.exp(2.0 * (mean + d1))
+        l2 = math.exp(2.0 * (mean + d2))
+        n00 = l1 * cs * cs + l2 * sn * sn
+        n11 = l1 * sn * sn + l2 * cs * cs
+        n01 = (l1 - l2) * cs * sn
+        i00 = f11 / det
+        i01 = -f01 / det
+        i10 = -f10 / det
+        i11 = f00 / det
+        g00 = i00 * n00 + i01 * n01
+        g01 = i00 * n01 + i01 * n11
+        g10 = i10 * n00 + i11 * n01
+        g11 = i10 * n01 + i11 * n11
+        state[i, 0] = g00 * i00 + g01 * i01
+        state[i, 1] = g10 * i10 + g11 * i11
+        state[i, 2] = g00 * i10 + g01 * i11
+        state[i, 3] = math.exp(2.0 * (mean + d3)) / (ftt * ftt)
+    tr = 3.0 * mean
+    p = K * tr
+    t1 = p + 2.0 * mu * d1
+    t2 = p + 2.0 * mu * d2
+    t3 = p + 2.0 * mu * d3
+    t00 = t1 * cs * cs + t2 * sn * sn
+    t11 = t1 * sn * sn + t2 * cs * cs
+    t01 = (t1 - t2) * cs * sn
+    # P = tau F^-T
+    P[i, 0, 0] = (t00 * f11 - t01 * f01) / det
+    P[i, 0, 1] = (-t00 * f10 + t01 * f00) / det
+    P[i, 1, 0] = (t01 * f11 - t11 * f01) / det
+    P[i, 1, 1] = (-t01 * f10 + t11 * f00) / det
+    P[i, 2, 2] = t3 / ftt
+    J = det * ftt
+    sigma[i, 0] = t00 / J
+    sigma[i, 1] = t11 / J
+    sigma[i, 2] = t01 / J
+    sigma[i, 3] = t3 / J
+    return mu * (d1 * d1 + d2 * d2 + d3 * d3) + 0.5 * K * tr * tr
 
 
 # fastmath without nnan/ninf: NaN and Inf still reach the health check (7 % faster, measured)
-@njit(cache=True, fastmath={"nsz", "arcp", "contract", "reassoc"})
+@njit(cache=True, fastmath=_FM)
 def j2_hencky_stress(F, P, sigma, state, volume, energy, params):
     """Stress update of every element; returns the stored elastic energy [J].
 
@@ -38,90 +133,20 @@ def j2_hencky_stress(F, P, sigma, state, volume, energy, params):
     e_total = 0.0
     wp = 0.0
     for i in range(F.shape[0]):
-        f00 = F[i, 0, 0]
-        f01 = F[i, 0, 1]
-        f10 = F[i, 1, 0]
-        f11 = F[i, 1, 1]
-        ftt = F[i, 2, 2]
-        c00 = state[i, 0]
-        c11 = state[i, 1]
-        c01 = state[i, 2]
-        ctt = state[i, 3]
-        eps_p = state[i, 4]
-        # trial b_e = F Cp^-1 F^T (in-plane) and hoop component
-        a00 = f00 * c00 + f01 * c01
-        a01 = f00 * c01 + f01 * c11
-        a10 = f10 * c00 + f11 * c01
-        a11 = f10 * c01 + f11 * c11
-        b00 = a00 * f00 + a01 * f01
-        b11 = a10 * f10 + a11 * f11
-        b01 = a00 * f10 + a01 * f11
-        btt = ftt * ftt * ctt
-        # principal frame of the in-plane part
-        m = 0.5 * (b00 + b11)
-        d = math.sqrt(0.25 * (b00 - b11) ** 2 + b01 * b01)
-        lam1 = m + d
-        lam2 = m - d
-        th = 0.5 * math.atan2(2.0 * b01, b00 - b11)
-        cs = math.cos(th)
-        sn = math.sin(th)
-        e1 = 0.5 * math.log(lam1)
-        e2 = 0.5 * math.log(lam2)
-        e3 = 0.5 * math.log(btt)
-        tr = e1 + e2 + e3
-        mean = tr / 3.0
-        d1 = e1 - mean
-        d2 = e2 - mean
-        d3 = e3 - mean
+        cs, sn, mean, d1, d2, d3 = hencky_trial(F, state, i)
         q = 2.0 * mu * math.sqrt(1.5 * (d1 * d1 + d2 * d2 + d3 * d3))
+        eps_p = state[i, 4]
         yld = y0 + H * eps_p
-        if q > yld:
+        plastic = q > yld
+        if plastic:
             dg = (q - yld) / (3.0 * mu + H)
             s = 1.0 - 3.0 * mu * dg / q
             d1 *= s
             d2 *= s
             d3 *= s
             wp += volume[i] * dg * (yld + 0.5 * H * dg)
-            eps_p += dg
-            # updated elastic b_e and Cp^-1 = F^-1 b_e F^-T
-            l1 = math.exp(2.0 * (mean + d1))
-            l2 = math.exp(2.0 * (mean + d2))
-            n00 = l1 * cs * cs + l2 * sn * sn
-            n11 = l1 * sn * sn + l2 * cs * cs
-            n01 = (l1 - l2) * cs * sn
-            det = f00 * f11 - f01 * f10
-            i00 = f11 / det
-            i01 = -f01 / det
-            i10 = -f10 / det
-            i11 = f00 / det
-            g00 = i00 * n00 + i01 * n01
-            g01 = i00 * n01 + i01 * n11
-            g10 = i10 * n00 + i11 * n01
-            g11 = i10 * n01 + i11 * n11
-            state[i, 0] = g00 * i00 + g01 * i01
-            state[i, 1] = g10 * i10 + g11 * i11
-            state[i, 2] = g00 * i10 + g01 * i11
-            state[i, 3] = math.exp(2.0 * (mean + d3)) / (ftt * ftt)
-            state[i, 4] = eps_p
-        p = K * tr
-        t1 = p + 2.0 * mu * d1
-        t2 = p + 2.0 * mu * d2
-        t3 = p + 2.0 * mu * d3
-        t00 = t1 * cs * cs + t2 * sn * sn
-        t11 = t1 * sn * sn + t2 * cs * cs
-        t01 = (t1 - t2) * cs * sn
-        det = f00 * f11 - f01 * f10
-        # P = tau F^-T
-        P[i, 0, 0] = (t00 * f11 - t01 * f01) / det
-        P[i, 0, 1] = (-t00 * f10 + t01 * f00) / det
-        P[i, 1, 0] = (t01 * f11 - t11 * f01) / det
-        P[i, 1, 1] = (-t01 * f10 + t11 * f00) / det
-        P[i, 2, 2] = t3 / ftt
-        J = det * ftt
-        sigma[i, 0] = t00 / J
-        sigma[i, 1] = t11 / J
-        sigma[i, 2] = t01 / J
-        sigma[i, 3] = t3 / J
-        e_total += volume[i] * (mu * (d1 * d1 + d2 * d2 + d3 * d3) + 0.5 * K * tr * tr)
+            state[i, 4] = eps_p + dg
+        e_total += volume[i] * hencky_commit(F, P, sigma, state, i, K, mu, cs, sn, mean,
+                                             d1, d2, d3, plastic)
     energy[4] += wp
     return e_total

@@ -1,0 +1,1 @@
+"""Typed contracts of the model kinds (placeholder; the lead's version replaces this file)."""

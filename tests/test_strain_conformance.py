@@ -1,4 +1,5 @@
-"""Every built-in strain recovery passes the public conformance kit (impactdem.testing.strain).
+"""Every built-in strain recovery passes the public conformance kit (impactdem.testing.strain),
+one test id per (model, check).
 
 Checks and tolerances (stated in the kit): affine (and, for quadratic bases, quadratic) fields
 reproduced to 1e-10 relative at interior elements, free edges, corners and next to the axis, on
@@ -10,11 +11,9 @@ eps_rr = eps_tt exactly incl. the axis column; too-few-neighbour regions are fla
 
 import itertools
 
-import pytest
-
 from impactdem.models.strain.least_squares import LeastSquares
 from impactdem.models.strain.mls import MLS
-from impactdem.testing.strain import run_strain_recovery_conformance
+from impactdem.testing import parametrize_with_checks
 
 MODELS = [LeastSquares(), LeastSquares(weighting="uniform"), LeastSquares(weighting="ring")]
 MODELS += [MLS(basis=b, weight=w, derivatives=d) for b, w, d in itertools.product(
@@ -26,6 +25,6 @@ MODELS += [MLS(axis="none"), MLS(basis="quadratic", axis="none", derivatives="di
            MLS(support=1.5)]
 
 
-@pytest.mark.parametrize("model", MODELS, ids=repr)
-def test_conformance(model):
-    run_strain_recovery_conformance(model, max_examples=25)
+@parametrize_with_checks(MODELS, max_examples=25)
+def test_conformance(model, check):
+    check(model)

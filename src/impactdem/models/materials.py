@@ -88,5 +88,12 @@ class J2LinearHardening(Elastic):
     def yield_law(self) -> YieldLaw:
         return YieldLaw.linear(self.yield_stress, self.hardening_modulus)
 
+    @classmethod
+    def conformance_examples(cls):
+        """Instances the conformance kit runs on: perfect plasticity and the Taylor-bar copper."""
+        return [cls(density=8960.0, youngs_modulus=124e9, poisson_ratio=0.34, yield_stress=90e6),
+                cls(density=8930.0, youngs_modulus=117e9, poisson_ratio=0.35, yield_stress=400e6,
+                    tangent_modulus=100e6)]
+
 
 MODELS = (Elastic, J2LinearHardening)

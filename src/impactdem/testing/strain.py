@@ -335,55 +335,97 @@ def integration_residual(setup_or_shared, lattice) -> dict[str, np.ndarray]:
 
 
 # ----------------------------------------------------------------------------- entry point
+def _cfg(max_examples: int):
+    return settings(max_examples=max_examples, deadline=None, database=None,
+                    suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large])
+
+
+def run_operator_contract(model, *, max_examples=10, spaces=("plane-strain", "axisymmetric")):
+    @_cfg(max_examples)
+    @given(lattices(spaces))
+    def run(lat):
+        check_operator_contract(model, lat)
+
+    run()
+
+
+def run_affine_reproduction(model, *, max_examples=10, spaces=("plane-strain", "axisymmetric")):
+    @_cfg(max_examples)
+    @given(lattices(spaces), coefficients(6))
+    def run(lat, coef):
+        check_affine_reproduction(model, lat, coef)
+
+    run()
+
+
+def run_quadratic_reproduction(model, *, max_examples=10,
+                               spaces=("plane-strain", "axisymmetric")):
+    @_cfg(max_examples)
+    @given(lattices(spaces, min_across=3), coefficients(12))
+    def run(lat, coef):
+        check_quadratic_reproduction(model, lat, coef)
+
+    run()
+
+
+def run_rigid_rotation(model, *, max_examples=10):
+    @_cfg(max_examples)
+    @given(lattices(("plane-strain",)), st.floats(-math.pi, math.pi),
+           st.tuples(st.floats(-1, 1), st.floats(-1, 1)))
+    def run(lat, angle, shift):
+        check_rigid_rotation(model, lat, angle, shift)
+
+    run()
+
+
+def run_order_invariance(model, *, max_examples=10, spaces=("plane-strain", "axisymmetric")):
+    @_cfg(max_examples)
+    @given(lattices(spaces), st.integers(0, 2 ** 16))
+    def run(lat, seed):
+        check_order_invariance(model, lat, seed)
+
+    run()
+
+
+def run_radial_expansion(model, *, max_examples=10):
+    @_cfg(max_examples)
+    @given(lattices(("axisymmetric",)), st.floats(-0.2, 0.2).filter(lambda e: abs(e) > 1e-6))
+    def run(lat, eps):
+        check_radial_expansion(model, lat, eps)
+
+    run()
+
+
+def run_fallback(model, *, spaces=("plane-strain", "axisymmetric")):
+    for space in spaces:
+        check_fallback(model, space=space)
+
+
+def strain_recovery_checks(model, *, max_examples: int = 10,
+                           spaces=("plane-strain", "axisymmetric")):
+    """The applicable checks of ``model`` as :class:`impactdem.testing.Check` records (one test
+    id each under :func:`impactdem.testing.parametrize_with_checks`)."""
+    from .checks import Check
+
+    n = {"max_examples": max_examples}
+    sp = {"spaces": tuple(spaces)}
+    yield Check("operator-contract", run_operator_contract, {**n, **sp})
+    yield Check("affine-reproduction", run_affine_reproduction, {**n, **sp})
+    if getattr(model, "consistency_order", 1) >= 2:
+        yield Check("quadratic-reproduction", run_quadratic_reproduction, {**n, **sp})
+    if "plane-strain" in spaces:
+        yield Check("rigid-rotation", run_rigid_rotation, n)
+    yield Check("order-invariance", run_order_invariance, {**n, **sp})
+    if "axisymmetric" in spaces:
+        yield Check("radial-expansion", run_radial_expansion, n)
+    yield Check("fallback-flags", run_fallback, sp)
+
+
 def run_strain_recovery_conformance(model, *, max_examples: int = 10,
                                     spaces=("plane-strain", "axisymmetric")) -> None:
     """Run every applicable check on ``model`` with hypothesis-generated lattices and fields."""
-    cfg = settings(max_examples=max_examples, deadline=None, database=None,
-                   suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large])
-    order = getattr(model, "consistency_order", 1)
-
-    @cfg
-    @given(lattices(spaces))
-    def contract(lat):
-        check_operator_contract(model, lat)
-
-    @cfg
-    @given(lattices(spaces), coefficients(6))
-    def affine(lat, coef):
-        check_affine_reproduction(model, lat, coef)
-
-    @cfg
-    @given(lattices(spaces, min_across=3), coefficients(12))
-    def quadratic(lat, coef):
-        check_quadratic_reproduction(model, lat, coef)
-
-    @cfg
-    @given(lattices(("plane-strain",)), st.floats(-math.pi, math.pi),
-           st.tuples(st.floats(-1, 1), st.floats(-1, 1)))
-    def rotation(lat, angle, shift):
-        check_rigid_rotation(model, lat, angle, shift)
-
-    @cfg
-    @given(lattices(spaces), st.integers(0, 2 ** 16))
-    def invariance(lat, seed):
-        check_order_invariance(model, lat, seed)
-
-    @cfg
-    @given(lattices(("axisymmetric",)), st.floats(-0.2, 0.2).filter(lambda e: abs(e) > 1e-6))
-    def radial(lat, eps):
-        check_radial_expansion(model, lat, eps)
-
-    contract()
-    affine()
-    if order >= 2:
-        quadratic()
-    if "plane-strain" in spaces:
-        rotation()
-    invariance()
-    if "axisymmetric" in spaces:
-        radial()
-    for space in spaces:
-        check_fallback(model, space=space)
+    for check in strain_recovery_checks(model, max_examples=max_examples, spaces=spaces):
+        check(model)
 
 
 # ----------------------------------------------------------------------------- convergence

@@ -78,13 +78,11 @@ class _Viscoplastic(Material):
 
     def yield_stress_after(self, before: np.ndarray, after: np.ndarray, dt: float) -> np.ndarray:
         """Flow stress [Pa] the return map met in the update ``before`` -> ``after`` (states):
-        at the new plastic strain, the rate (increment / dt; 0 at dt = 0) and the start
-        temperature (the staggered scheme of the kernel)."""
+        at the new plastic strain, the rate the update recorded (state column 6; 0 at dt = 0
+        and in elastic updates) and the start temperature (the staggered scheme)."""
         p = self.params_array()
-        d = after[:, 4] - before[:, 4]
-        rate = d / dt if dt > 0 else np.zeros_like(d)
         return np.array([flow_stress(self.law, p, e, r, T)[0]
-                         for e, r, T in zip(after[:, 4], rate, before[:, 5], strict=True)])
+                         for e, r, T in zip(after[:, 4], after[:, 6], before[:, 5], strict=True)])
 
 
 @attrs.frozen
@@ -146,6 +144,13 @@ class JohnsonCook(_Viscoplastic):
         return YieldLaw.other("Johnson-Cook: power-law hardening, strain-rate and temperature "
                               "dependent", yield_stress=self.A * theta)
 
+    @classmethod
+    def conformance_examples(cls):
+        """OFHC copper (Johnson & Cook 1983), and a strongly rate-sensitive linear-hardening
+        variant starting hot (exercises the rate factor and the thermal softening)."""
+        copper = cls(density=8960.0, youngs_modulus=124e9, poisson_ratio=0.34)
+        return [copper, attrs.evolve(copper, n=1.0, C=0.1, initial_temperature=700.0)]
+
     def linear_hardening_limit(self):
         reduced = attrs.evolve(self, C=0.0, n=1.0, taylor_quinney=0.0, initial_temperature=None)
         return reduced, J2LinearHardening(density=self.density,
@@ -189,6 +194,12 @@ class CowperSymonds(_Viscoplastic):
             return YieldLaw.linear(self.yield_stress, self.plastic_modulus)
         return YieldLaw.other("Cowper-Symonds: strain-rate dependent",
                               yield_stress=self.yield_stress)
+
+    @classmethod
+    def conformance_examples(cls):
+        """Mild steel (Jones 1989: D = 40.4 1/s, q = 5) with linear hardening."""
+        return [cls(density=7850.0, youngs_modulus=210e9, poisson_ratio=0.3, yield_stress=250e6,
+                    plastic_modulus=1e9)]
 
     def linear_hardening_limit(self):
         reduced = attrs.evolve(self, D=math.inf, taylor_quinney=0.0)

@@ -58,8 +58,10 @@ def _scalar_uniaxial(m: JohnsonCook, rate: float, strain: float, h: float):
         q_trial = 3.0 * mu * (rate * k * h - eps_p)
         if q_trial <= _jc_flow(m, eps_p, 0.0, T):
             continue
-        d = brentq(lambda x: q_trial - 3.0 * mu * x - _jc_flow(m, eps_p + x, x / h, T), 0.0,
-                   q_trial / (3.0 * mu), xtol=1e-16, rtol=1e-14)
+        def residual(x, q_trial=q_trial, eps_p=eps_p, T=T):
+            return q_trial - 3.0 * mu * x - _jc_flow(m, eps_p + x, x / h, T)
+
+        d = brentq(residual, 0.0, q_trial / (3.0 * mu), xtol=1e-16, rtol=1e-14)
         q = q_trial - 3.0 * mu * d
         T += m.taylor_quinney * q * d / (m.density * m.heat_capacity)
         eps_p += d

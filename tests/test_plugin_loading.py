@@ -11,7 +11,7 @@ import textwrap
 import pytest
 
 from impactdem import plugins as plugins_mod
-from impactdem.plugins import PluginWarning, Plugins
+from impactdem.plugins import Plugins, PluginWarning
 
 GOOD = """
 import attrs

@@ -17,7 +17,8 @@ Method (SI units throughout)
   pressure, so the discrete internal power is exactly ``sum sigma:D_bar dV``.
 * Cauchy stress (rr, zz, tt, rz) per Gauss point, hypoelastic with the Jaumann
   rate (Hughes-Winget rotation by ``~W_rz dt`` in the r-z plane), isotropic elasticity,
-  J2 radial return with linear isotropic hardening.
+  J2 radial return with linear isotropic hardening, or (``FEConfig.johnson_cook``) the
+  Johnson-Cook law (backward-difference plastic rate, adiabatic heating per Gauss point).
 * Internal force ``f = int B^T sigma 2 pi r dA`` including the hoop term
   ``(N_a/r) sigma_tt``; row-sum lumped mass with ``2 pi r`` weighting.
 * Central differences with ``dt = safety * min_e(A_e/d_max)/c_L`` recomputed each
@@ -39,7 +40,8 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
-__all__ = ["FEConfig", "FEResult", "run_taylor_fe", "build_mesh", "lumped_mass"]
+__all__ = ["FEConfig", "FEResult", "JohnsonCookLaw", "run_taylor_fe", "build_mesh",
+           "lumped_mass"]
 
 # Fast-math without 'nnan'/'ninf': infinities are used (elastic yield stress, initial minima).
 _FM = {"nsz", "arcp", "contract", "afn", "reassoc"}
@@ -52,6 +54,34 @@ _ETA_G = np.array([-_G, -_G, _G, _G])
 _N = 0.25 * (1 + np.outer(_XI_G, _XI_A)) * (1 + np.outer(_ETA_G, _ETA_A))
 _DN_XI = 0.25 * _XI_A[None, :] * (1 + np.outer(_ETA_G, _ETA_A))
 _DN_ETA = 0.25 * _ETA_A[None, :] * (1 + np.outer(_XI_G, _XI_A))
+
+
+@dataclass(frozen=True)
+class JohnsonCookLaw:
+    """Johnson-Cook flow stress with adiabatic heating for the FE reference (SI units; defaults:
+    OFHC copper, Johnson & Cook 1983). Written here independently of any plugin.
+
+    sigma_y = (A + B eps_p^n)(1 + C ln(eps_p_dot/eps0_dot))(1 - T*^m), rate factor 1 below
+    eps0_dot, T* = (T - T_room)/(T_melt - T_room) in [0, 1]; dT = beta dW_p/(rho c_p) per Gauss
+    point with the flow stress at the start-of-step temperature (rho the initial density: the
+    elastic volume change, < 1 %, is neglected in the heat capacity per volume).
+    """
+
+    A: float = 90e6
+    B: float = 292e6
+    n: float = 0.31
+    C: float = 0.025
+    reference_strain_rate: float = 1.0
+    m: float = 1.09
+    room_temperature: float = 298.0
+    melting_temperature: float = 1356.0
+    heat_capacity: float = 383.0
+    taylor_quinney: float = 0.9
+
+    def law_array(self, density: float) -> np.ndarray:
+        return np.array([1.0, self.A, self.B, self.n, self.C, self.reference_strain_rate,
+                         self.m, self.room_temperature, self.melting_temperature, density,
+                         self.heat_capacity, self.taylor_quinney])
 
 
 @dataclass(frozen=True)
@@ -68,6 +98,7 @@ class FEConfig:
     tangent_modulus: float = 100e6  #: uniaxial elastic-plastic slope E_t
     plastic_modulus: float | None = None  #: H; overrides tangent_modulus if given
     elastic: bool = False  #: if True, never yield
+    johnson_cook: JohnsonCookLaw | None = None  #: if given, replaces the linear-hardening law
     gap_m: float = 0.0  #: initial distance between bar end and wall
     end_time: float = 80e-6
     n_radial: int = 8
@@ -114,6 +145,7 @@ class FEResult:
     profile_r: np.ndarray  #: outer-surface node radii, bottom to top [m]
     profile_z: np.ndarray  #: outer-surface node heights [m]
     eps_p: np.ndarray  #: equivalent plastic strain, (n_elem, 4 Gauss points)
+    temperature: np.ndarray  #: Gauss-point temperature [K] (Johnson-Cook; 0 otherwise)
     max_plastic_strain: float
     times: np.ndarray  #: frame times [s]
     kinetic: np.ndarray  #: kinetic energy [J]
@@ -215,9 +247,73 @@ def _forces(r, z, conn, sig, Ng, dNxi, dNeta, fr, fz):
     return lmin
 
 
+_LINEAR = np.zeros(1)
+
+
+@njit(cache=True, fastmath=_FM)
+def _jc_flow(law, eps, rate, temp):
+    """Johnson-Cook flow stress and its derivative in the plastic increment at step dt folded
+    in by the caller: returns (sigma_y, d sigma_y/d eps, d sigma_y/d rate) [Pa, Pa, Pa s].
+
+    law = [1, A, B, n, C, eps0_dot, m, T_room, T_melt, rho, c_p, beta] (SI units)."""
+    A, B, n, C, e0, m, tr, tm = law[1], law[2], law[3], law[4], law[5], law[6], law[7], law[8]
+    if eps > 0.0:
+        h = A + B * eps ** n
+        dh = n * B * eps ** (n - 1.0)
+    else:
+        h = A
+        dh = B if n == 1.0 else 1e30 * B
+    if rate > e0:
+        g = 1.0 + C * math.log(rate / e0)
+        dg = C / rate
+    else:
+        g = 1.0
+        dg = 0.0
+    ts = (temp - tr) / (tm - tr)
+    th = 1.0 if ts <= 0.0 else (0.0 if ts >= 1.0 else 1.0 - ts ** m)
+    return h * g * th, dh * g * th, h * dg * th
+
+
+@njit(cache=True, fastmath=_FM)
+def _jc_return(law, q, mu, eps, temp, dt):
+    """Radial return for Johnson-Cook at fixed (start-of-step) temperature: the increment dep
+    with q - 3 mu dep = sigma_y(eps + dep, dep/dt, T), by Newton kept inside the bracket
+    [0, q/(3 mu)] (bisection when it leaves it). Returns (dep, plastic work density [J/m^3],
+    trapezoidal in the flow stress)."""
+    s0 = _jc_flow(law, eps, 0.0, temp)[0]
+    if q <= s0:
+        return 0.0, 0.0
+    lo, hi = 0.0, q / (3.0 * mu)
+    x = (q - s0) / (3.0 * mu)
+    for _ in range(100):
+        if x <= lo or x >= hi:
+            x = 0.5 * (lo + hi)
+        s, ds, dr = _jc_flow(law, eps + x, x / dt, temp)
+        f = q - 3.0 * mu * x - s
+        if f > 0.0:
+            lo = x
+        else:
+            hi = x
+        if abs(f) < 1e-12 * q or hi - lo < 1e-16 * hi:
+            break
+        x -= f / (-3.0 * mu - ds - dr / dt)
+    rate = x / dt
+    w = 0.5 * (_jc_flow(law, eps, rate, temp)[0] + _jc_flow(law, eps + x, rate, temp)[0]) * x
+    return x, w
+
+
 @njit(cache=True, fastmath=_FM)
 def _stress_update(r, z, vr, vz, conn, sig, eps_p, Ng, dNxi, dNeta, dt, lam, mu, sy0, hard):
     """Jaumann/J2 update of sig, eps_p over dt on geometry (r, z); returns (dW_p, dW_int) [J]."""
+    return _stress_update_law(r, z, vr, vz, conn, sig, eps_p, Ng, dNxi, dNeta, dt, lam, mu, sy0,
+                              hard, _LINEAR, np.zeros_like(eps_p))
+
+
+@njit(cache=True, fastmath=_FM)
+def _stress_update_law(r, z, vr, vz, conn, sig, eps_p, Ng, dNxi, dNeta, dt, lam, mu, sy0, hard,
+                       law, temp):
+    """:func:`_stress_update` with the yield law ``law`` (``_LINEAR`` or a Johnson-Cook
+    array, see :func:`_jc_flow`) and the Gauss-point temperatures ``temp`` [K] (updated)."""
     re, ze, rg, dv = np.empty(4), np.empty(4), np.empty(4), np.empty(4)
     ve, we, w = np.empty(4), np.empty(4), np.empty(4)
     dNdr, dNdz, d = np.empty((4, 4)), np.empty((4, 4)), np.empty((4, 4))
@@ -275,7 +371,21 @@ def _stress_update(r, z, vr, vz, conn, sig, eps_p, Ng, dNxi, dNeta, dt, lam, mu,
             p = (srr + szz + stt) / 3.0
             xr, xz, xt = srr - p, szz - p, stt - p
             q = math.sqrt(1.5 * (xr * xr + xz * xz + xt * xt + 2 * srz * srz))
-            fy = q - (sy0 + hard * eps_p[e, g])
+            if law[0] != 0.0:
+                dep, wjc = _jc_return(law, q, mu, eps_p[e, g], temp[e, g], dt)
+                if dep > 0.0:
+                    k = 1.0 - 3 * mu * dep / q
+                    xr *= k
+                    xz *= k
+                    xt *= k
+                    srz *= k
+                    srr, szz, stt = xr + p, xz + p, xt + p
+                    wp += wjc * dv[g]
+                    eps_p[e, g] += dep
+                    temp[e, g] += law[11] * wjc / (law[9] * law[10])
+                fy = -1.0
+            else:
+                fy = q - (sy0 + hard * eps_p[e, g])
             if fy > 0.0:
                 dep = fy / (3 * mu + hard)
                 k = 1.0 - 3 * mu * dep / q
@@ -296,13 +406,14 @@ def _stress_update(r, z, vr, vz, conn, sig, eps_p, Ng, dNxi, dNeta, dt, lam, mu,
 
 
 @njit(cache=True, fastmath=_FM)
-def _advance(r, z, vr, vz, mass, axis, fr, fz, conn, sig, eps_p, par, t_target, clock, acc):
+def _advance(r, z, vr, vz, mass, axis, fr, fz, conn, sig, eps_p, par, t_target, clock, acc,
+             law, temp):
     """Central-difference steps until t >= t_target (node and element arrays updated in place).
 
     par = [lambda, mu, sigma_y (inf: elastic), H, c_L, dt_safety, max_steps];
     clock (in/out) = [t, previous dt, min_e A_e/d_max at current geometry];
     acc (in/out) = [W_p, W_int, W_wall, last_contact_time, n_steps, status], status 0 ok,
-    1 element inverted, 2 max_steps exceeded.
+    1 element inverted, 2 max_steps exceeded; law, temp: see :func:`_stress_update_law`.
     """
     lam, mu, sy0, hard = par[0], par[1], par[2], par[3]
     c_l, safety, max_steps = par[4], par[5], par[6]
@@ -334,8 +445,9 @@ def _advance(r, z, vr, vz, mass, axis, fr, fz, conn, sig, eps_p, par, t_target, 
             z[n] += dt * vz[n]
             if z[n] < 0.0:
                 z[n] = 0.0
-        wp, wint = _stress_update(
-            rm, zm, vr, vz, conn, sig, eps_p, _N, _DN_XI, _DN_ETA, dt, lam, mu, sy0, hard
+        wp, wint = _stress_update_law(
+            rm, zm, vr, vz, conn, sig, eps_p, _N, _DN_XI, _DN_ETA, dt, lam, mu, sy0, hard, law,
+            temp
         )
         acc[0] += wp
         acc[1] += wint
@@ -402,6 +514,9 @@ def run_taylor_fe(config: FEConfig = FEConfig(), n_frames: int = 40) -> FEResult
     fr, fz = np.zeros(nn), np.zeros(nn)
     sig = np.zeros((conn.shape[0], 4, 4))
     eps_p = np.zeros((conn.shape[0], 4))
+    law = _LINEAR if c.johnson_cook is None else c.johnson_cook.law_array(c.density)
+    temp = np.full((conn.shape[0], 4), 0.0 if c.johnson_cook is None
+                   else c.johnson_cook.room_temperature)
     acc = np.zeros(6)
     ke0 = 0.5 * np.sum(mass * vz**2)
 
@@ -411,7 +526,8 @@ def run_taylor_fe(config: FEConfig = FEConfig(), n_frames: int = 40) -> FEResult
     rows = []
     t0 = time.perf_counter()
     for tt in targets:
-        _advance(r, z, vr, vz, mass, axis, fr, fz, conn, sig, eps_p, par, tt, clock, acc)
+        _advance(r, z, vr, vz, mass, axis, fr, fz, conn, sig, eps_p, par, tt, clock, acc,
+                 law, temp)
         t, dt_old = clock[0], clock[1]
         if acc[5] != 0.0:
             raise RuntimeError(
@@ -440,6 +556,7 @@ def run_taylor_fe(config: FEConfig = FEConfig(), n_frames: int = 40) -> FEResult
         profile_r=R[:, -1].copy(),
         profile_z=Z[:, -1].copy(),
         eps_p=eps_p,
+        temperature=temp,
         max_plastic_strain=float(eps_p.max()),
         times=cols[0],
         kinetic=cols[1],

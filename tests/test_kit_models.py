@@ -20,6 +20,7 @@ ROOT = Path(__file__).resolve().parents[1]
 REGISTRY = get_plugins().registry
 MATERIALS = [m for e in REGISTRY.entries("material") for m in examples(e.cls)]
 LINK_LAWS = [m for e in REGISTRY.entries("link_law") for m in examples(e.cls)]
+LATTICES = [m for e in REGISTRY.entries("lattice") for m in examples(e.cls)]
 NOT_OBJECTIVE = "pairwise eq. (1) shear springs are not objective (declare objective = False)"
 EXPECTED = {f"{law}-{check}": NOT_OBJECTIVE for law in ("elastic", "paper")
             for check in ("rigid-rotation", "stable-nu-census")
@@ -33,6 +34,11 @@ def test_material_conformance(model, check):
 
 @parametrize_with_checks(LINK_LAWS, expected_failures=EXPECTED)
 def test_link_law_conformance(model, check):
+    check(model)
+
+
+@parametrize_with_checks(LATTICES)
+def test_lattice_conformance(model, check):
     check(model)
 
 

@@ -43,12 +43,16 @@ def checks_for(model, **options) -> list[Check]:
         from .link_law import link_law_checks
 
         return list(link_law_checks(model, **options))
+    if kind == "lattice":
+        from .lattice import lattice_checks
+
+        return list(lattice_checks(model, **options))
     if kind == "strain_recovery":
         from .strain import strain_recovery_checks
 
         return list(strain_recovery_checks(model, **options))
-    raise ValueError(f"no conformance checks for kind {kind!r} yet (materials, link laws and "
-                     f"strain recoveries have them)")
+    raise ValueError(f"no conformance checks for kind {kind!r} yet (materials, link laws, "
+                     f"lattices and strain recoveries have them)")
 
 
 def model_id(model) -> str:

@@ -9,7 +9,9 @@ formulation by a bracketed Newton iteration on the plastic multiplier dg >= 0:
 
 with the flow stress sigma_y of the chosen law (:func:`flow_stress`). The rate is the backward
 difference dg/dt over the engine's real time step; at dt = 0 (the engine's time-step
-calibration, whose state is discarded) the rate factor is 1: the rate-independent limit. The
+calibration, whose state is discarded) the rate factor is 1: the rate-independent limit.
+Newton runs in ln(dg) on the rate-dependent branch, where the flow stress grows like ln(dg) or
+a power of dg (4-7 iterations instead of 15 for the small increments of steady flow). The
 temperature is staggered (the flow stress uses the temperature at the start of the step, the
 usual explicit-code practice; the step is ~ns), then raised adiabatically:
 T_n+1 = T_n + beta dw_p / (rho c_p), with dw_p = ½ (sigma_y(eps_p,n) + sigma_y(eps_p,n+1)) dg
@@ -42,93 +44,146 @@ MAX_ITER = 80
 REL_TOL = 1e-13
 
 
-@njit(fastmath={"nsz", "arcp", "contract", "reassoc"})
+_FM = {"nsz", "arcp", "contract", "reassoc"}
+
+
+@njit(fastmath=_FM)
+def hardening(law, p, eps):
+    """Quasi-static hardening and its slope: (h [Pa], dh/d eps [Pa]). Johnson-Cook A + B eps^n
+    (slope infinite at eps = 0 for n < 1), Cowper-Symonds sigma_0 + H eps."""
+    o = LAW_OFFSET
+    if law == JOHNSON_COOK:
+        if eps > 0.0:
+            b = p[o + 1] * eps ** p[o + 2]
+            return p[o] + b, p[o + 2] * b / eps
+        return p[o], p[o + 1] if p[o + 2] == 1.0 else math.inf
+    return p[o] + p[o + 1] * eps, p[o + 1]
+
+
+@njit(fastmath=_FM)
+def rate_factor(law, p, rate):
+    """Strain-rate factor and its slope: (g [1], dg/d rate [s]) at plastic rate ``rate`` [1/s].
+    Johnson-Cook 1 + C ln(rate/eps0_dot) above eps0_dot, else 1; Cowper-Symonds
+    1 + (rate/D)^(1/q)."""
+    o = LAW_OFFSET
+    if law == JOHNSON_COOK:
+        C = p[o + 3]
+        e0 = p[o + 4]
+        if rate > e0 and C != 0.0:
+            return 1.0 + C * math.log(rate / e0), C / rate
+        return 1.0, 0.0
+    D = p[o + 2]
+    if rate > 0.0 and D < math.inf:
+        g = (rate / D) ** (1.0 / p[o + 3])
+        return 1.0 + g, g / (p[o + 3] * rate)
+    return 1.0, 0.0
+
+
+@njit(fastmath=_FM)
+def thermal_factor(law, p, T):
+    """Johnson-Cook thermal softening 1 - T*^m, T* = (T - T_room)/(T_melt - T_room) clipped to
+    [0, 1]; Cowper-Symonds: 1 (no softening)."""
+    o = LAW_OFFSET
+    if law != JOHNSON_COOK:
+        return 1.0
+    ts = (T - p[o + 6]) / (p[o + 7] - p[o + 6])
+    if ts <= 0.0:
+        return 1.0
+    if ts >= 1.0:
+        return 0.0
+    return 1.0 - ts ** p[o + 5]
+
+
+@njit(fastmath=_FM)
 def flow_stress(law, p, eps, rate, T):
     """(sigma_y [Pa], d sigma_y/d eps_p [Pa], d sigma_y/d rate [Pa s]) of the law at plastic
-    strain ``eps``, plastic strain rate ``rate`` [1/s] and temperature ``T`` [K].
+    strain ``eps``, plastic strain rate ``rate`` [1/s] and temperature ``T`` [K]: the product
+    hardening x rate factor x thermal factor.
 
     Johnson-Cook: (A + B eps^n)(1 + C ln(rate/eps0)) (1 - T*^m), T* = (T - T_room)/(T_melt -
     T_room) clipped to [0, 1], rate factor 1 below eps0 (no softening at quasi-static rates).
     Cowper-Symonds: (sigma_0 + H eps)(1 + (rate/D)^(1/q)).
     """
-    o = LAW_OFFSET
+    h, dh = hardening(law, p, eps)
+    g, dg = rate_factor(law, p, rate)
+    th = thermal_factor(law, p, T)
+    return h * g * th, dh * g * th, h * dg * th
+
+
+@njit(fastmath=_FM)
+def rate_threshold(law, p):
+    """Plastic strain rate [1/s] below which the rate factor is 1 (Johnson-Cook: eps0_dot;
+    Cowper-Symonds: 0, its factor is smooth above 0)."""
     if law == JOHNSON_COOK:
-        A = p[o]
-        B = p[o + 1]
-        n = p[o + 2]
-        C = p[o + 3]
-        e0 = p[o + 4]
-        m = p[o + 5]
-        Tr = p[o + 6]
-        Tm = p[o + 7]
-        if eps > 0.0:
-            static = A + B * eps ** n
-            dstatic = B * n * eps ** (n - 1.0)
-        else:
-            static = A
-            dstatic = B if n == 1.0 else math.inf
-        if rate > e0 and C != 0.0:
-            fr = 1.0 + C * math.log(rate / e0)
-            dfr = C / rate
-        else:
-            fr = 1.0
-            dfr = 0.0
-        ts = (T - Tr) / (Tm - Tr)
-        if ts <= 0.0:
-            th = 1.0
-        elif ts >= 1.0:
-            th = 0.0
-        else:
-            th = 1.0 - ts ** m
-        return static * fr * th, dstatic * fr * th, static * dfr * th
-    s0 = p[o]
-    H = p[o + 1]
-    D = p[o + 2]
-    q = p[o + 3]
-    static = s0 + H * eps
-    if rate > 0.0 and D < math.inf:
-        g = (rate / D) ** (1.0 / q)
-        fr = 1.0 + g
-        dfr = g / (q * rate)
-    else:
-        fr = 1.0
-        dfr = 0.0
-    return static * fr, H * fr, static * dfr
+        return p[LAW_OFFSET + 4]
+    return 0.0
 
 
-@njit(fastmath={"nsz", "arcp", "contract", "reassoc"})
+@njit(fastmath=_FM)
 def return_map(law, p, q_trial, mu, eps_n, T, dt):
-    """Plastic multiplier dg [1] with q_trial - 3 mu dg = sigma_y(eps_n + dg, dg/dt, T) (dt = 0:
-    rate factor 1), bracketed in [0, q_trial/(3 mu)] and solved by Newton safeguarded by
-    bisection to REL_TOL x q_trial. Returns 0 if the trial state is inside the static surface."""
-    y0, _, _ = flow_stress(law, p, eps_n, 0.0, T)
+    """(dg [1], plastic work density [J/m^3], plastic rate [1/s]) of one update.
+
+    dg solves q_trial - 3 mu dg = sigma_y(eps_n + dg, dg/dt, T) (dt = 0: rate factor 1),
+    bracketed in [0, q_trial/(3 mu)] and solved by Newton safeguarded by bisection to REL_TOL x
+    q_trial; 0 if the trial state is inside the static surface. The work is ½ (sigma_y(eps_n) +
+    sigma_y(eps_n + dg)) dg, both at the final rate and the start temperature."""
+    th = thermal_factor(law, p, T)
+    h0, _ = hardening(law, p, eps_n)
+    y0 = h0 * th
     if q_trial <= y0:
-        return 0.0
+        return 0.0, 0.0, 0.0
     lo = 0.0
     hi = q_trial / (3.0 * mu)
     inv_dt = 1.0 / dt if dt > 0.0 else 0.0
-    # start from the linear-hardening estimate with the hardening slope at eps_n
-    _, h0, _ = flow_stress(law, p, eps_n + 1e-12, 0.0, T)
-    x = (q_trial - y0) / (3.0 * mu + min(h0, 1e3 * mu))
+    # start from the linear-hardening estimate with the secant hardening slope over the
+    # perfectly plastic increment (finite also where dh/d eps is infinite, eps_p = 0, n < 1)
+    x = hi * (1.0 - y0 / q_trial)
+    h1, _ = hardening(law, p, eps_n + x)
+    x = (q_trial - y0) / (3.0 * mu + (h1 - h0) * th / x)
+    log_newton = False
+    if dt > 0.0:
+        # the rate factor has a kink where the rate crosses its threshold (eps0_dot for
+        # Johnson-Cook): split the bracket there so Newton works on one smooth branch; above
+        # it the flow stress grows like C ln(dg) (or dg^(1/q)), so Newton runs in ln(dg)
+        xk = rate_threshold(law, p) * dt
+        log_newton = xk == 0.0
+        if lo < xk < hi:
+            hk, _ = hardening(law, p, eps_n + xk)
+            gk, _ = rate_factor(law, p, xk * inv_dt)
+            if q_trial - 3.0 * mu * xk - hk * gk * th > 0.0:
+                lo = xk
+                x = max(x, xk)
+                log_newton = True
+            else:
+                hi = xk
+    g = 1.0
     for _ in range(MAX_ITER):
         if not (lo < x < hi):
             x = 0.5 * (lo + hi)
-        s, ds_de, ds_dr = flow_stress(law, p, eps_n + x, x * inv_dt, T)
-        f = q_trial - 3.0 * mu * x - s
+        h, dh = hardening(law, p, eps_n + x)
+        g, dg = rate_factor(law, p, x * inv_dt)
+        f = q_trial - 3.0 * mu * x - h * g * th
         if abs(f) <= REL_TOL * q_trial:
-            return x
+            break
         if f > 0.0:
             lo = x
         else:
             hi = x
         if hi - lo <= 1e-15 * hi:
-            return x
-        df = -3.0 * mu - ds_de - ds_dr * inv_dt
-        x = x - f / df if df < 0.0 and math.isfinite(df) else 0.5 * (lo + hi)
-    return x
+            break
+        df = -3.0 * mu - (dh * g + h * dg * inv_dt) * th
+        if not (df < 0.0 and math.isfinite(df)):
+            x = 0.5 * (lo + hi)
+        elif log_newton:
+            x = x * math.exp(max(-50.0, min(50.0, -f / (x * df))))
+        else:
+            x = x - f / df
+    h, _ = hardening(law, p, eps_n + x)
+    g, _ = rate_factor(law, p, x * inv_dt)
+    return x, 0.5 * (h0 + h) * g * th * x, x * inv_dt
 
 
-@njit(fastmath={"nsz", "arcp", "contract", "reassoc"})
+@njit(fastmath=_FM)
 def viscoplastic_stress(F, P, sigma, state, volume, energy, params, dt):
     """Stress update of every element with the law in ``params`` (module docstring); returns
     the stored elastic energy [J] and adds the plastic work of this update to energy[4].
@@ -145,24 +200,17 @@ def viscoplastic_stress(F, P, sigma, state, volume, energy, params, dt):
         cs, sn, mean, d1, d2, d3 = hencky_trial(F, state, i)
         q = 2.0 * mu * math.sqrt(1.5 * (d1 * d1 + d2 * d2 + d3 * d3))
         eps_n = state[i, 4]
-        T = state[i, 5]
-        dg = return_map(law, params, q, mu, eps_n, T, dt)
+        dg, w, rate = return_map(law, params, q, mu, eps_n, state[i, 5], dt)
         plastic = dg > 0.0
         if plastic:
-            rate = dg / dt if dt > 0.0 else 0.0
-            s_old, _, _ = flow_stress(law, params, eps_n, rate, T)
-            s_new, _, _ = flow_stress(law, params, eps_n + dg, rate, T)
-            w = 0.5 * (s_old + s_new) * dg
             s = 1.0 - 3.0 * mu * dg / q
             d1 *= s
             d2 *= s
             d3 *= s
             wp += volume[i] * w
             state[i, 4] = eps_n + dg
-            state[i, 5] = T + heat * w
-            state[i, 6] = rate
-        else:
-            state[i, 6] = 0.0
+            state[i, 5] += heat * w
+        state[i, 6] = rate
         e_total += volume[i] * hencky_commit(F, P, sigma, state, i, K, mu, cs, sn, mean,
                                              d1, d2, d3, plastic)
     energy[4] += wp

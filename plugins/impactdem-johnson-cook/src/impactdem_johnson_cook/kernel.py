@@ -41,7 +41,7 @@ PARAM_NAMES = {
     COWPER_SYMONDS: ("sigma_0 [Pa]", "H [Pa]", "D [1/s]", "q"),
 }
 MAX_ITER = 80
-REL_TOL = 1e-13
+REL_TOL = 1e-11
 
 
 _FM = {"nsz", "arcp", "contract", "reassoc"}
@@ -120,12 +120,13 @@ def rate_threshold(law, p):
 
 
 @njit(fastmath=_FM)
-def return_map(law, p, q_trial, mu, eps_n, T, dt):
+def return_map(law, p, q_trial, mu, eps_n, T, dt, rate_guess):
     """(dg [1], plastic work density [J/m^3], plastic rate [1/s]) of one update.
 
     dg solves q_trial - 3 mu dg = sigma_y(eps_n + dg, dg/dt, T) (dt = 0: rate factor 1),
     bracketed in [0, q_trial/(3 mu)] and solved by Newton safeguarded by bisection to REL_TOL x
-    q_trial; 0 if the trial state is inside the static surface. The work is ½ (sigma_y(eps_n) +
+    q_trial (1e-11, far below the kit's 1e-8); 0 if the trial state is inside the static
+    surface. The work is ½ (sigma_y(eps_n) +
     sigma_y(eps_n + dg)) dg, both at the final rate and the start temperature."""
     th = thermal_factor(law, p, T)
     h0, _ = hardening(law, p, eps_n)
@@ -135,27 +136,34 @@ def return_map(law, p, q_trial, mu, eps_n, T, dt):
     lo = 0.0
     hi = q_trial / (3.0 * mu)
     inv_dt = 1.0 / dt if dt > 0.0 else 0.0
-    # start from the linear-hardening estimate with the secant hardening slope over the
-    # perfectly plastic increment (finite also where dh/d eps is infinite, eps_p = 0, n < 1)
-    x = hi * (1.0 - y0 / q_trial)
-    h1, _ = hardening(law, p, eps_n + x)
-    x = (q_trial - y0) / (3.0 * mu + (h1 - h0) * th / x)
-    log_newton = False
-    if dt > 0.0:
-        # the rate factor has a kink where the rate crosses its threshold (eps0_dot for
-        # Johnson-Cook): split the bracket there so Newton works on one smooth branch; above
-        # it the flow stress grows like C ln(dg) (or dg^(1/q)), so Newton runs in ln(dg)
-        xk = rate_threshold(law, p) * dt
-        log_newton = xk == 0.0
-        if lo < xk < hi:
-            hk, _ = hardening(law, p, eps_n + xk)
-            gk, _ = rate_factor(law, p, xk * inv_dt)
-            if q_trial - 3.0 * mu * xk - hk * gk * th > 0.0:
-                lo = xk
-                x = max(x, xk)
-                log_newton = True
-            else:
-                hi = xk
+    xk = rate_threshold(law, p) * dt
+    if dt > 0.0 and xk < rate_guess * dt < hi:
+        # steady flow: start from the previous rate, on the rate-dependent branch
+        x = rate_guess * dt
+        log_newton = True
+    else:
+        # the linear-hardening estimate with the secant hardening slope over the perfectly
+        # plastic increment (finite also where dh/d eps is infinite, eps_p = 0, n < 1)
+        x = hi * (1.0 - y0 / q_trial)
+        h1, _ = hardening(law, p, eps_n + x)
+        x = (q_trial - y0) / (3.0 * mu + (h1 - h0) * th / x)
+        log_newton = False
+        if dt > 0.0:
+            # the rate factor has a kink where the rate crosses its threshold (eps0_dot for
+            # Johnson-Cook): split the bracket there so Newton works on one smooth branch;
+            # above it the flow stress grows like C ln(dg) (or dg^(1/q)): Newton in ln(dg)
+            log_newton = xk == 0.0
+            if lo < xk < hi:
+                hk, _ = hardening(law, p, eps_n + xk)
+                gk, _ = rate_factor(law, p, xk * inv_dt)
+                if q_trial - 3.0 * mu * xk - hk * gk * th > 0.0:
+                    lo = xk
+                    x = max(x, xk)
+                    log_newton = True
+                else:
+                    hi = xk
+    done = False
+    h = h0
     g = 1.0
     for _ in range(MAX_ITER):
         if not (lo < x < hi):
@@ -164,12 +172,14 @@ def return_map(law, p, q_trial, mu, eps_n, T, dt):
         g, dg = rate_factor(law, p, x * inv_dt)
         f = q_trial - 3.0 * mu * x - h * g * th
         if abs(f) <= REL_TOL * q_trial:
+            done = True
             break
         if f > 0.0:
             lo = x
         else:
             hi = x
         if hi - lo <= 1e-15 * hi:
+            done = True
             break
         df = -3.0 * mu - (dh * g + h * dg * inv_dt) * th
         if not (df < 0.0 and math.isfinite(df)):
@@ -178,8 +188,9 @@ def return_map(law, p, q_trial, mu, eps_n, T, dt):
             x = x * math.exp(max(-50.0, min(50.0, -f / (x * df))))
         else:
             x = x - f / df
-    h, _ = hardening(law, p, eps_n + x)
-    g, _ = rate_factor(law, p, x * inv_dt)
+    if not done:  # (h, g) belong to the last iterate otherwise
+        h, _ = hardening(law, p, eps_n + x)
+        g, _ = rate_factor(law, p, x * inv_dt)
     return x, 0.5 * (h0 + h) * g * th * x, x * inv_dt
 
 
@@ -200,7 +211,7 @@ def viscoplastic_stress(F, P, sigma, state, volume, energy, params, dt):
         cs, sn, mean, d1, d2, d3 = hencky_trial(F, state, i)
         q = 2.0 * mu * math.sqrt(1.5 * (d1 * d1 + d2 * d2 + d3 * d3))
         eps_n = state[i, 4]
-        dg, w, rate = return_map(law, params, q, mu, eps_n, state[i, 5], dt)
+        dg, w, rate = return_map(law, params, q, mu, eps_n, state[i, 5], dt, state[i, 6])
         plastic = dg > 0.0
         if plastic:
             s = 1.0 - 3.0 * mu * dg / q

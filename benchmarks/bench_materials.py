@@ -32,6 +32,7 @@ def stress_kernel_ns(sim, repeat: int) -> float:
     saved = {k: v.copy() for k, v in a.items()}
     args = [sim.dt if s == "dt" else 0.0 if s == "t" else a[resolve(prefix, s)]
             for s in kernel.args]
+    kernel.function(*args)  # compile (the step module has its own compiled copy)
     best = float("inf")
     for _ in range(repeat):
         calls, t0 = 0, time.perf_counter()

@@ -149,7 +149,7 @@ class Material(Model):
 def problems(cls: type) -> list[str]:
     """What ``cls`` lacks to be a material; empty if it satisfies the contract."""
     out = []
-    name = getattr(cls, "__qualname__", repr(cls))
+    name = getattr(cls, "__name__", repr(cls))
     if getattr(cls, "kind", None) != "material":
         out.append(f"{name}: kind is {getattr(cls, 'kind', None)!r}, not 'material'")
     if not isinstance(cls, type) or not attrs.has(cls):

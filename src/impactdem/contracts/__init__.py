@@ -44,3 +44,8 @@ def simple_contract(*required: tuple[str, str]) -> Callable[[type], list[str]]:
         return missing_members(cls, required)
 
     return problems
+
+
+from .material import Material, YieldLaw  # noqa: E402  (the material contract's public names)
+
+__all__ = ["Material", "YieldLaw", "attrs_model_problems", "missing_members", "simple_contract"]

@@ -104,7 +104,8 @@ def test_compressive_failure_at_sigma_c(law, space):
 
 def test_compression_example_runs_and_balances():
     """examples/compression_failure.toml as shipped: the first breaks are compressive (the
-    fragments' rebound later breaks links in tension too), the fracture bucket is booked and the balance closes within 1 % (measured -0.71 %)."""
+    fragments' rebound later breaks links in tension too), the fracture bucket is booked and
+    the balance closes within 1 % (measured -0.71 %)."""
     from pathlib import Path
 
     from impactdem.config import load_scene

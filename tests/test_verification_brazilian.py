@@ -1,0 +1,100 @@
+"""Issue 7, check 3: the Brazilian disc (plane strain, diametral compression between platens).
+
+What these tests pin (docs/validation.md §8.2): below failure, the load is quasi-static
+(kinetic / elastic energy < 1 %) and the centre stress of the default law ``mls-stress`` is the
+Hondros value for the contact width the flat platens make (sigma_xx = (sin 2a / a - 1) x
+2P/(pi D t), half-angle a; measured 0.86 against 0.86 for the 3.1 mm platen; sigma_yy -2.80
+against -2.87). The paper's ``elastic`` link law carries only 0.40 x 2P/(pi D t) at the
+centre under the same load (strict
+xfail, for the lead). The issue's check itself, splitting stress within 10 % of sigma_t with the
+crack on the loaded diameter, is NOT met at 25 elements across the disc: the first break comes
+next to a platen (docs/validation.md §8.2), so there is no test asserting it.
+"""
+
+import math
+
+import numpy as np
+import pytest
+
+from impactdem.analysis import scenes
+from impactdem.analysis.brazilian import brazilian
+from impactdem.errors import HealthError
+
+RADIUS = 5e-3  # m
+
+
+def centre_stress(law: str, until: float = 260e-6):
+    """Load the disc (strengths out of reach) to ``until`` [s]; return (sigma_xx, sigma_yy at
+    the centre over 2P/(pi D t), kinetic / elastic energy, 2P/(pi D t) [Pa]), load and stresses
+    averaged over the last tenth of the run."""
+    data = brazilian(law=law, friction=0.0)
+    data["failure"]["tensile_strength"] = 1e12
+    data["failure"]["compressive_strength"] = 1e13
+    sim = scenes.make(data)
+    a, lat = sim.arrays, sim.lattice
+    key = "sigma" if "sigma" in a else "failure.sigma"
+    held = lat.faces["lower.bottom"]
+    X = a["X"]
+    centre = (lat.body == 0) & (np.abs(X[:, 0]) < 0.4e-3) & (np.abs(X[:, 1]) < 0.4e-3)
+    sim.compute_forces()
+    sim.advance(int(0.9 * until / sim.dt), sim.dt)
+    P, sxx, syy = [], [], []  # averaged over the last tenth: the platen load rings
+    while sim.time < until:
+        sim.advance(50, sim.dt)
+        P.append(-float(a["f"][held, 1].sum()))
+        sxx.append(float(a[key][centre, 0].mean()))
+        syy.append(float(a[key][centre, 1].mean()))
+    s = 2 * np.mean(P) / (math.pi * 2 * RADIUS * lat.thickness)
+    e = sim.energies()
+    return np.mean(sxx) / s, np.mean(syy) / s, e["kinetic"] / e["elastic"], s
+
+
+def test_mls_stress_centre_is_hondros_for_the_flat_contact():
+    """Tolerances: sigma_xx ratio within [0.80, 1.0] (Hondros 0.86 for the platen width, 1 for
+    a line load; measured 0.86); sigma_yy ratio within 10 % of -2.87 (measured -2.80); kinetic
+    energy below 1 % of the elastic (quasi-static; measured 2.3e-3)."""
+    sxx, syy, ratio, s = centre_stress("mls-stress")
+    assert s > 0.5 * 100e6
+    assert 0.80 < sxx < 1.0
+    assert syy == pytest.approx(-2.87, rel=0.10)
+    assert ratio < 0.01
+
+
+@pytest.mark.xfail(strict=True, reason="elastic (paper) links: the Brazilian centre carries "
+                   "0.40 x 2P/(pi D t) tension (mls-stress 0.86), so the disc cannot split at "
+                   "sigma_t; docs/validation.md §8.2")
+def test_elastic_links_centre_stress():
+    sxx, _, _, _ = centre_stress("elastic")
+    assert 0.80 < sxx < 1.0
+
+
+@pytest.mark.xfail(strict=True, raises=HealthError,
+                   reason="mls-stress + failure + contact: after the disc breaks (t ~ 280 us) the "
+                   "total energy grows by ~45 % whatever the step (safety 0.5 and 0.25, "
+                   "steps_per_contact 2 and 10; 28 % at t = 190 us without friction); the same "
+                   "scene with link_law elastic closes its balance to 0.008 %")
+def test_brazilian_example_mls_stress_survives_fracture():
+    """examples/brazilian_disc.toml as shipped (mls-stress, platen links breakable)."""
+    from pathlib import Path
+
+    from impactdem.config import load_scene
+    from impactdem.engine import Simulation
+
+    path = Path(__file__).resolve().parents[1] / "examples" / "brazilian_disc.toml"
+    summary = Simulation(load_scene(path)).run()
+    assert abs(summary["energy_balance_error"]) < 0.01
+
+
+def test_brazilian_example_with_elastic_links_balances():
+    """The same scene with the paper's links runs through the fracture and closes its balance
+    within 1 % (measured -0.008 %)."""
+    from pathlib import Path
+
+    from impactdem.config import load_scene
+    from impactdem.engine import Simulation
+
+    path = Path(__file__).resolve().parents[1] / "examples" / "brazilian_disc.toml"
+    sim = Simulation(load_scene(path, ["link_law.model=elastic"]))
+    summary = sim.run()
+    assert (sim.arrays["intact"] == 0).any()
+    assert abs(summary["energy_balance_error"]) < 0.01

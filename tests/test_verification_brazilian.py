@@ -6,9 +6,12 @@ Hondros value for the contact width the flat platens make (sigma_xx = (sin 2a / 
 2P/(pi D t), half-angle a; measured 0.86 against 0.86 for the 3.1 mm platen; sigma_yy -2.80
 against -2.87). The paper's ``elastic`` link law carries only 0.40 x 2P/(pi D t) at the
 centre under the same load (strict
-xfail, for the lead). The issue's check itself, splitting stress within 10 % of sigma_t with the
-crack on the loaded diameter, is NOT met at 25 elements across the disc: the first break comes
-next to a platen (docs/validation.md §8.2), so there is no test asserting it.
+xfail, for the lead). Loaded along y (platens above and below) the disc cannot split at sigma_t: the
+tension is along x, where the hexagonal lattice has no links, and the normal stress across the
+30 degree links, 0.75 sigma_xx + 0.25 sigma_yy, is negative at the centre; the first break comes
+next to a platen at 3.0 sigma_t (mls-stress) / 1.6 sigma_t (elastic). Loaded along x
+(``brazilian_x``) the tension is along the vertical links: the issue's check, splitting stress
+within 10 % of sigma_t and the crack on the loaded diameter, holds for mls-stress.
 """
 
 import math
@@ -17,7 +20,7 @@ import numpy as np
 import pytest
 
 from impactdem.analysis import scenes
-from impactdem.analysis.brazilian import brazilian
+from impactdem.analysis.brazilian import brazilian, brazilian_x, split_record
 from impactdem.errors import HealthError
 
 RADIUS = 5e-3  # m
@@ -58,6 +61,31 @@ def test_mls_stress_centre_is_hondros_for_the_flat_contact():
     assert 0.80 < sxx < 1.0
     assert syy == pytest.approx(-2.87, rel=0.10)
     assert ratio < 0.01
+
+
+def test_disc_loaded_along_x_splits_at_sigma_t_along_the_loaded_diameter():
+    """mls-stress, 25 elements across, platen links unbreakable. Measured: 2P/(pi D t) = 1.012
+    sigma_t (mean of the 10 samples, 200 steps, before the first break), kinetic energy below
+    3.1 % of the elastic over the 50 samples before it, first break at (1.41, -0.2) mm; 20
+    steps later 150 disc links are broken, 71 % within 0.1 D of the loaded diameter and spanning
+    it end to end (-4.8 to 4.9 mm). Tolerances: 10 % on the splitting stress (the issue's band),
+    kinetic / elastic < 5 % (quasi-static), first break within 0.1 D of the diameter, more than
+    half of the early breaks on it, spanning at least 80 % of D."""
+    data = brazilian_x()
+    sim = scenes.make(data)
+    a, lat = sim.arrays, sim.lattice
+    a["failure.strength"][np.any(lat.body[lat.links] != 0, axis=1)] = 1e20
+    r = split_record(sim, RADIUS, held="held.left", axis=0, after=1)
+    i = r["first"]
+    split = 2 * r["P"] / (math.pi * 2 * RADIUS * lat.thickness)
+    assert np.mean(split[i - 10:i]) == pytest.approx(100e6, rel=0.10)
+    before = slice(i - 50, i)
+    assert np.max(r["kinetic"][before] / r["elastic"][before]) < 0.05
+    assert np.all(np.abs(r["first_mid"][:, 1]) < 0.1 * 2 * RADIUS)
+    on = np.abs(r["mid"][:, 1]) < 0.1 * 2 * RADIUS
+    assert on.mean() > 0.5
+    x = r["mid"][on, 0]
+    assert x.max() - x.min() > 0.8 * 2 * RADIUS
 
 
 @pytest.mark.xfail(strict=True, reason="elastic (paper) links: the Brazilian centre carries "

@@ -30,11 +30,15 @@ def _centres(shape: dict, section_radius: float) -> np.ndarray:
     return sim.lattice.positions
 
 
-def _touching_offset(disc: np.ndarray, platen: np.ndarray, gap: float, sign: float) -> float:
-    """Shift [m] along y (direction ``sign``) that puts the platen's nearest element centre
-    ``gap`` [m] from the disc's (bisection; the platen starts clear of the disc)."""
+def _touching_offset(disc: np.ndarray, platen: np.ndarray, gap: float, sign: float,
+                     axis: int = 1) -> float:
+    """Shift [m] along ``axis`` (direction ``sign``) that puts the platen's nearest element
+    centre ``gap`` [m] from the disc's (bisection; the platen starts clear of the disc)."""
+    step = np.zeros(2)
+    step[axis] = sign
+
     def dmin(s):
-        p = platen + np.array([0.0, sign * s])
+        p = platen + s * step
         return float(np.min(np.linalg.norm(p[:, None, :] - disc[None, :, :], axis=2)))
     lo, hi = 0.0, gap
     while dmin(hi) >= gap:
@@ -81,12 +85,48 @@ def brazilian(radius: float = 5e-3, section_radius: float = 0.2e-3, *, law: str 
             "time": {"end": end}, "output": {"frames": frames}}
 
 
-def split_record(sim, radius: float, steps: int = 20, after: int = 400):
+def brazilian_x(radius: float = 5e-3, section_radius: float = 0.2e-3, *,
+                law: str = "mls-stress", E: float = 200e9, nu: float = 0.2, rho: float = 8000.0,
+                tensile_strength: float = 100e6, speed: float = 0.5, end: float = 600e-6,
+                ramp: float = 20e-6, friction: float = 0.3, frames: int = 40,
+                platen_height: float = 3.1e-3) -> dict:
+    """The disc loaded along x (platen ``held`` on the left, ``driven`` on the right, two
+    lattice columns thick and ``platen_height`` [m] tall): the splitting tension is then along
+    y, the direction of the lattice's vertical links, which the link criterion (normal stress
+    across a link) reads directly. Loaded along y, the tension is along x, where the lattice
+    has no links (they lie at 30, 90 and 150 degrees): the normal stress across the 30 degree
+    links, 0.75 sigma_xx + 0.25 sigma_yy, is negative at the centre (sigma_yy ~ -3 sigma_xx)
+    and the disc cannot split there."""
+    R = section_radius
+    disc = {"shape": "disc", "radius": radius}
+    centres = _centres(disc, R)
+    w = 2 * math.sqrt(3.0) * R
+    plate = {"shape": "rectangle", "width": w, "height": platen_height,
+             "y0": -platen_height / 2}
+    clear = radius + 4 * R
+    right = _centres(dict(plate, x0=clear), R)
+    left = _centres(dict(plate, x0=-clear - w), R)
+    x_right = clear - _touching_offset(centres, right, 2.001 * R, -1.0, axis=0)
+    x_left = -clear - w + _touching_offset(centres, left, 2.001 * R, 1.0, axis=0)
+    parts = [dict(disc, name="disc"), dict(plate, name="held", x0=x_left),
+             dict(plate, name="driven", x0=x_right)]
+    data = brazilian(radius, R, law=law, E=E, nu=nu, rho=rho,
+                     tensile_strength=tensile_strength, speed=speed, end=end, ramp=ramp,
+                     friction=friction, frames=frames)
+    data["body"]["parts"] = parts
+    data["boundary"] = [{"model": "fixed", "face": "held.left"},
+                        {"model": "velocity", "face": "driven.right",
+                         "velocity": [-speed, 0.0], "ramp_time": ramp}]
+    return data
+
+
+def split_record(sim, radius: float, steps: int = 20, after: int = 400,
+                 held: str = "lower.bottom", axis: int = 1):
     """Run until well after the first break in the disc; returns a dict with the time series
     (t [s], P [N], kinetic and elastic energy [J]), the load and time at the first break, the
     peak load, and the broken disc links' midpoints [m]."""
     a, lat = sim.arrays, sim.lattice
-    held = lat.faces["lower.bottom"]
+    held = lat.faces[held]
     disc_links = np.all(lat.body[lat.links] == 0, axis=1)
     t, P, ke, ee = [], [], [], []
     first = None
@@ -97,7 +137,7 @@ def split_record(sim, radius: float, steps: int = 20, after: int = 400):
         sim.advance(steps, dt)
         e = sim.energies()
         t.append(sim.time)
-        P.append(-float(a["f"][held, 1].sum()))
+        P.append(-float(a["f"][held, axis].sum()))
         ke.append(e["kinetic"])
         ee.append(e["elastic"])
         broken = (a["intact"] == 0) & disc_links

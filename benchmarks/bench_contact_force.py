@@ -21,8 +21,6 @@ import argparse
 import math
 import time
 
-import numpy as np
-
 from impactdem.analysis import scenes
 
 R = 1e-3

@@ -20,11 +20,13 @@ def tension_run(*overrides):
 
 
 @pytest.mark.xfail(strict=True, raises=HealthError,
-                   reason="mls-stress + failure + contact: the total energy grows by 52 % at "
-                   "t = 18.2 us, when a just-broken link between two free elements (the only "
-                   "kind broken by then: stretch criterion) enters the contact list already "
-                   "overlapping (d = 0.9973 x 2R), so its contact potential (0.084 J) appears "
-                   "without work")
+                   reason="mls-stress + failure + contact: at t = 18.118 us a link between two "
+                   "stressed (not free) elements breaks in tension (mode 1: the element stresses "
+                   "read n.sigma.n > sigma_t) while the pair is 0.28 % closer than 2R "
+                   "(d = 0.9972 x 2R); it enters the contact list overlapping and its penalty "
+                   "potential, 0.0957 J, appears in that one step without work (the total jumps "
+                   "by the same 0.0957 J); repeats at 18.221 and 18.289 us; the run stops at "
+                   "+52 %")
 def test_tension_with_mls_stress_and_contact_balances():
     """examples/tension_failure.toml with link_law mls-stress and contact coulomb. Controls
     (both pass, below): mls-stress without contact, and elastic links with contact."""

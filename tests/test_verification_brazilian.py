@@ -96,11 +96,6 @@ def test_elastic_links_centre_stress():
     assert 0.80 < sxx < 1.0
 
 
-@pytest.mark.xfail(strict=True, raises=HealthError,
-                   reason="mls-stress + failure + contact: after the disc breaks (t ~ 280 us) the "
-                   "total energy grows by ~45 % whatever the step (safety 0.5 and 0.25, "
-                   "steps_per_contact 2 and 10; 28 % at t = 190 us without friction); the same "
-                   "scene with link_law elastic closes its balance to 0.008 %")
 def test_brazilian_example_mls_stress_survives_fracture():
     """examples/brazilian_disc.toml as shipped (mls-stress, platen links breakable)."""
     from pathlib import Path

@@ -1,5 +1,8 @@
-"""Minimal reproducers of engine/model problems found by the issue-7 verification scenes
-(strict xfail: they pass once fixed; docs/validation.md §8.2)."""
+"""Reproducers of engine problems found by the issue-7 verification scenes, kept as regression
+tests once fixed (docs/validation.md §8.2): a link broken in tension while shorter than 2R entered
+the contact list overlapping, and its contact potential appeared without work. Fixed twice over:
+the event books the energy with the old topology *and* the old pair list, and a link shorter than
+its rest length is not opened by tension."""
 
 from pathlib import Path
 
@@ -19,14 +22,6 @@ def tension_run(*overrides):
     return sim, sim.run()
 
 
-@pytest.mark.xfail(strict=True, raises=HealthError,
-                   reason="mls-stress + failure + contact: at t = 18.118 us a link between two "
-                   "stressed (not free) elements breaks in tension (mode 1: the element stresses "
-                   "read n.sigma.n > sigma_t) while the pair is 0.28 % closer than 2R "
-                   "(d = 0.9972 x 2R); it enters the contact list overlapping and its penalty "
-                   "potential, 0.0957 J, appears in that one step without work (the total jumps "
-                   "by the same 0.0957 J); repeats at 18.221 and 18.289 us; the run stops at "
-                   "+52 %")
 def test_tension_with_mls_stress_and_contact_balances():
     """examples/tension_failure.toml with link_law mls-stress and contact coulomb. Controls
     (both pass, below): mls-stress without contact, and elastic links with contact."""

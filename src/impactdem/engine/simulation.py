@@ -201,10 +201,10 @@ class Simulation:
     def _after_chunk(self, broke: int, moved: int) -> None:
         """Events between compiled chunks: links broke (topology, operator rows, fracture
         energy) and/or the contact list is due (an element moved skin/2, or links broke)."""
-        if "pairs" in self.arrays and (broke or moved):
-            self._rebuild_contacts()  # first: a broken link's pair may be in contact at once
         if broke:
-            self._links_broken()
+            self._links_broken()  # rebuilds the contact list itself
+        elif moved and "pairs" in self.arrays:
+            self._rebuild_contacts()
 
     # -- contact: candidate pairs of variable size, with their history -------------------------
     def _add_contact_arrays(self, ctx) -> None:
@@ -292,6 +292,8 @@ class Simulation:
         before = float(e[held].sum())
         a["intact"][:] = mask
         self._intact_seen = intact.copy()
+        if "pairs" in a:  # a broken link's pair may be in contact at once: after "before"
+            self._rebuild_contacts()
         if self.strain_model is not None and "strain.ptr" in a:
             shared = self.strain_model.rebuild(self.lattice, a, intact, a["links"][new])
             a.update(shared)

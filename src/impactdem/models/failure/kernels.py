@@ -189,6 +189,11 @@ def element_stress_check(t, x, X, links, intact, break_time, break_mode, sigma, 
                 _break(l, t, TENSION, intact, break_time, break_mode)
                 nb += 1
             continue
+        # a link shorter than its rest length is not opened by tension (in Mode H the element
+        # stresses come from F, and a non-affine squeeze can leave a link short while the
+        # elements pull): it would enter contact already overlapping
+        if d2 < (X[j, 0] - X[i, 0]) ** 2 + (X[j, 1] - X[i, 1]) ** 2:
+            continue
         if link_tension(sigma, i, j, dx, dy, params[2] > 0.0) > strength[l]:
             _break(l, t, TENSION, intact, break_time, break_mode)
             nb += 1

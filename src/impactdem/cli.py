@@ -416,6 +416,10 @@ def plugins():
         click.echo(f"{name} ({p.versions.get(name, '?')})")
         for m in models:
             click.echo(f"    {m}")
+    for f in getattr(p, "failed", ()):
+        click.echo(f"{f.plugin} ({f.package}) FAILED to {f.stage}: {f.error}")
+    for d in getattr(p, "duplicates", ()):
+        click.echo(f"duplicate: {d}")
 
 
 @main.command()

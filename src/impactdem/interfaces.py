@@ -203,6 +203,8 @@ class Model:
     name: ClassVar[str] = ""
     #: (lo, hi]: the Poisson ratios where a force formulation is stable (docs/theory.md §2).
     stable_nu: ClassVar[tuple[float, float]] = (-1.0, 0.5)
+    #: Link laws: whether rigid rotation is force-free (the conformance kit checks it).
+    objective: ClassVar[bool] = True
 
     def refuse_unstable_nu(self, scene, why: str) -> None:
         """Raise a ModelError naming ``why`` if the material's nu is outside ``stable_nu``

@@ -501,10 +501,13 @@ class _StressOf:
         return self.material.name
 
     def validate(self, scene) -> None:
-        if not hasattr(self.material, "stress_setup"):
+        from ..contracts.material import problems
+
+        missing = problems(type(self.material))
+        if missing:
             raise ModelError("material.model", f"link law {scene.link_law.name!r} needs a "
-                             f"material with a stress update; {self.material.name!r} has none",
-                             value=self.material.name)
+                             f"material with a stress update; {self.material.name!r}: "
+                             + "; ".join(missing), value=self.material.name)
 
     def setup(self, ctx):
         return self.material.stress_setup(ctx)

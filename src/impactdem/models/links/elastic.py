@@ -74,6 +74,8 @@ class ElasticLinks(Model):
     name = "elastic"
     #: Stable range of Poisson's ratio with free surfaces (docs/theory.md §2.2).
     stable_nu = (-1.0, 0.25)
+    #: The tangential springs act on the relative displacement: rigid rotation loads them.
+    objective = False
 
     def needs_strain_recovery(self, space: str) -> bool:
         return space == "axisymmetric"

@@ -21,7 +21,6 @@ import pytest
 
 from impactdem.analysis import scenes
 from impactdem.analysis.brazilian import brazilian, brazilian_x, split_record
-from impactdem.errors import HealthError
 
 RADIUS = 5e-3  # m
 

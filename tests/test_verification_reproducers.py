@@ -11,7 +11,6 @@ import pytest
 
 from impactdem.config import load_scene
 from impactdem.engine import Simulation
-from impactdem.errors import HealthError
 
 EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
 

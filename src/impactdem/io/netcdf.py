@@ -170,7 +170,7 @@ class RunWriter:
                 self._var("strain_fallback", "i1", ("element",), "1",
                           "strain fit level: 0 as requested, 1 degraded (quadratic -> linear), "
                           "2 none (singular or badly conditioned)", node=True)[:] = a["strain.flag"]
-        for name, (_, col, units, long_name) in self.model_fields.items():
+        for name, (_, _col, units, long_name) in self.model_fields.items():
             dims = ("time", "element") if name in self.scalar_fields else \
                 ("time", "element", "component")
             self._var(name, "f4", dims, units, long_name, node=True)

@@ -1,4 +1,4 @@
-"""Failure verification numbers for docs/validation.md §7 (issue 7).
+"""Failure verification numbers for docs/validation.md §9 (issue 7).
 
 1. Uniaxial tension with max-stress: nominal stress at the first break / sigma_t, where it
    broke, energy balance, per link law and space.
@@ -26,8 +26,8 @@ from impactdem.analysis import scenes  # noqa: E402
 
 
 def tension_table() -> None:
-    print("| link law | space | first break: nominal / sigma_t | z of the break / H | "
-          "energy balance (to 2x failure strain) |")
+    print("| link law | space | first break: nominal / sigma_t | first breaks: distance to the "
+          "nearest held face / H | energy balance (to 2x failure strain) |")
     print("|---|---|---|---|---|")
     for law, space in (("elastic", "plane-strain"), ("elastic", "axisymmetric"),
                        ("paper", "plane-strain"), ("mls-stress", "plane-strain"),
@@ -45,7 +45,8 @@ def tension_table() -> None:
             sim.advance(20, 0.5 * sim.dt_crit)
             nominal.append(-float(np.sum(a["f"][top, 1])) / area)
         brk = np.flatnonzero(a["intact"] == 0)
-        z = a["X"][a["links"][brk]][:, :, 1].mean() / tf.H
+        zc = a["X"][a["links"][brk]][:, :, 1].mean(axis=1) / tf.H
+        z = float(np.minimum(zc, 1.0 - zc).max())
         full = scenes.make(tf.tension(law, space)).run()
         print(f"| {law} | {space} | {max(nominal[:-1]) / tf.SIGMA_T:.3f} | {z:.2f} | "
               f"{100 * full['energy_balance_error']:.2f} % |")

@@ -1,5 +1,5 @@
 """Taylor bar with Johnson-Cook OFHC copper against the in-project FE reference given the same
-law (docs/validation.md §5; slow: ~1 min, run by hand with ``pytest -m slow``).
+law (docs/validation.md §8; slow: ~1 min, run by hand with ``pytest -m slow``).
 
 At K = 8 (DEM 564 rings, FE 8 x 80 quads) the measured differences DEM - FE are L_f +0.5 %,
 R_max -1.1 %, peak temperature +0.0 %, impact-face temperature +1.3 %; the bands below are about

@@ -1,6 +1,6 @@
 """Issue 7, check 3: the Brazilian disc (plane strain, diametral compression between platens).
 
-What these tests pin (docs/validation.md §8.2): below failure, the load is quasi-static
+What these tests pin (docs/validation.md §10.2): below failure, the load is quasi-static
 (kinetic / elastic energy < 1 %) and the centre stress of the default law ``mls-stress`` is the
 Hondros value for the contact width the flat platens make (sigma_xx = (sin 2a / a - 1) x
 2P/(pi D t), half-angle a; measured 0.86 against 0.86 for the 3.1 mm platen; sigma_yy -2.80
@@ -89,7 +89,7 @@ def test_disc_loaded_along_x_splits_at_sigma_t_along_the_loaded_diameter():
 
 @pytest.mark.xfail(strict=True, reason="elastic (paper) links: the Brazilian centre carries "
                    "0.40 x 2P/(pi D t) tension (mls-stress 0.86), so the disc cannot split at "
-                   "sigma_t; docs/validation.md §8.2")
+                   "sigma_t; docs/validation.md §10.2")
 def test_elastic_links_centre_stress():
     sxx, _, _, _ = centre_stress("elastic")
     assert 0.80 < sxx < 1.0

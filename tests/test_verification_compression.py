@@ -2,7 +2,7 @@
 compression (plane strain and axisymmetric; the default stress-based law ``mls-stress`` and the
 link-force law ``elastic``, whose criterion stress is the virial stress of its links).
 
-What is measured (docs/validation.md §8.1): the criterion fires when the smallest principal
+What is measured (docs/validation.md §10.1): the criterion fires when the smallest principal
 stress of an element reaches -sigma_c (the broken element's stress one check before its break
 is within 1 % of sigma_c: the overshoot of 10 steps of loading), every break is mode 2
 (compression), and the nominal stress F/A on the driven face at the first break lies at
@@ -121,7 +121,7 @@ def test_affine_compatible_compression_fails_at_sigma_c_within_2_percent():
     stress F/A at the first break is 0.9978 sigma_c (the issue's 2 %). The whole bar fails at
     once. The same scene with
     mls-stress gives 0.949 with a non-uniform interior (0.91-0.98 sigma_c), presumably because
-    its surface elements are not force-free under a uniform stress (docs/validation.md §8.1)."""
+    its surface elements are not force-free under a uniform stress (docs/validation.md §10.1)."""
     sim = scenes.make(uniaxial_strain_x("elastic"))
     a, lat = sim.arrays, sim.lattice
     right = lat.faces["right"]

@@ -1,5 +1,5 @@
 """Reproducers of engine problems found by the issue-7 verification scenes, kept as regression
-tests once fixed (docs/validation.md §8.2): a link broken in tension while shorter than 2R entered
+tests once fixed (docs/validation.md §10.2): a link broken in tension while shorter than 2R entered
 the contact list overlapping, and its contact potential appeared without work. Fixed twice over:
 the event books the energy with the old topology *and* the old pair list, and a link shorter than
 its rest length is not opened by tension."""

@@ -1,6 +1,6 @@
 """Issue 7, check 4: plate-impact spall (plane strain, rollers at the sides, contact between the
 plates): spall plane and time against 1D wave superposition (impactdem.analysis.spall;
-docs/validation.md §8.3)."""
+docs/validation.md §10.3)."""
 
 from pathlib import Path
 

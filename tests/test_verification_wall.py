@@ -1,7 +1,7 @@
 """Issue 7: a rigid wall that adds (almost) no compliance. The penalty wall's springs lengthen
 the contact of a body bouncing off it; as ``stiffness_factor`` grows the contact time converges
 to that of the reference FE's kinematic wall, and the stable step shrinks with the declared wall
-stiffness (docs/validation.md §8.4)."""
+stiffness (docs/validation.md §10.4)."""
 
 from pathlib import Path
 

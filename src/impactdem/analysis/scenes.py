@@ -11,15 +11,20 @@ from ..plugins import get_plugins
 ELASTIC = {"model": "elastic", "density": 1000.0, "youngs_modulus": 1.0e9}
 
 
-def make(data: dict, **overrides) -> Simulation:
-    """A Simulation from a scene dict; ``overrides`` use ``a__b`` for ``a.b``."""
-    data = copy.deepcopy(data)
+def apply_overrides(data: dict, **overrides) -> dict:
+    """``data`` with ``overrides`` set in place (``a__b`` for ``a.b``); returns ``data``."""
     for key, value in overrides.items():
         node = data
         parts = key.split("__")
         for p in parts[:-1]:
             node = node.setdefault(p, {})
         node[parts[-1]] = value
+    return data
+
+
+def make(data: dict, **overrides) -> Simulation:
+    """A Simulation from a scene dict; ``overrides`` use ``a__b`` for ``a.b``."""
+    data = apply_overrides(copy.deepcopy(data), **overrides)
     registry = get_plugins().registry
     return Simulation(scene_from_dict(data, registry, source="<analysis>"))
 

@@ -35,14 +35,7 @@ class WallContact:
 
 def scene_dict(path, **overrides) -> dict:
     """The TOML scene at ``path`` as a dict (``overrides`` as in :func:`scenes.make`)."""
-    data = tomllib.loads(Path(path).read_text())
-    for key, value in overrides.items():
-        node = data
-        parts = key.split("__")
-        for p in parts[:-1]:
-            node = node.setdefault(p, {})
-        node[parts[-1]] = value
-    return data
+    return scenes.apply_overrides(tomllib.loads(Path(path).read_text()), **overrides)
 
 
 def contact_time(data: dict, stiffness_factor: float, wall: int = 0,

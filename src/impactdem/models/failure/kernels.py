@@ -124,6 +124,15 @@ def hoop_crack_check(t, sigma, free, F, P, volume, hoop_crack, hoop_time, energy
 
 
 @njit(cache=True)
+def smallest_principal(sigma, i):
+    """Smallest principal stress of element i [Pa]: the in-plane pair and the out-of-plane
+    (hoop) component of sigma (00, 11, 01, out-of-plane)."""
+    mean = 0.5 * (sigma[i, 0] + sigma[i, 1])
+    rad = math.sqrt(0.25 * (sigma[i, 0] - sigma[i, 1]) ** 2 + sigma[i, 2] ** 2)
+    return min(mean - rad, sigma[i, 3])
+
+
+@njit(cache=True)
 def link_tension(sigma, i, j, dx, dy, principal):
     """The tensile stress that loads link (i, j) [Pa]. With ``principal`` the largest in-plane
     principal stress of sigma_bar = ½(sigma_i + sigma_j) when the link lies within 30 degrees
@@ -164,12 +173,7 @@ def element_stress_check(t, x, X, links, intact, break_time, break_mode, sigma, 
     for i in range(sigma.shape[0]):
         if free[i]:
             continue
-        s00 = sigma[i, 0]
-        s11 = sigma[i, 1]
-        mean = 0.5 * (s00 + s11)
-        rad = math.sqrt(0.25 * (s00 - s11) ** 2 + sigma[i, 2] ** 2)
-        smin = min(mean - rad, sigma[i, 3])
-        if smin < -sc:
+        if smallest_principal(sigma, i) < -sc:
             for k in range(eptr[i], eptr[i + 1]):
                 l = elid[k]
                 if intact[l]:
@@ -234,11 +238,7 @@ def cohesive_check(t, x, X, f, links, intact, break_time, break_mode, sigma, fre
     for i in range(sigma.shape[0]):
         if free[i]:
             continue
-        s00 = sigma[i, 0]
-        s11 = sigma[i, 1]
-        mean = 0.5 * (s00 + s11)
-        rad = math.sqrt(0.25 * (s00 - s11) ** 2 + sigma[i, 2] ** 2)
-        if min(mean - rad, sigma[i, 3]) < -sc:
+        if smallest_principal(sigma, i) < -sc:
             for k in range(eptr[i], eptr[i + 1]):
                 l = elid[k]
                 if intact[l]:

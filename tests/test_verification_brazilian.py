@@ -6,12 +6,14 @@ Hondros value for the contact width the flat platens make (sigma_xx = (sin 2a / 
 2P/(pi D t), half-angle a; measured 0.86 against 0.86 for the 3.1 mm platen; sigma_yy -2.80
 against -2.87). The paper's ``elastic`` link law carries only 0.40 x 2P/(pi D t) at the
 centre under the same load (strict
-xfail, for the lead). Loaded along y (platens above and below) the disc cannot split at sigma_t: the
-tension is along x, where the hexagonal lattice has no links, and the normal stress across the
-30 degree links, 0.75 sigma_xx + 0.25 sigma_yy, is negative at the centre; the first break comes
-next to a platen at 3.0 sigma_t (mls-stress) / 1.6 sigma_t (elastic). Loaded along x
-(``brazilian_x``) the tension is along the vertical links: the issue's check, splitting stress
-within 10 % of sigma_t and the crack on the loaded diameter, holds for mls-stress.
+xfail, for the lead). Loaded along x (``brazilian_x``) the tension is along the vertical links:
+the issue's check, splitting stress within 10 % of sigma_t and the crack on the loaded diameter,
+holds for mls-stress. Loaded along y the tension is along x, where the hexagonal lattice has no
+links: with the ``normal`` tension criterion (the normal stress across the 30 degree links,
+0.75 sigma_xx + 0.25 sigma_yy, is negative at the centre) the first break came next to a platen
+at 3.0 sigma_t (mls-stress) / 1.6 sigma_t (elastic); with the default ``principal`` criterion
+(a link within 30 degrees of the principal direction breaks at sigma_1 > sigma_t) it splits at
+0.91 sigma_t near the centre, on the loaded diameter.
 """
 
 import math
@@ -120,3 +122,20 @@ def test_brazilian_example_with_elastic_links_balances():
     summary = sim.run()
     assert (sim.arrays["intact"] == 0).any()
     assert abs(summary["energy_balance_error"]) < 0.01
+
+
+def test_disc_loaded_along_y_splits_with_the_principal_criterion():
+    """mls-stress, platens above and below, default tension criterion ``principal``. Measured:
+    2P/(pi D t) = 0.91 sigma_t over the 10 samples before the first break, which comes at
+    (-0.15, 0.5) mm, i.e. on the loaded diameter near the centre (with ``normal``: 3.0 sigma_t
+    next to a platen). Tolerances: 10 % (the issue's band), first break within 0.1 D of the
+    loaded diameter (x = 0) and within D/4 of the centre."""
+    sim = scenes.make(brazilian(law="mls-stress"))
+    a, lat = sim.arrays, sim.lattice
+    a["failure.strength"][np.any(lat.body[lat.links] != 0, axis=1)] = 1e20
+    r = split_record(sim, RADIUS, after=1)
+    i = r["first"]
+    split = 2 * r["P"] / (math.pi * 2 * RADIUS * lat.thickness)
+    assert np.mean(split[i - 10:i]) == pytest.approx(100e6, rel=0.10)
+    assert np.all(np.abs(r["first_mid"][:, 0]) < 0.1 * 2 * RADIUS)
+    assert np.all(np.abs(r["first_mid"][:, 1]) < 0.25 * 2 * RADIUS)

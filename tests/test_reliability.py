@@ -231,7 +231,7 @@ def test_file_can_be_read_while_it_is_written(tmp_path):
 
 SIGNALS = {"SIGINT": (signal.SIGINT, 130, "interrupted"),
            "SIGTERM": (signal.SIGTERM, 143, "terminated"),
-           "SIGKILL": (signal.SIGKILL, -9, "running")}
+           "SIGKILL": (signal.SIGKILL, -9, "killed")}
 
 
 @pytest.mark.parametrize("name", list(SIGNALS))
@@ -257,7 +257,7 @@ def test_signal_at_random_moments_leaves_a_readable_file(tmp_path, name):
             assert sig == signal.SIGKILL or "nothing was written" in stderr, stderr
             continue
         ds = impactdem.open_run(out)
-        assert ds.attrs["status"] == status
+        assert ds.attrs["status"].startswith(status)
         assert np.isfinite(ds["position"].values).all()
         if sig != signal.SIGKILL:
             assert f"{ds.sizes['time']} frames kept" in stderr
@@ -291,7 +291,8 @@ def test_sigkill_after_frames_marks_the_file_running_and_keeps_them(tmp_path):
     _wait_frames(proc, out, 4)
     _stop(proc, signal.SIGKILL)
     ds = impactdem.open_run(out)
-    assert ds.attrs["status"] == "running"  # nobody said complete: recognisably cut short
+    # the file says running; no live writer holds its lock, so open_run reports the kill
+    assert ds.attrs["status"].startswith("killed")
     assert ds.sizes["time"] >= 4
     # and the next run on that path is not blocked by a stale lock
     r = cli("run", ELASTIC, "-o", out, *SHORT, "--overwrite")

@@ -6,8 +6,9 @@ The file is self-describing (CF-1.10 and UGRID-1.0 conventions, see docs/validat
 version and git commit; ``time`` is the CF time coordinate (``standard_name = "time"``,
 ``axis = "T"``, units ``s`` of simulated time); the lattice is a UGRID 1-D mesh ``mesh`` whose
 nodes are the elements and whose edges are the links (``link_elements``, ``start_index = 0``).
-The global attribute ``status`` says how the run ended: ``running`` while it is written (or if
-the writer was killed with SIGKILL), then ``complete``, ``interrupted`` (SIGINT), ``terminated``
+The global attribute ``status`` says how the run ended: ``running`` while it is written (a run
+killed with SIGKILL leaves ``running`` in the file, and :func:`open_run` reports ``killed`` when
+no live writer holds the file's lock), then ``complete``, ``interrupted`` (SIGINT), ``terminated``
 (SIGTERM) or ``stopped: <reason>``.
 
 Reading while a run writes: the writer does not take HDF5's own file lock (it sets
@@ -330,4 +331,10 @@ def open_run(path, *, lazy: bool = False, retries: int = 5) -> xr.Dataset:
         done = np.isfinite(ds["time"].values)
         if not done.all():
             ds = ds.isel(time=np.flatnonzero(done))
+    if ds.attrs.get("status") == "running":
+        from .outpath import OutputLock
+
+        if OutputLock(path).holder() is None:  # no live writer: it was killed (SIGKILL)
+            ds.attrs["status"] = "killed (no writer holds the lock; the frames so far are " \
+                                 "complete)"
     return ds

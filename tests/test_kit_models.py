@@ -21,6 +21,8 @@ REGISTRY = get_plugins().registry
 MATERIALS = [m for e in REGISTRY.entries("material") for m in examples(e.cls)]
 LINK_LAWS = [m for e in REGISTRY.entries("link_law") for m in examples(e.cls)]
 LATTICES = [m for e in REGISTRY.entries("lattice") for m in examples(e.cls)]
+FAILURES = [m for e in REGISTRY.entries("failure") for m in examples(e.cls)]
+CONTACTS = [m for e in REGISTRY.entries("contact") for m in examples(e.cls)]
 NOT_OBJECTIVE = "pairwise eq. (1) shear springs are not objective (declare objective = False)"
 EXPECTED = {f"{law}-{check}": NOT_OBJECTIVE for law in ("elastic", "paper")
             for check in ("rigid-rotation", "stable-nu-census")
@@ -39,6 +41,16 @@ def test_link_law_conformance(model, check):
 
 @parametrize_with_checks(LATTICES)
 def test_lattice_conformance(model, check):
+    check(model)
+
+
+@parametrize_with_checks(FAILURES)
+def test_failure_conformance(model, check):
+    check(model)
+
+
+@parametrize_with_checks(CONTACTS)
+def test_contact_conformance(model, check):
     check(model)
 
 

@@ -51,8 +51,17 @@ def checks_for(model, **options) -> list[Check]:
         from .strain import strain_recovery_checks
 
         return list(strain_recovery_checks(model, **options))
+    if kind == "failure":
+        from .failure import failure_checks
+
+        return list(failure_checks(model, **options))
+    if kind == "contact":
+        from .contact import contact_checks
+
+        return list(contact_checks(model, **options))
     raise ValueError(f"no conformance checks for kind {kind!r} yet (materials, link laws, "
-                     f"lattices and strain recoveries have them)")
+                     f"lattices, strain recoveries, failure criteria and contact laws have "
+                     f"them)")
 
 
 def model_id(model) -> str:

@@ -78,6 +78,11 @@ class CoulombContact(Model):
                                      "lasts at least (lowers the step; 30 for restitution "
                                      "within 1 %, docs/validation.md)", validator=positive)
 
+    @classmethod
+    def conformance_examples(cls):
+        """Instances the conformance kit runs (impactdem.testing.contact)."""
+        return [cls(), cls(friction=0.3, restitution=0.5), cls(friction=0.5, normal="hertz")]
+
     def cutoff(self, ctx) -> float:
         """Contact range between element centres [m]: the elements touch at 2R."""
         return 2.0 * ctx.lattice.section_radius

@@ -43,6 +43,10 @@ class Cohesive(MaxStress):
                                    "area (K_IC^2 (1 - nu^2) / E in plane strain)",
                                    validator=positive, kw_only=True)
 
+    @classmethod
+    def conformance_examples(cls):
+        return [cls(tensile_strength=100e6, compressive_strength=1e9, fracture_energy=50.0)]
+
     def validate(self, scene) -> None:
         super().validate(scene)
         if getattr(scene.link_law, "needs_stress", False):

@@ -79,6 +79,12 @@ class MaxStress(Model):
                                 "hoop stress exceeds sigma_t cracks along its meridians "
                                 "(smeared: no hoop tension from then on)")
 
+    @classmethod
+    def conformance_examples(cls):
+        """Instances the conformance kit runs (impactdem.testing.failure)."""
+        return [cls(tensile_strength=100e6, compressive_strength=1e9),
+                cls(tensile_strength=100e6, compressive_strength=1e9, tension="normal")]
+
     def validate(self, scene) -> None:
         if self.compressive_strength < self.tensile_strength:
             raise ModelError("failure.compressive_strength", "must not be below "

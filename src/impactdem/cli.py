@@ -288,15 +288,24 @@ class _Progress:
               help="progress bar (default: a bar on a terminal, else a line per frame)")
 @_overwrite
 @_force
-def run(scene_path, out, overrides, progress, overwrite, force):
+@click.option("--restart", "restart", type=click.Path(dir_okay=False), default=None,
+              metavar="RUN.nc", help="continue RUN.nc from its last complete checkpoint "
+              "(RUN.nc.ckpt.npz), with the same scene and --set overrides")
+def run(scene_path, out, overrides, progress, overwrite, force, restart):
     """Run SCENE and write the frames to a netCDF file.
 
     The output must not exist (or --overwrite) and is locked for the run: a second run on the
-    same file is refused. The file's `status` attribute says how the run ended. Exit status: 0
-    complete, 1 stopped by a health check, 2 bad scene / path / too large, 130 SIGINT, 143
-    SIGTERM (frames written so far are kept)."""
+    same file is refused. The file's `status` attribute says how the run ended. Every
+    output.checkpoint_every frames the full state goes to RUN.nc.ckpt.npz; --restart RUN.nc
+    continues from there, bit for bit as if the run had not stopped. Exit status: 0 complete,
+    1 stopped by a health check, 2 bad scene / path / too large, 130 SIGINT, 143 SIGTERM (frames
+    written so far are kept)."""
+    from pathlib import Path
+
     from .engine import Simulation
+    from .errors import SceneError
     from .io import RunWriter
+    from .io import checkpoint as ckpt
     from .io.outpath import OutputLock, output_path
     from .io.provenance import provenance
 
@@ -320,19 +329,33 @@ def run(scene_path, out, overrides, progress, overwrite, force):
     with _Signals(cleanup) as sig:
         try:
             scene = _load(scene_path, overrides, notes)
-            st["path"] = path = output_path(scene, out)
-            _check_path(path, overwrite, for_run=False)
-            st["lock"] = lock = OutputLock(path).acquire()
-            _check_path(path, overwrite, for_run=True)  # exists? (now that no one else writes)
-            _preflight(scene, force, lambda s: click.echo(s, err=True))
-            st["sim"] = sim = Simulation(scene)
-            st["writer"] = writer = RunWriter(path, sim,
-                                              extra_attrs=provenance(["impactdem", *_ARGV]))
+            if restart is not None:
+                st["path"] = path = Path(restart)
+                if not path.is_file():
+                    raise SceneError("--restart", "no such run file", value=str(path))
+                st["lock"] = lock = OutputLock(path).acquire()
+                st["sim"] = sim = Simulation(scene)
+                resume = ckpt.load(sim, path)
+                st["writer"] = writer = RunWriter.reopen(path, sim, resume[0]["frame"] + 1)
+                click.echo(f"note: restarting {path} after frame {resume[0]['frame']} "
+                           f"(t = {resume[0]['time']:.6g} s)", err=True)
+            else:
+                resume = None
+                st["path"] = path = output_path(scene, out)
+                _check_path(path, overwrite, for_run=False)
+                st["lock"] = lock = OutputLock(path).acquire()
+                _check_path(path, overwrite, for_run=True)  # exists? (now no one else writes)
+                _preflight(scene, force, lambda s: click.echo(s, err=True))
+                st["sim"] = sim = Simulation(scene)
+                st["writer"] = writer = RunWriter(path, sim,
+                                                  extra_attrs=provenance(["impactdem", *_ARGV]))
             for note in [*notes, *sim.notes, *writer.notes]:
                 click.echo(f"note: {note}", err=True)
             mode = {None: "auto", True: "bar", False: "none"}[progress]
             st["bar"] = bar = _Progress(sim, writer, mode)
-            summary = sim.run(writer=writer, progress=bar)
+            every = scene.output.checkpoint_every
+            save = (lambda s, k, d: ckpt.save(s, path, k, d)) if every > 0 else None
+            summary = sim.run(writer=writer, progress=bar, checkpoint=save, resume=resume)
             sig.busy = True
             writer.finish("complete", **{f"summary_{k}": v for k, v in summary.items()
                                          if isinstance(v, int | float)})

@@ -53,6 +53,8 @@ class Output:
                                         "stress)")
     strain_measure: str = param("small", doc="strain written from F",
                                 choices=("small", "green-lagrange", "hencky"))
+    checkpoint_every: int = param(1, doc="write the full state (RUN.nc.ckpt.npz, for --restart) "
+                                  "every this many frames; 0: never", validator=non_negative)
 
 
 @attrs.frozen

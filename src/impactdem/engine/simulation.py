@@ -98,6 +98,9 @@ class Simulation:
                     raise ModelError(prefix, f"kernel {k.module}.{k.name} asks for array "
                                      f"{s!r}, which no model of this scene provides")
                 names.add(full)
+        # recomputed at every force evaluation, but read between steps (the time step reads F,
+        # the output F, P and sigma): a restart restores them rather than re-evaluating
+        self.state_names.update(k for k in ("F", "P", "sigma", "link_f", "link_e") if k in a)
         self.arg_names = sorted(names)
         self.kernels = kernels
         self.module = codegen.build(kernels, self.arg_names, dim=X.shape[1])
@@ -174,8 +177,9 @@ class Simulation:
                                           "(rings cracked along meridians)")
         self._intact_seen = np.ones(m, dtype=bool)
         self.state_names.update(("intact", "break_time", "break_mode", "free", "damage",
-                                 "fragment", "strain.ptr", "strain.idx", "strain.grad",
-                                 "strain.sign", "strain.flag"))
+                                 "fragment"))
+        self.state_names.update(k for k in ("strain.ptr", "strain.idx", "strain.grad",
+                                            "strain.sign", "strain.flag") if k in a)
         modes = getattr(self.scene.failure, "modes", {})
         self.link_outputs = {
             "break_time": ("s", "time the link broke (NaN: intact)"),
@@ -400,24 +404,36 @@ class Simulation:
                               f'dt = "auto"')
         return self.dt
 
-    def run(self, writer=None, progress=None, chunk: int = 200) -> dict:
+    def run(self, writer=None, progress=None, chunk: int = 200, *, checkpoint=None,
+            resume: tuple[dict, dict] | None = None, stop_after_frame: int | None = None) -> dict:
         """Run to ``time.end``; write every frame to ``writer``; returns a summary dict.
 
         Steps are taken in compiled chunks of at most ``chunk`` steps; between chunks the step is
         adapted to the lattice compression, and the last step of a frame is shortened so frames
-        fall exactly on their times.
+        fall exactly on their times. ``checkpoint(sim, frame, driver)`` is called after every
+        frame written (io/checkpoint.py saves it); ``resume`` = (meta, driver) of a loaded
+        checkpoint continues after its frame, bit for bit as if the run had not stopped;
+        ``stop_after_frame`` ends the run after that frame (tests, staged runs).
         """
         times, _, _ = self.frame_plan()
-        self.compute_forces()
         health = HealthMonitor(self.scene.health.energy_growth, self.scene.health.inversion,
                                self)
-        e = self.energies()
-        health.check(self, e, 0.0)
-        if writer is not None:
-            writer.write_frame(self, e)
+        if resume is None:
+            self.compute_forces()
+            e = self.energies()
+            health.check(self, e, 0.0)
+            if writer is not None:
+                writer.write_frame(self, e)
+            n_steps, dt_min, start = 0, math.inf, 1
+            if checkpoint is not None:
+                checkpoint(self, 0, self._driver_state(health, n_steps, dt_min))
+        else:
+            meta, driver = resume
+            n_steps, dt_min = self._restore_driver_state(health, meta, driver)
+            start = meta["frame"] + 1
+            e = self.energies()
         t0 = _time.perf_counter()
-        n_steps, dt_min = 0, math.inf
-        for k in range(1, times.size):
+        for k in range(start, times.size):
             frame_steps = 0
             first = k > 1
             while self.time < times[k] * (1.0 - 1e-12):
@@ -439,8 +455,13 @@ class Simulation:
             health.check(self, e, self.time)
             if writer is not None:
                 writer.write_frame(self, e)
+            if checkpoint is not None and (k % max(1, self.scene.output.checkpoint_every) == 0
+                                           or k == times.size - 1):
+                checkpoint(self, k, self._driver_state(health, n_steps, dt_min))
             if progress is not None:
                 progress(self.time, frame_steps)
+            if stop_after_frame is not None and k >= stop_after_frame:
+                break
         wall = _time.perf_counter() - t0
         summary = {"steps": n_steps, "dt": self.dt, "dt_min": dt_min, "wall_time_s": wall,
                    "element_steps_per_s": n_steps * self.lattice.n_elements / max(wall, 1e-12),
@@ -451,6 +472,37 @@ class Simulation:
             summary["contact_rebuilds"] = self.contact_rebuilds
         summary.update(self.observables())
         return summary
+
+    def _driver_state(self, health, n_steps: int, dt_min: float) -> dict:
+        """What the driver needs besides the state arrays to go on exactly (io/checkpoint)."""
+        d = {"time": self.time, "dt": self.dt, "n_steps": n_steps, "dt_min": dt_min,
+             "dt_cal": self._dt_cal, "s_cal": self._s_cal,
+             "dt_crit_now": getattr(self, "dt_crit_now", self.dt_crit),
+             "health_e0": health.e0, "health_scale": health.scale,
+             "health_inverted": health.inverted, "health_first_inversion": health.first_inversion,
+             "contact_rebuilds": getattr(self, "contact_rebuilds", 0)}
+        if getattr(self, "_mode", None) is not None:
+            d["mode"] = self._mode
+        if hasattr(self, "_intact_seen"):
+            d["intact_seen"] = self._intact_seen
+            d["events"] = np.asarray(self.events, dtype=float).reshape(-1, 3)
+        return d
+
+    def _restore_driver_state(self, health, meta: dict, driver: dict) -> tuple[int, float]:
+        self.time, self.dt = float(meta["time"]), float(meta["dt"])
+        self._dt_cal, self._s_cal = float(meta["dt_cal"]), float(meta["s_cal"])
+        self.dt_crit_now = float(meta["dt_crit_now"])
+        health.e0, health.scale = meta["health_e0"], float(meta["health_scale"])
+        health.inverted = int(meta["health_inverted"])
+        health.first_inversion = float(meta["health_first_inversion"])
+        if "pairs" in self.arrays:
+            self.contact_rebuilds = int(meta["contact_rebuilds"])
+        if "mode" in driver:
+            self._mode = driver["mode"]
+        if "intact_seen" in driver:
+            self._intact_seen = driver["intact_seen"].astype(bool)
+            self.events = [(float(t), int(l), int(m)) for t, l, m in driver["events"]]
+        return int(meta["n_steps"]), float(meta["dt_min"])
 
     def observables(self) -> dict:
         """Scene observables (docs/theory.md §8): length L_f = max(z + c) - min(z - c) with c the

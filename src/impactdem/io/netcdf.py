@@ -111,6 +111,12 @@ def resolved_scene(scene) -> dict:
     return out
 
 
+class RunFileError(ImpactDEMError):
+    """A file that cannot be read as an impactdem run file. Exit status 2."""
+
+    exit_code = 2
+
+
 class RunWriter:
     """Create the file, write the static part (status ``running``), append frames with
     :meth:`write_frame`, and :meth:`finish` with the final status."""
@@ -201,6 +207,37 @@ class RunWriter:
         os.replace(part, final)
         self.ds = netCDF4.Dataset(final, "a")
         self.frame = 0
+
+    @classmethod
+    def reopen(cls, path, sim, frame: int) -> RunWriter:
+        """Continue an existing run file at frame index ``frame`` (a restart): the static part
+        stays, frames from ``frame`` on are overwritten, the status is ``running`` again."""
+        self = cls.__new__(cls)
+        self.path = str(path)
+        fields, self.notes = plan_fields(sim)
+        self.fields = set(fields)
+        self.has_strain = "F" in sim.arrays and "strain" in self.fields
+        self.measure = sim.scene.output.strain_measure
+        self.link_outputs = dict(getattr(sim, "link_outputs", {}) or {})
+        self.energy_names = list(sim.energies())
+        self.last_energies = {}
+        self.model_fields = {k: v for k, v in sim.outputs.items() if k in self.fields}
+        self.scalar_fields = {k for k, v in self.model_fields.items()
+                              if v[1] is not None or sim.arrays[v[0]].ndim == 1}
+        self.ds = netCDF4.Dataset(self.path, "a")
+        missing = [n for n in ("time", *(f for f in self.fields if f in CORE_FIELDS))
+                   if n not in self.ds.variables]
+        if missing or self.ds.dimensions["element"].size != sim.lattice.n_elements:
+            self.ds.close()
+            raise RunFileError(f"{path}: not the run file of this scene (missing {missing} or "
+                               f"another element count)")
+        n = self.ds.dimensions["time"].size
+        if n > frame:  # frames written after the checkpoint: they will be written again
+            self.ds["time"][frame:n] = np.nan
+        self.frame = frame
+        self.set_attrs(status="running", writer_pid=os.getpid(),
+                       restarts=int(getattr(self.ds, "restarts", 0)) + 1)
+        return self
 
     def _mesh(self, lat, a) -> None:
         """UGRID-1.0 1-D mesh topology: nodes = elements, edges = links."""
@@ -296,12 +333,6 @@ def _remove_stale_parts(final: str) -> None:
             os.remove(stale)
         except OSError:
             pass
-
-
-class RunFileError(ImpactDEMError):
-    """A file that cannot be read as an impactdem run file. Exit status 2."""
-
-    exit_code = 2
 
 
 def open_run(path, *, lazy: bool = False, retries: int = 5) -> xr.Dataset:

@@ -62,3 +62,21 @@ def test_every_plugin_package_is_installed_and_checked():
         name = tomllib.loads(pyproject.read_text())["project"]["name"]
         assert importlib.metadata.version(name), name
         assert name in dists, f"{name} is installed but registered nothing"
+
+
+def _shape_examples():
+    """One instance of every shape: its conformance_examples, or typical sizes [m]."""
+    out = []
+    for e in REGISTRY.entries("shape"):
+        fn = getattr(e.cls, "conformance_examples", None)
+        if fn is not None:
+            out += list(fn())
+    return out
+
+
+SHAPES = _shape_examples()
+
+
+@parametrize_with_checks(SHAPES)
+def test_shape_conformance(model, check):
+    check(model)

@@ -468,3 +468,27 @@ class Csg(_Region, Model):
 
 
 MODELS = (Cylinder, Rectangle, Disc, Polygon, Csg)
+
+
+def _examples(cls):
+    """Instances the conformance kit runs (impactdem.testing.shape), typical sizes [m]."""
+    mm = 1e-3
+    table = {
+        "cylinder": [Cylinder(radius=2 * mm, length=5 * mm)],
+        "rectangle": [Rectangle(width=2 * mm, height=3 * mm, x0=-1 * mm)],
+        "disc": [Disc(radius=2 * mm, center=(1 * mm, -1 * mm))],
+        "polygon": [
+            Polygon(vertices=((0, 0), (4 * mm, 0), (4 * mm, 3 * mm), (0, 3 * mm)),
+                    holes=(((1 * mm, 1 * mm), (2 * mm, 1 * mm), (1.5 * mm, 2 * mm)),)),
+            Polygon(vertices=((0, 0), (3 * mm, 0), (3 * mm, 1 * mm), (1 * mm, 1 * mm),
+                              (1 * mm, 4 * mm), (0, 4 * mm)), space="axisymmetric"),
+        ],
+        "csg": [Csg(parts=({"shape": "rectangle", "width": 4 * mm, "height": 2 * mm},
+                           {"shape": "disc", "center": [2 * mm, 1 * mm], "radius": 0.6 * mm,
+                            "op": "difference"}))],
+    }
+    return table[cls.name]
+
+
+for _cls in MODELS:
+    _cls.conformance_examples = classmethod(_examples)

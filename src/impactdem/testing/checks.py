@@ -51,6 +51,10 @@ def checks_for(model, **options) -> list[Check]:
         from .strain import strain_recovery_checks
 
         return list(strain_recovery_checks(model, **options))
+    if kind == "shape":
+        from .shape import shape_checks
+
+        return list(shape_checks(model, **options))
     if kind == "failure":
         from .failure import failure_checks
 
@@ -60,8 +64,8 @@ def checks_for(model, **options) -> list[Check]:
 
         return list(contact_checks(model, **options))
     raise ValueError(f"no conformance checks for kind {kind!r} yet (materials, link laws, "
-                     f"lattices, strain recoveries, failure criteria and contact laws have "
-                     f"them)")
+                     f"lattices, shapes, strain recoveries, failure criteria and contact "
+                     f"laws have them)")
 
 
 def model_id(model) -> str:

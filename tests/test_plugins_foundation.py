@@ -121,9 +121,12 @@ def test_entry_point_law_gives_a_cauchy_solid(link_virial):
     """Central-force links: the patch test gives nu = 1/4 (Cauchy relation lambda = mu) and the
     material's E, whatever the material's nu (0.2 here). Exact in linear theory; 1e-3 (inside
     the 1 % spec) covers the O(1e-6) geometric nonlinearity."""
-    from impactdem_example_plugin import central_forces
-
     sim = Simulation(scene_from_dict(CENTRAL, get_plugins().registry))
+    loop, _ = sim.link_loop()
+
+    def central_forces(x, X, f, links, table):  # the engine-written loop around the body
+        loop(x, f, links, table)
+
     a, lat = sim.arrays, sim.lattice
     inner = np.flatnonzero(np.bincount(a["links"].ravel()) == 6)
     cell = 2.0 * math.sqrt(3.0) * lat.section_radius ** 2 * lat.thickness

@@ -4,7 +4,7 @@ import math
 
 import numpy as np
 import pytest
-from impactdem_example_plugin import CentralLinks, central_forces
+from impactdem_example_plugin import CentralLinks
 
 from impactdem.config import scene_from_dict
 from impactdem.engine import Simulation
@@ -24,13 +24,16 @@ def test_central_patch_has_poisson_ratio_one_quarter():
     a = sim.arrays
     eps = 1e-6
     a["x"][:] = a["X"] * [1.0 + eps, 1.0]
-    # stress of one interior element from its six links (one kernel call per link)
+    # stress of one interior element from its six links (the engine-written loop, one link
+    # at a time)
+    loop, names = sim.link_loop()
+    assert names == ["x", "f", "links", "link_law.table"]
     deg = np.bincount(a["links"].ravel())
     i = int(np.flatnonzero(deg == 6)[0])
     sig = np.zeros((2, 2))
     for k in np.flatnonzero((a["links"] == i).any(axis=1)):
         f = np.zeros_like(a["x"])
-        central_forces(a["x"], a["X"], f, a["links"][k:k + 1], a["link_law.table"][k:k + 1])
+        loop(a["x"], f, a["links"][k:k + 1], a["link_law.table"][k:k + 1])
         j = a["links"][k, 1] if a["links"][k, 0] == i else a["links"][k, 0]
         sig += np.outer(f[i], a["x"][j] - a["x"][i])
     sig /= 2 * 2 * math.sqrt(3) * sim.lattice.section_radius ** 2

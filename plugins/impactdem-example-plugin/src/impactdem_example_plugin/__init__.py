@@ -8,8 +8,6 @@ the hoop energy as well).
 
 from __future__ import annotations
 
-import math
-
 import attrs
 import numpy as np
 from numba import njit
@@ -22,24 +20,14 @@ from impactdem.models.links.elastic import link_stiffness
 __version__ = "0.2.0"
 
 
-@njit(cache=True)
-def central_forces(x, X, f, links, table):
-    """Normal springs on the objective stretch |x_j - x_i| - L0; table columns: k_n, L0."""
-    e = 0.0
-    for l in range(links.shape[0]):
-        i = links[l, 0]
-        j = links[l, 1]
-        dx = x[j, 0] - x[i, 0]
-        dy = x[j, 1] - x[i, 1]
-        d = math.sqrt(dx * dx + dy * dy)
-        dn = d - table[l, 1]
-        fn = table[l, 0] * dn / d
-        f[i, 0] += fn * dx
-        f[i, 1] += fn * dy
-        f[j, 0] -= fn * dx
-        f[j, 1] -= fn * dy
-        e += 0.5 * table[l, 0] * dn * dn
-    return e
+@njit(inline="always")
+def central_link(l, i, j, dx, dy, d, table):
+    """Normal spring of link l on the objective stretch |x_j - x_i| - L0 (impactdem writes the
+    loop around this body, with the intact-link mask in failure scenes); table columns: k_n,
+    L0. Returns the force on element i and the link energy [J]."""
+    dn = d - table[l, 1]
+    fn = table[l, 0] * dn / d
+    return fn * dx, fn * dy, 0.5 * table[l, 0] * dn * dn
 
 
 @attrs.frozen
@@ -59,7 +47,7 @@ class CentralLinks(Model):
         X, links = lat.positions, lat.links
         L0 = np.linalg.norm(X[links[:, 1]] - X[links[:, 0]], axis=1)
         kn = link_stiffness(lat, ctx.material.youngs_modulus, 0.25)
-        kernel = Kernel("internal", central_forces, ("x", "X", "f", "links", "self.table"))
+        kernel = Kernel("link", central_link, ("self.table",))
         return Setup(arrays={"table": np.column_stack([kn, L0])}, kernels=[kernel],
                      derived={"k_n (link, max) [N/m]": float(kn.max())})
 

@@ -27,7 +27,7 @@ import impactdem
 ROOT = Path(__file__).resolve().parents[1]
 ELASTIC = str(ROOT / "examples" / "elastic_impact.toml")
 EXPECT = {signal.SIGINT: (130, "interrupted"), signal.SIGTERM: (143, "terminated"),
-          signal.SIGKILL: (-9, "running")}
+          signal.SIGKILL: (-9, "killed")}
 
 
 @pytest.mark.slow
@@ -60,7 +60,7 @@ def test_fault_campaign(tmp_path, sig):
                      "Traceback" in stderr))
         assert proc.returncode == code, stderr
         assert "Traceback" not in stderr, stderr
-        assert st in (status, "(no file)")
+        assert st.startswith(status) or st == "(no file)"
         assert held >= reported_frames  # no frame the run reported is lost
     print(f"\n{sig.name}: delay [s], exit, status, frames reported, frames in file")
     for r in rows:

@@ -122,7 +122,6 @@ def render(kernels: list[tuple[str, Kernel]], arg_names: list[str], dim: int = 2
     imports, loops, force_lines, internal_lines, constrain_lines, failure_lines = \
         [], [], [], [], [], []
     present = {a for a in LINK_LOOP_ARRAYS if a in arg_names}
-    record_fn = "link_f" in arg_names
     for k, (prefix, kern) in enumerate(kernels):
         imports.append(f"from {kern.module} import {kern.name} as k{k}")
         if kern.phase == "link":
@@ -183,7 +182,7 @@ def render(kernels: list[tuple[str, Kernel]], arg_names: list[str], dim: int = 2
         "@njit(cache=True)",
         f"def forces(t, dt, {args}):",
         "    f[:, :] = 0.0",
-        *(["    link_f[:, :] = 0.0"] if record_fn else []),
+        *(["    link_f[:, :] = 0.0"] if "link_f" in present else []),
         *(["    link_e[:] = 0.0"] if "link_e" in arg_names else []),
         zero,
         *force_lines,
@@ -193,7 +192,7 @@ def render(kernels: list[tuple[str, Kernel]], arg_names: list[str], dim: int = 2
         f"def internal_forces(t, dt, {args}):",
         '    """Strain, stress, link and internal phases only (used for the stable time step)."""',
         "    f[:, :] = 0.0",
-        *(["    link_f[:, :] = 0.0"] if record_fn else []),
+        *(["    link_f[:, :] = 0.0"] if "link_f" in present else []),
         *(["    link_e[:] = 0.0"] if "link_e" in arg_names else []),
         *(internal_lines or ["    pass"]),
         "",

@@ -15,8 +15,6 @@ Hillerborg's characteristic length), else a link snaps back and breaks brittle a
 
 from __future__ import annotations
 
-import math
-
 import attrs
 import numpy as np
 
@@ -24,8 +22,8 @@ from ...errors import ModelError
 from ...interfaces import Kernel, Setup, SetupContext
 from ...params import param, positive
 from ..strain.operator import neighbour_csr_links
-from .kernels import cohesive_check, virial_stress
-from .max_stress import MaxStress, weibull_strengths
+from .kernels import cohesive_check
+from .max_stress import MaxStress, link_area
 
 
 @attrs.frozen
@@ -58,45 +56,28 @@ class Cohesive(MaxStress):
     def setup(self, ctx: SetupContext) -> Setup:
         lat, mat = ctx.lattice, ctx.material
         R = lat.section_radius
-        w = lat.link_ring_factor()
-        share = 0.5 * math.sqrt(3.0) * R * w
-        volume = math.sqrt(3.0) * R * w * 2.0 * R
-        v0 = self.reference_volume or float(volume.mean()) if volume.size else 1.0
-        strength = weibull_strengths(self.tensile_strength, self.weibull_modulus, volume, v0,
-                                     self.seed)
+        strength = self.link_strengths(lat)
         eptr, _, elid = neighbour_csr_links(lat.n_elements, lat.links)
         onset = np.zeros((lat.n_links, 4))
-        onset[:, 3] = share
-        virial = np.array([mat.lame_lambda, mat.shear_modulus,
-                           1.0 if lat.axisymmetric else 0.0])
-        F = "F" if "F" in ctx.arrays else "self.F"
+        onset[:, 3] = 0.5 * link_area(lat)  # the crack-area share a_l = (sqrt(3)/2) R w_l
         arrays = {"strength": strength, "eptr": eptr, "elid": elid, "onset": onset,
-                  "sigma": np.zeros((lat.n_elements, 4)), "virial": virial,
                   "params": np.array([self.compressive_strength, self.fracture_energy,
                                       1.0 if self.tension == "principal" else 0.0])}
-        if F == "self.F":
-            arrays["F"] = np.tile(np.eye(3), (1, 1, 1))
         shared = {"link_scale": np.ones(lat.n_links), "link_e": np.zeros(lat.n_links)}
         kernels = [
-            Kernel("failure", virial_stress, ("x", "X", "links", "intact", "link_f", "volume",
-                                              F, "self.sigma", "self.virial")),
+            self.virial_kernel(ctx, arrays),
             Kernel("failure", cohesive_check,
                    ("t", "x", "X", "f", "links", "intact", "break_time", "break_mode",
-                    "self.sigma",
-                    "free", "self.eptr", "self.elid", "self.strength", "link_f", "link_e",
-                    "link_scale", "self.onset", "energy", "self.params")),
+                    "self.sigma", "free", "self.eptr", "self.elid", "self.strength", "link_f",
+                    "link_e", "link_scale", "self.onset", "energy", "self.params")),
         ]
-        E = mat.youngs_modulus
-        limit = 2.0 * E * self.fracture_energy / self.tensile_strength ** 2
-        derived = {"link strength (min/median/max) [Pa]": (
-            float(strength.min()), float(np.median(strength)), float(strength.max()))
-            if strength.size else (0.0, 0.0, 0.0),
-            "link length 2R / softening limit 2 E G_c / sigma_t^2": (2.0 * R, limit)}
+        limit = 2.0 * mat.youngs_modulus * self.fracture_energy / self.tensile_strength ** 2
+        derived = {"link strength (min/median/max) [Pa]": self.strength_summary(strength),
+                   "link length 2R / softening limit 2 E G_c / sigma_t^2": (2.0 * R, limit)}
         if 2.0 * R >= limit:
             derived["warning"] = ("links longer than the softening limit snap back: they break "
                                   "brittle at the onset (refine the lattice)")
         return Setup(arrays=arrays, shared=shared, kernels=kernels, derived=derived,
                      state=("onset",))
-
 
 MODELS = (Cohesive,)

@@ -27,13 +27,7 @@ from ...errors import ModelError
 from ...interfaces import Kernel, Model, Setup, SetupContext
 from ...params import non_negative, param, positive
 from ..strain.operator import neighbour_csr_links
-from .kernels import (
-    COMPRESSION,
-    TENSION,
-    element_stress_check,
-    hoop_crack_check,
-    virial_stress,
-)
+from .kernels import COMPRESSION, TENSION, element_stress_check, hoop_crack_check, virial_stress
 
 
 def link_area(lattice) -> np.ndarray:
@@ -91,13 +85,36 @@ class MaxStress(Model):
                              "tensile_strength (brittle solids are stronger in compression)",
                              value=self.compressive_strength)
 
+    def link_strengths(self, lattice) -> np.ndarray:
+        """Per-link tensile strengths [Pa] (Weibull-scaled by the link volumes A_l 2R)."""
+        volume = link_area(lattice) * 2.0 * lattice.section_radius
+        v0 = self.reference_volume or (float(volume.mean()) if volume.size else 1.0)
+        return weibull_strengths(self.tensile_strength, self.weibull_modulus, volume, v0,
+                                 self.seed)
+
+    @staticmethod
+    def virial_kernel(ctx: SetupContext, arrays: dict) -> Kernel:
+        """The failure-phase kernel that writes the virial stress of the links into the model's
+        ``sigma`` (link-force laws); adds the arrays it needs to ``arrays``."""
+        lat, mat = ctx.lattice, ctx.material
+        arrays["sigma"] = np.zeros((lat.n_elements, 4))
+        arrays["virial"] = np.array([mat.lame_lambda, mat.shear_modulus,
+                                     1.0 if lat.axisymmetric else 0.0])
+        if "F" not in ctx.arrays:  # plane strain without a strain recovery: F unused
+            arrays["F"] = np.tile(np.eye(3), (1, 1, 1))
+        F = "F" if "F" in ctx.arrays else "self.F"
+        return Kernel("failure", virial_stress, ("x", "X", "links", "intact", "link_f",
+                                                 "volume", F, "self.sigma", "self.virial"))
+
+    @staticmethod
+    def strength_summary(strength: np.ndarray) -> tuple:
+        if not strength.size:
+            return 0.0, 0.0, 0.0
+        return float(strength.min()), float(np.median(strength)), float(strength.max())
+
     def setup(self, ctx: SetupContext) -> Setup:
         lat = ctx.lattice
-        area = link_area(lat)
-        volume = area * 2.0 * lat.section_radius
-        v0 = self.reference_volume or float(volume.mean())
-        strength = weibull_strengths(self.tensile_strength, self.weibull_modulus, volume, v0,
-                                     self.seed)
+        strength = self.link_strengths(lat)
         params = np.array([self.compressive_strength, 1.0 / ctx.material.youngs_modulus,
                            1.0 if self.tension == "principal" else 0.0])
         stress_based = getattr(ctx.models.get("link_law"), "needs_stress", False)
@@ -106,17 +123,8 @@ class MaxStress(Model):
         kernels = []
         sigma = "sigma"
         if not stress_based:
-            mat = ctx.material
-            arrays["sigma"] = np.zeros((lat.n_elements, 4))
-            arrays["virial"] = np.array([mat.lame_lambda, mat.shear_modulus,
-                                         1.0 if lat.axisymmetric else 0.0])
-            if "F" not in ctx.arrays:  # plane strain without a strain recovery: F unused
-                arrays["F"] = np.tile(np.eye(3), (1, 1, 1))
-            F = "F" if "F" in ctx.arrays else "self.F"
+            kernels.append(self.virial_kernel(ctx, arrays))
             sigma = "self.sigma"
-            kernels.append(Kernel("failure", virial_stress,
-                                  ("x", "X", "links", "intact", "link_f", "volume", F,
-                                   "self.sigma", "self.virial")))
         hoop = stress_based and lat.axisymmetric and self.hoop_cracking
         if hoop:
             mat = ctx.material
@@ -130,11 +138,10 @@ class MaxStress(Model):
                               ("t", "x", "X", "links", "intact", "break_time", "break_mode", sigma,
                                "free", "self.eptr", "self.elid", "self.strength",
                                "self.params")))
-        derived = {"link strength (min/median/max) [Pa]": (
-            float(strength.min()), float(np.median(strength)), float(strength.max())),
-            "criterion": "element stresses" if stress_based else "virial stress of the links",
-            "hoop cracking": "smeared (stress-based law, axisymmetry)" if hoop else "off"}
+        derived = {"link strength (min/median/max) [Pa]": self.strength_summary(strength),
+                   "criterion": "element stresses" if stress_based
+                   else "virial stress of the links",
+                   "hoop cracking": "smeared (stress-based law, axisymmetry)" if hoop else "off"}
         return Setup(arrays=arrays, kernels=kernels, derived=derived, state=())
-
 
 MODELS = (MaxStress,)

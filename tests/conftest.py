@@ -1,15 +1,20 @@
-"""Shared test configuration: hypothesis profile (no deadline: first calls compile numba kernels)
-and small scene builders used by the foundation / CLI / plugin tests."""
+"""Shared test configuration: hypothesis profiles (no deadline: first calls compile numba kernels;
+derandomized in CI) and small scene builders used by the foundation / CLI / plugin tests."""
 
 from __future__ import annotations
 
 import copy
+import os
 
 import pytest
 from hypothesis import settings
 
-settings.register_profile("impactdem", deadline=None, max_examples=25)
-settings.load_profile("impactdem")
+# CI runs a fixed (derandomized) set of examples, so a red CI is a regression and not a new
+# random draw; IMPACTDEM_HYPOTHESIS=explore draws fresh examples every run (do this by hand).
+settings.register_profile("impactdem", deadline=None, max_examples=25, derandomize=True)
+settings.register_profile("explore", deadline=None, max_examples=25)
+settings.load_profile("explore" if os.environ.get("IMPACTDEM_HYPOTHESIS") == "explore"
+                      else "impactdem")
 
 E_STEEL, RHO_STEEL = 200e9, 8000.0
 

@@ -35,7 +35,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from hypothesis import HealthCheck, given, settings
+from hypothesis import HealthCheck, example, given, settings
 from hypothesis import strategies as st
 
 from ..contracts.material import problems
@@ -169,6 +169,8 @@ def von_mises(tau4: np.ndarray) -> np.ndarray:
 
 def _settings(max_examples):
     return settings(max_examples=max_examples, deadline=None, database=None,
+                    # one failure, as an AssertionError, not an ExceptionGroup of several
+                    report_multiple_bugs=False,
                     suppress_health_check=[HealthCheck.too_slow])
 
 
@@ -233,6 +235,9 @@ def check_objectivity(material, max_examples: int = 10) -> None:
     @_settings(max_examples)
     @given(st.integers(0, 2 ** 31), st.floats(1e-3, 0.3), st.sampled_from(DTS),
            st.floats(-math.pi, math.pi))
+    # a quarter turn at a moderate strain is always tried: small random angles alone can hide a
+    # law that is objective only to first order in the rotation
+    @example(seed=1, amplitude=0.1, dt=0.0, angle=0.5 * math.pi)
     def run(seed, amplitude, dt, angle):
         a, b = StressDriver(material), StressDriver(material)
         paths = deformation_paths(seed, amplitude)

@@ -337,6 +337,8 @@ def integration_residual(setup_or_shared, lattice) -> dict[str, np.ndarray]:
 # ----------------------------------------------------------------------------- entry point
 def _cfg(max_examples: int):
     return settings(max_examples=max_examples, deadline=None, database=None,
+                    # one failure, as an AssertionError, not an ExceptionGroup of several
+                    report_multiple_bugs=False,
                     suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large])
 
 

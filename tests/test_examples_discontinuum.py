@@ -12,14 +12,15 @@ from impactdem.engine import Simulation
 EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
 
 
-@pytest.mark.parametrize("name", ["tension_failure", "two_body_contact", "friction_block"])
+@pytest.mark.parametrize("name", ["tension_failure", "tension_affine_grips", "two_body_contact",
+                                  "friction_block"])
 def test_example_runs_and_balances(name):
     sim = Simulation(load_scene(EXAMPLES / f"{name}.toml"))
     a = sim.arrays
     p0 = (a["mass"][:, None] * a["v"]).sum(0)
     summary = sim.run()
     assert abs(summary["energy_balance_error"]) < 0.01
-    if name == "tension_failure":
+    if name.startswith("tension"):
         assert summary["energy"]["fracture"] > 0 and (a["intact"] == 0).any()
     if name == "two_body_contact":
         p1 = (a["mass"][:, None] * a["v"]).sum(0)

@@ -40,6 +40,73 @@ def tension(law: str, space: str = "plane-strain", across: int = 6, **failure) -
     return data
 
 
+def with_affine_grips(data: dict, sign: float = 1.0) -> dict:
+    """Replace the held and driven faces of ``tension`` (or the compression bar) by affine grips
+    at the same nominal strain rate (sign -1: compression)."""
+    drive = data["boundary"][1]
+    ax = drive["components"][0]
+    rate = sign * abs(drive["velocity"][1]) / H
+    data["boundary"] = [{"model": "affine-grip", "faces": ["bottom", "top"],
+                         "strain_rate": [0.0, rate], "components": [ax],
+                         "ramp_time": drive["ramp_time"]}]
+    return data
+
+
+def first_break(data: dict, strength: float, steps: int = 20) -> tuple[float, np.ndarray]:
+    """Load until the first break: (|nominal stress| at its peak before it / strength, heights /
+    H of the first broken links). Nominal = axial force on the top face over V / L (L the
+    lattice's own length, so V / L is its mean cross-section)."""
+    sim = scenes.make(data)
+    a, lat = sim.arrays, sim.lattice
+    top = lat.faces["top"]
+    thickness = 1.0 if lat.axisymmetric else lat.thickness
+    z, off = a["X"][:, 1], lat.surface_offset
+    area = a["volume"].sum() / float(np.max(z + off) - np.min(z - off)) / thickness
+    sim.compute_forces()
+    nominal = [0.0]
+    while not (a["intact"] == 0).any():
+        sim.advance(steps, 0.5 * sim.dt_crit)
+        nominal.append(abs(float(np.sum(a["f"][top, 1]))) / area)
+        assert sim.time < 2e-4, "no break before the end of the loading"
+    broken = np.flatnonzero(a["intact"] == 0)
+    zb = 0.5 * (a["X"][lat.links[broken, 0], 1] + a["X"][lat.links[broken, 1], 1])
+    return max(nominal[:-1]) / strength, zb / H
+
+
+def notched_bar(model: str, across: int, fracture_energy: float = 100.0, safety: float = 0.5,
+                specimen: str = "single") -> dict:
+    """Plane-strain bar of elastic links with a notch, pulled to failure: ``double`` is H tall
+    with two V-notches 20 % of the width deep at mid-height; ``single`` is H/4 tall with one
+    V-notch 30 % deep, so that its elastic energy at the peak is below G_c x ligament and the
+    crack grows stably."""
+    if specimen == "double":
+        h, dn, hw = H, 0.2 * W, 0.05 * W
+        verts = [[0, 0], [W, 0], [W, h / 2 - hw], [W - dn, h / 2], [W, h / 2 + hw], [W, h],
+                 [0, h], [0, h / 2 + hw], [dn, h / 2], [0, h / 2 - hw]]
+    else:
+        h, dn, hw = 0.25 * H, 0.3 * W, 0.05 * W
+        verts = [[0, 0], [W, 0], [W, h], [0, h], [0, h / 2 + hw], [dn, h / 2], [0, h / 2 - hw]]
+    T = 80 * h / (E / RHO) ** 0.5
+    failure = {"model": model, "tensile_strength": SIGMA_T, "compressive_strength": 10 * SIGMA_T}
+    if model == "cohesive":
+        failure["fracture_energy"] = fracture_energy
+    return {"name": "notched", "body": {"shape": "polygon", "vertices": verts},
+            "lattice": {"elements_across": across},
+            "material": {"model": "elastic", "density": RHO, "youngs_modulus": E,
+                         "poisson_ratio": NU},
+            "link_law": {"model": "elastic"}, "failure": failure,
+            "boundary": [{"model": "fixed", "face": "bottom", "components": ["y"]},
+                         {"model": "velocity", "face": "top",
+                          "velocity": [0.0, 2 * SIGMA_T / E * h / T], "components": ["y"],
+                          "ramp_time": 0.2 * T}],
+            "time": {"end": 1.5 * T, "safety_factor": safety}, "output": {"frames": 30}}
+
+
+def notch_ligament(specimen: str) -> float:
+    """Ligament width [m] of ``notched_bar``."""
+    return W - (2 * 0.2 * W if specimen == "double" else 0.3 * W)
+
+
 def test_contracts_are_checked_at_registration():
     """A class that lacks a member of its kind's contract is refused, naming what is missing."""
 
@@ -108,6 +175,20 @@ def test_uniaxial_tension_breaks_at_sigma_t_and_closes_the_energy_balance():
     summary = sim2.run()
     assert summary["energy"]["fracture"] > 0.1 * summary["energy"]["boundary_work"]
     assert abs(summary["energy_balance_error"]) < 0.01
+
+
+@pytest.mark.parametrize("law", ["elastic", "mls-stress"])
+def test_tension_with_affine_grips_breaks_at_sigma_t_within_2_percent(law):
+    """With both end faces on affine grips (every face element moves as the uniform strain
+    field would) the bar is uniform up to its ends, and the first break comes at the nominal
+    sigma_t within 2 % at K = 12 (measured 0.990 elastic, 0.982 mls-stress; docs/validation.md
+    §9.1). What is left is the lattice's free side columns, which carry 3-4 % less than the
+    interior, a share that falls as 1/K (0.977 / 0.987 at K = 6). The held faces of
+    ``tension`` give 0.95 at K = 12."""
+    peak, heights = first_break(with_affine_grips(tension(law, across=12)), SIGMA_T)
+    assert 0.98 <= peak <= 1.0
+    # nothing singles out the ends any more: first breaks are spread along the bar
+    assert np.ptp(heights) > 0.5
 
 
 def test_operator_rebuilt_after_breaks_equals_a_fresh_fit():
@@ -205,6 +286,22 @@ def test_cohesive_link_dissipates_its_fracture_energy():
     assert np.flatnonzero(a["link_scale"] < 1).tolist() == [weak]
     share = a["failure.onset"][weak, 3]
     assert summary["energy"]["fracture"] == pytest.approx(Gc * share, rel=0.05)
+    assert abs(summary["energy_balance_error"]) < 0.01
+
+
+def test_cohesive_links_that_break_dissipate_their_share_with_shear_springs():
+    """Single-notch bar, K = 6, nu = 0.2 (tangential springs carry load): the links that break
+    dissipate G_c times their crack-area shares within 5 % (measured +1.9 %; softening on the
+    normal stretch alone gave +40 % to +70 %, the tangential springs' energy on top), and the
+    balance closes within 1 %."""
+    sim = scenes.make(notched_bar("cohesive", 6))
+    summary = sim.run()
+    a = sim.arrays
+    broken = a["intact"] == 0
+    assert broken.sum() >= 5, "the notch did not crack through"
+    onset = a["failure.onset"]
+    assert onset[broken, 4].sum() == pytest.approx(100.0 * onset[broken, 3].sum(), rel=0.05)
+    assert onset[:, 4].sum() == pytest.approx(summary["energy"]["fracture"], rel=1e-6)
     assert abs(summary["energy_balance_error"]) < 0.01
 
 

@@ -1,5 +1,5 @@
 """Boundary conditions: rigid planar wall (penalty, optional Coulomb friction), fixed face,
-prescribed velocity."""
+prescribed velocity, affine grip (faces moved with a homogeneous deformation rate)."""
 
 from __future__ import annotations
 
@@ -214,4 +214,60 @@ class FixedFace(PrescribedVelocity):
     velocity: tuple[float, float] = attrs.field(default=(0.0, 0.0), init=False,
                                                 metadata={"units": "m/s", "doc": "always zero"})
     ramp_time: float = attrs.field(default=0.0, init=False, metadata={"units": "s", "doc": "n/a"})
-MODELS = (RigidWall, FixedFace, PrescribedVelocity)
+@njit(cache=True)
+def constrain_affine(t, v, X, mass, elements, params):
+    """Set v[e, c] = ramp(t) * rate_c * (X[e, c] - origin_c) for constrained components; return
+    the constraint's work (as constrain_velocity). params: mask0, mask1, rate0, rate1, origin0,
+    origin1, ramp_time."""
+    ramp = params[6]
+    s = 1.0 if ramp <= 0.0 else min(1.0, t / ramp)
+    w = 0.0
+    for k in range(elements.shape[0]):
+        i = elements[k]
+        for c in range(2):
+            if params[c] > 0.0:
+                vc = s * params[2 + c] * (X[i, c] - params[4 + c])
+                w += mass[i] * (vc - v[i, c]) * vc
+                v[i, c] = vc
+    return w
+
+
+@attrs.frozen
+class AffineGrip(Model):
+    """Elements of the given faces move with the velocity of a homogeneous deformation,
+    v_c = ramp(t) * strain_rate_c * (X_c - origin_c) (X the reference position).
+
+    An end face of the hexagonal lattice is a zig-zag of two element rows; `fixed` and
+    `velocity` move both rows together, which is not the uniform strain field and raises the
+    stress a few rows in by 3-11 % (docs/validation.md §9.1, §10.1). This grip moves every face
+    element as the uniform field would, so a uniaxial test is uniform up to its ends: a grip
+    that deforms with the specimen (docs/theory.md §9.6).
+    """
+
+    kind = "boundary"
+    name = "affine-grip"
+
+    faces: tuple[str, ...] = param(("bottom", "top"), doc="lattice faces gripped")
+    strain_rate: tuple[float, float] = param((0.0, 0.0), units="1/s",
+                                             doc="engineering strain rate (axis 0, axis 1)")
+    origin: tuple[float, float] = param((0.0, 0.0), units="m",
+                                        doc="reference point that does not move")
+    components: tuple[str, ...] = param(("all",), doc="constrained components: names or 'all'")
+    ramp_time: float = param(0.0, units="s", doc="linear ramp from rest; 0 = immediate",
+                             validator=non_negative)
+
+    def setup(self, ctx: SetupContext) -> Setup:
+        key = ctx.key
+        if not self.faces:
+            raise SceneError(f"{key}.faces", "at least one face is needed",
+                             allowed=sorted(ctx.lattice.faces))
+        elements = np.unique(np.concatenate([_face_elements(ctx, f, key) for f in self.faces]))
+        m0, m1 = _mask(ctx, self.components, key)
+        params = np.array([m0, m1, *self.strain_rate, *self.origin, self.ramp_time])
+        kernel = Kernel("constrain", constrain_affine,
+                        ("t", "v", "X", "mass", "self.elements", "self.params"),
+                        energy="boundary_work")
+        return Setup(arrays={"elements": elements, "params": params}, kernels=[kernel])
+
+
+MODELS = (RigidWall, FixedFace, PrescribedVelocity, AffineGrip)

@@ -58,8 +58,10 @@ class Cohesive(MaxStress):
         R = lat.section_radius
         strength = self.link_strengths(lat)
         eptr, _, elid = neighbour_csr_links(lat.n_elements, lat.links)
-        onset = np.zeros((lat.n_links, 4))
-        onset[:, 3] = 0.5 * link_area(lat)  # the crack-area share a_l = (sqrt(3)/2) R w_l
+        # per link: energy and normal stretch at the onset, rho_c, the crack-area share
+        # a_l = (sqrt(3)/2) R w_l, the energy it has dissipated [J]
+        onset = np.zeros((lat.n_links, 5))
+        onset[:, 3] = 0.5 * link_area(lat)
         arrays = {"strength": strength, "eptr": eptr, "elid": elid, "onset": onset,
                   "params": np.array([self.compressive_strength, self.fracture_energy,
                                       1.0 if self.tension == "principal" else 0.0])}

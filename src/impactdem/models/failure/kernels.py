@@ -223,15 +223,20 @@ def _rescale_link_force(f, links, link_f, l, s_old, s_new):
 @njit(cache=True)
 def cohesive_check(t, x, X, f, links, intact, break_time, break_mode, sigma, free, eptr, elid,
                    strength, link_f, link_e, link_scale, onset, energy, params):
-    """Linear-softening links (link-force laws). Compression as in :func:`element_stress_check`
-    (brittle). A link whose normal stress n . sigma_bar . n reaches strength[l] starts to soften:
-    its force at that moment, f_p = f_l . n, and normal stretch u_p = d - L0 are kept in onset[l]
-    and it unloads along a line to zero force at u_c = 2 G_c a_l / f_p (onset[l, 2], a_l its
-    crack-area share, params[1] = G_c [J/m^2], onset[l, 3] = a_l), so that the work of
-    separation, ½ f_p u_c, is G_c a_l whatever the element size. The link's forces and energy
-    are scaled by s = 1 - D, the secant damage D = 1 - (u_p / u)(u_c - u)/(u_c - u_p), never
-    decreasing; the released energy dD x (unscaled link energy) is fracture energy
-    (energy[6]). At u >= u_c the link breaks (mode 1). Returns the number of links broken."""
+    """Linear-softening links (link-force laws; docs/theory.md §9.5). Compression as in
+    :func:`element_stress_check` (brittle). A link whose normal stress n . sigma_bar . n reaches
+    strength[l] while stretched starts to soften: its energy at that moment (normal and
+    tangential springs), e_p = onset[l, 0], and normal stretch, onset[l, 1], are kept. Softening
+    runs on the energy-equivalent opening rho = sqrt(e / e_p) (e the unscaled link energy, so
+    rho = u / u_p on a normal path): the secant scale s = (rho_c - rho) / (rho (rho_c - 1)), never
+    increasing, reaches zero at rho_c = G_c a_l / e_p (onset[l, 2]; a_l = onset[l, 3] the link's
+    crack-area share, params[1] = G_c [J/m^2]). The work of separation, e_p rho_c, is then
+    G_c a_l whatever the element size and the mix of opening and sliding (with the normal stretch
+    alone, the tangential springs' energy came on top: 1.4-1.7 G_c a_l per link in a notched
+    bar, measured). A link that is not stretched (crack faces pressed together) does not damage.
+    The released energy ds x (unscaled link energy) is fracture energy (energy[6]; per link
+    in onset[l, 4] [J]). At
+    rho >= rho_c the link breaks (mode 1). Returns the number of links broken."""
     sc = params[0]
     nb = 0
     dissipated = 0.0
@@ -243,6 +248,7 @@ def cohesive_check(t, x, X, f, links, intact, break_time, break_mode, sigma, fre
                 l = elid[k]
                 if intact[l]:
                     dissipated += link_scale[l] * link_e[l]
+                    onset[l, 4] += link_scale[l] * link_e[l]
                     _rescale_link_force(f, links, link_f, l, link_scale[l], 0.0)
                     link_scale[l] = 0.0
                     _break(l, t, COMPRESSION, intact, break_time, break_mode)
@@ -257,28 +263,31 @@ def cohesive_check(t, x, X, f, links, intact, break_time, break_mode, sigma, fre
         d = math.sqrt(dx * dx + dy * dy)
         L0 = math.sqrt((X[j, 0] - X[i, 0]) ** 2 + (X[j, 1] - X[i, 1]) ** 2)
         u = d - L0
+        if u <= 0.0:
+            continue
+        e = link_e[l]
         if onset[l, 0] <= 0.0:  # not softening yet
-            sn = link_tension(sigma, i, j, dx, dy, params[2] > 0.0)
-            fp = (link_f[l, 0] * dx + link_f[l, 1] * dy) / d
-            if sn < strength[l] or u <= 0.0 or fp <= 0.0:
+            if e <= 0.0 or link_tension(sigma, i, j, dx, dy, params[2] > 0.0) < strength[l]:
                 continue
-            onset[l, 0] = fp
+            onset[l, 0] = e
             onset[l, 1] = u
-            onset[l, 2] = max(2.0 * params[1] * onset[l, 3] / fp, u)  # no snap-back
-        up = onset[l, 1]
-        uc = onset[l, 2]
-        if u >= uc:
-            dissipated += link_scale[l] * link_e[l]
+            onset[l, 2] = max(params[1] * onset[l, 3] / e, 1.0)  # rho_c; no snap-back
+        rho = math.sqrt(e / onset[l, 0])
+        rho_c = onset[l, 2]
+        if rho >= rho_c:
+            dissipated += link_scale[l] * e
+            onset[l, 4] += link_scale[l] * e
             _rescale_link_force(f, links, link_f, l, link_scale[l], 0.0)
             link_scale[l] = 0.0
             _break(l, t, TENSION, intact, break_time, break_mode)
             nb += 1
             continue
-        if u <= up:
+        if rho <= 1.0:
             continue
-        s_new = (up / u) * (uc - u) / (uc - up)
+        s_new = (rho_c - rho) / (rho * (rho_c - 1.0))
         if s_new < link_scale[l]:
-            dissipated += (link_scale[l] - s_new) * link_e[l]
+            dissipated += (link_scale[l] - s_new) * e
+            onset[l, 4] += (link_scale[l] - s_new) * e
             _rescale_link_force(f, links, link_f, l, link_scale[l], s_new)
             link_scale[l] = s_new
     energy[6] += dissipated

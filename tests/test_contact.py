@@ -1,5 +1,6 @@
 """Contact between bodies: penalty spring-dashpot with Coulomb friction (docs/theory.md §10)."""
 
+import copy
 import math
 
 import numpy as np
@@ -7,6 +8,7 @@ import pytest
 
 from impactdem.analysis import scenes
 from impactdem.errors import SceneError
+from impactdem.interfaces import ENERGY_BUCKETS
 from impactdem.models.contact.coulomb import damping_ratio, restitution_of
 from impactdem.models.links.elastic import half_link_stiffness
 
@@ -111,3 +113,38 @@ def test_overlapping_bodies_and_bad_contact_values_are_refused():
         data["contact"][key] = value
         with pytest.raises(SceneError, match=f"contact.{key}"):
             scenes.make(data)
+
+
+def test_neighbour_range_spares_lattice_neighbours_of_one_body_only():
+    """Two blocks, the lower one squeezed to 45 % of its height (its column neighbours two links
+    apart, 4R in the reference, now 1.8R apart), the upper block brought down onto it. With
+    neighbour_range 0.5 the squeezed block's own never-linked neighbours are flagged and feel no
+    contact until R (here: none), while the pairs between the blocks keep the full range 2R;
+    with the default 1 every unlinked pair at 2R pushes."""
+    import tomllib
+    from pathlib import Path
+
+    scene = tomllib.loads((Path(__file__).resolve().parents[1] / "examples" /
+                           "two_body_contact.toml").read_text())
+
+    def contact_energy(neighbour_range):
+        data = copy.deepcopy(scene)
+        data["contact"]["neighbour_range"] = neighbour_range
+        sim = scenes.make(data)
+        a, lat = sim.arrays, sim.lattice
+        lower = lat.body == 0
+        a["x"][lower, 1] = 0.45 * a["X"][lower, 1]  # column neighbours 4R -> 1.8R apart
+        gap = a["x"][~lower, 1].min() - a["x"][lower, 1].max()
+        a["x"][~lower, 1] -= gap - 1.9 * lat.section_radius  # centres 1.9 R apart
+        sim._rebuild_contacts()
+        pairs, near = a["pairs"], a["pair_near"].astype(bool)
+        same = lat.body[pairs[:, 0]] == lat.body[pairs[:, 1]]
+        sim.compute_forces()
+        return near, same, float(a["energy"][ENERGY_BUCKETS.index("contact_potential")])
+
+    near, same, e_half = contact_energy(0.5)
+    assert near.any() and not near[~same].any() and near[same].all()
+    near1, _, e_full = contact_energy(1.0)
+    assert not near1.any()
+    assert e_half > 0.0  # the blocks still push on each other
+    assert e_full > 10 * e_half  # and the squeezed block's own neighbours pushed at 2R

@@ -222,12 +222,16 @@ class Simulation:
         skin = model.skin * self.lattice.section_radius
         a["pairs"] = np.zeros((0, 2), dtype=np.int64)
         a["pair_state"] = np.zeros((0, width))
+        a["pair_near"] = np.zeros(0, dtype=np.int64)
         a["pair_xref"] = a["x"].copy()
         a["pair_skin"] = np.array([0.5 * skin])
         self._skin = skin
         self.contact_rebuilds = 0
         self._exclusions = exclusion_csr(self.lattice.n_elements, a["links"])
-        self.state_names.update(("pairs", "pair_state", "pair_xref"))
+        links = a["links"]
+        self._link_keys = np.sort(np.minimum(links[:, 0], links[:, 1]) * len(a["x"])
+                                  + np.maximum(links[:, 0], links[:, 1]))
+        self.state_names.update(("pairs", "pair_state", "pair_xref", "pair_near"))
         self._rebuild_contacts()
 
     def _rebuild_contacts(self) -> None:
@@ -240,8 +244,32 @@ class Simulation:
         pairs = candidate_pairs(a["x"], self._contact_range + self._skin, *self._exclusions)
         a["pair_state"] = remap_history(a["pairs"], a["pair_state"], pairs)
         a["pairs"] = pairs
+        a["pair_near"] = self._near_pairs(pairs)
         a["pair_xref"][:] = a["x"]
         self.contact_rebuilds += 1
+
+    def _near_pairs(self, pairs: np.ndarray) -> np.ndarray:
+        """1 for a candidate pair of one fragment (one body without failure) that was never
+        linked and lay within the contact model's ``neighbour_distance`` x 2R in the reference
+        lattice: such elements interact through the material, and the contact model may give
+        them a shorter range so that contact does not stiffen large plastic flow
+        (docs/theory.md §10.2). All zeros when the model does not ask for it."""
+        a = self.arrays
+        model = self.scene.contact
+        if not len(pairs) or getattr(model, "neighbour_range", 1.0) >= 1.0:
+            return np.zeros(len(pairs), dtype=np.int64)
+        i, j = pairs[:, 0], pairs[:, 1]
+        label = a["fragment"] if "fragment" in a else getattr(self.lattice, "body", None)
+        same = np.ones(len(pairs), dtype=bool) if label is None else label[i] == label[j]
+        keys = np.minimum(i, j) * len(a["x"]) + np.maximum(i, j)
+        pos = np.searchsorted(self._link_keys, keys)
+        pos[pos == len(self._link_keys)] = 0
+        linked = self._link_keys[pos] == keys if len(self._link_keys) else \
+            np.zeros(len(pairs), dtype=bool)
+        X = a["X"]
+        near = np.sum((X[j] - X[i]) ** 2, axis=1) < (
+            model.neighbour_distance * 2.0 * self.lattice.section_radius) ** 2
+        return (same & ~linked & near).astype(np.int64)
 
     def _refuse_unmasked(self, kernels) -> None:
         """With failure, every loop over the links must skip broken ones: only link bodies
@@ -296,6 +324,7 @@ class Simulation:
         before = float(e[held].sum())
         a["intact"][:] = mask
         self._intact_seen = intact.copy()
+        self._update_topology_outputs()  # fragment ids first: the contact list reads them
         if "pairs" in a:  # a broken link's pair may be in contact at once: after "before"
             self._rebuild_contacts()
         if self.strain_model is not None and "strain.ptr" in a:
@@ -317,7 +346,6 @@ class Simulation:
         self.compute_forces()
         after = float(e[held].sum())
         e[ENERGY_BUCKETS.index("fracture")] += before - after
-        self._update_topology_outputs()
 
     # -- time step ----------------------------------------------------------------------------
     def _apply_k(self, u: np.ndarray) -> np.ndarray:

@@ -1,7 +1,8 @@
 """Contact law ``coulomb``: penalty contact between elements with Coulomb friction.
 
 Every element pair that is not joined by an intact link (never linked, or linked and broken)
-interacts when the centre distance falls below the contact range 2R (the elements touch). The
+interacts when the centre distance falls below the contact range 2R (the elements touch);
+never-linked lattice neighbours of one fragment at a shorter range (``neighbour_range``). The
 normal penalty is the eq. (1) link stiffness of the pair (series half-links, times the ring
 circumference at the contact point in axisymmetry: ring-ring contact acts over the whole
 circumference), optionally Hertzian, with a dashpot set by the coefficient of restitution; the
@@ -74,6 +75,18 @@ class CoulombContact(Model):
     normal: str = param("linear", doc="normal force law", choices=("linear", "hertz"))
     skin: float = param(0.5, units="1", doc="neighbour-list skin as a fraction of R: the list "
                         "is rebuilt when an element has moved skin/2", validator=positive)
+    neighbour_range: float = param(1.0, units="1", doc="contact range of two never-linked "
+                                   "elements of one fragment that lay within "
+                                   "neighbour_distance at the start, / 2R. 1: like any other "
+                                   "pair (stops material passing through itself, but stiffens "
+                                   "large plastic flow: Taylor bar R_max -22 %); 0.25-0.5 "
+                                   "recovers the flow within 2-3 % and lets the lattice invert "
+                                   "at 350 m/s (docs/validation.md §9.7)",
+                                   validator=in_range(0.05, 1.0))
+    neighbour_distance: float = param(6.0, units="1", doc="reference centre distance / 2R "
+                                      "within which never-linked elements of one fragment take "
+                                      "neighbour_range (farther apart: a surface folding onto "
+                                      "its own body, full range)", validator=positive)
     steps_per_contact: float = param(10.0, units="1", doc="time steps a two-element impact "
                                      "lasts at least (lowers the step; 30 for restitution "
                                      "within 1 %, docs/validation.md)", validator=positive)
@@ -98,7 +111,7 @@ class CoulombContact(Model):
             2.0 * (1.0 - nu) / (2.0 - nu)
         params = np.array([1.0 if lat.axisymmetric else 0.0, self.cutoff(ctx),
                            damping_ratio(self.restitution), self.friction, kt, lat.thickness,
-                           1.0 if self.normal == "hertz" else 0.0])
+                           1.0 if self.normal == "hertz" else 0.0, self.neighbour_range])
         measure = 2.0 * math.pi * lat.positions[:, 0] if lat.axisymmetric else lat.thickness
         mass = ctx.arrays["mass"]
         # a pair of equal elements: k = kappa w / 2 on m_eff = m / 2; Hertz at 5 % overlap
@@ -111,8 +124,8 @@ class CoulombContact(Model):
         omega2 = max(omega_c2 * (1.0 + kt),
                      (2.0 * sf * self.steps_per_contact / math.pi) ** 2 * omega_c2)
         kernel = Kernel("contact", spring_dashpot_coulomb,
-                        ("x", "v", "f", "mass", "pairs", "pair_state", "self.kappa", "energy",
-                         "self.params", "dt"), energy="contact_potential")
+                        ("x", "v", "f", "mass", "pairs", "pair_near", "pair_state", "self.kappa",
+                         "energy", "self.params", "dt"), energy="contact_potential")
         return Setup(arrays={"kappa": kappa, "params": params}, kernels=[kernel],
                      omega2_bound=omega2, state=(),
                      derived={"contact range (centre distance) [m]": self.cutoff(ctx),

@@ -33,10 +33,10 @@ class Cohesive(MaxStress):
     name = "cohesive"
 
     tension: str = param("normal", doc="onset: normal (the normal stress across the link; "
-                         "default here: the principal criterion starts softening in every link "
-                         "within 30 degrees and spreads the damage, measured 5.4-5.8 G_c A "
-                         "against 2.2-3.5 in the notched bar, docs/validation.md §9.3) or "
-                         "principal", choices=("principal", "normal"))
+                         "default here) or principal (starts softening in every link within 30 "
+                         "degrees: in the single-notch bar of docs/validation.md §9.2 no link "
+                         "had broken by the end of the run at K = 12 and 24, 73 and 373 links "
+                         "softened)", choices=("principal", "normal"))
     fracture_energy: float = param(units="J/m^2", doc="G_c: work of separation per unit crack "
                                    "area (K_IC^2 (1 - nu^2) / E in plane strain)",
                                    validator=positive, kw_only=True)

@@ -137,7 +137,8 @@ def test_neighbour_range_spares_lattice_neighbours_of_one_body_only():
         gap = a["x"][~lower, 1].min() - a["x"][lower, 1].max()
         a["x"][~lower, 1] -= gap - 1.9 * lat.section_radius  # centres 1.9 R apart
         sim._rebuild_contacts()
-        pairs, near = a["pairs"], a["pair_near"].astype(bool)
+        pairs = a["pairs"]
+        near = a["pair_range"] < 2.0 * lat.section_radius * (1 - 1e-9)
         same = lat.body[pairs[:, 0]] == lat.body[pairs[:, 1]]
         sim.compute_forces()
         return near, same, float(a["energy"][ENERGY_BUCKETS.index("contact_potential")])
@@ -148,3 +149,25 @@ def test_neighbour_range_spares_lattice_neighbours_of_one_body_only():
     assert not near1.any()
     assert e_half > 0.0  # the blocks still push on each other
     assert e_full > 10 * e_half  # and the squeezed block's own neighbours pushed at 2R
+
+
+def test_a_broken_link_on_a_perturbed_lattice_does_not_start_in_contact():
+    """On a 10 % perturbed lattice link rest lengths differ from 2R; a pair across a broken
+    link gets its rest length as contact range, so breaking a link does not put two elements
+    into contact already overlapping. Measured: fracture +0.21 J of 0.35 J of boundary work and
+    28 of 333 links broken; with the plain 2R range every link broke and fracture was -3 kJ."""
+    import sys
+    from pathlib import Path
+
+    sys.path.insert(0, str(Path(__file__).resolve().parent))
+    from test_failure import tension
+
+    data = tension("elastic")
+    data["lattice"].update(perturbation=0.1, seed=1)
+    data["contact"] = {"model": "coulomb"}
+    sim = scenes.make(data)
+    summary = sim.run()
+    e = summary["energy"]
+    assert 0.0 < e["fracture"] < e["boundary_work"]
+    assert 0 < (sim.arrays["intact"] == 0).sum() < 0.5 * sim.arrays["intact"].size
+    assert abs(summary["energy_balance_error"]) < 0.01

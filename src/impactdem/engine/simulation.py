@@ -222,54 +222,66 @@ class Simulation:
         skin = model.skin * self.lattice.section_radius
         a["pairs"] = np.zeros((0, 2), dtype=np.int64)
         a["pair_state"] = np.zeros((0, width))
-        a["pair_near"] = np.zeros(0, dtype=np.int64)
+        a["pair_range"] = np.zeros(0)
         a["pair_xref"] = a["x"].copy()
         a["pair_skin"] = np.array([0.5 * skin])
         self._skin = skin
         self.contact_rebuilds = 0
         self._exclusions = exclusion_csr(self.lattice.n_elements, a["links"])
-        links = a["links"]
-        self._link_keys = np.sort(np.minimum(links[:, 0], links[:, 1]) * len(a["x"])
-                                  + np.maximum(links[:, 0], links[:, 1]))
-        self.state_names.update(("pairs", "pair_state", "pair_xref", "pair_near"))
+        links, X = a["links"], a["X"]
+        keys = np.minimum(links[:, 0], links[:, 1]) * len(X) + np.maximum(links[:, 0], links[:, 1])
+        order = np.argsort(keys)
+        self._link_keys = keys[order]
+        self._link_rest = np.linalg.norm(X[links[order, 1]] - X[links[order, 0]], axis=1)
+        self.state_names.update(("pairs", "pair_state", "pair_xref", "pair_range"))
         self._rebuild_contacts()
 
     def _rebuild_contacts(self) -> None:
         from .neighbours import candidate_pairs, exclusion_csr, remap_history
 
         a = self.arrays
+        bad = ~np.isfinite(a["x"]).all(axis=1)
+        if bad.any():  # the health check would say so after the chunk: say it here
+            i = int(np.flatnonzero(bad)[0])
+            raise HealthError(f"t = {self.time:.6g} s: position of element {i} (reference "
+                              f"{a['X'][i].tolist()} m) is not finite; {int(bad.sum())} elements "
+                              f"affected. The step is unstable: lower time.safety_factor or check "
+                              f"the model combination.")
         if "intact" in a:
             self._exclusions = exclusion_csr(self.lattice.n_elements, a["links"],
                                              a["intact"].astype(bool))
         pairs = candidate_pairs(a["x"], self._contact_range + self._skin, *self._exclusions)
         a["pair_state"] = remap_history(a["pairs"], a["pair_state"], pairs)
         a["pairs"] = pairs
-        a["pair_near"] = self._near_pairs(pairs)
+        a["pair_range"] = self._pair_ranges(pairs)
         a["pair_xref"][:] = a["x"]
         self.contact_rebuilds += 1
 
-    def _near_pairs(self, pairs: np.ndarray) -> np.ndarray:
-        """1 for a candidate pair of one fragment (one body without failure) that was never
-        linked and lay within the contact model's ``neighbour_distance`` x 2R in the reference
-        lattice: such elements interact through the material, and the contact model may give
-        them a shorter range so that contact does not stiffen large plastic flow
-        (docs/theory.md §10.2). All zeros when the model does not ask for it."""
-        a = self.arrays
-        model = self.scene.contact
-        if not len(pairs) or getattr(model, "neighbour_range", 1.0) >= 1.0:
-            return np.zeros(len(pairs), dtype=np.int64)
+    def _pair_ranges(self, pairs: np.ndarray) -> np.ndarray:
+        """Contact range of every candidate pair [m] (docs/theory.md §10.2): the model's range
+        2R; for a pair across a broken link its rest length if shorter (on a perturbed or fitted
+        lattice a broken link would otherwise start in contact, overlapping); for never-linked
+        elements of one fragment (one body without failure) that lay within the model's
+        ``neighbour_distance`` x 2R in the reference lattice, ``neighbour_range`` x 2R."""
+        a, model = self.arrays, self.scene.contact
+        rng = np.full(len(pairs), self._contact_range)
+        if not len(pairs):
+            return rng
         i, j = pairs[:, 0], pairs[:, 1]
-        label = a["fragment"] if "fragment" in a else getattr(self.lattice, "body", None)
-        same = np.ones(len(pairs), dtype=bool) if label is None else label[i] == label[j]
         keys = np.minimum(i, j) * len(a["x"]) + np.maximum(i, j)
-        pos = np.searchsorted(self._link_keys, keys)
-        pos[pos == len(self._link_keys)] = 0
+        pos = np.minimum(np.searchsorted(self._link_keys, keys), len(self._link_keys) - 1)
         linked = self._link_keys[pos] == keys if len(self._link_keys) else \
             np.zeros(len(pairs), dtype=bool)
-        X = a["X"]
-        near = np.sum((X[j] - X[i]) ** 2, axis=1) < (
-            model.neighbour_distance * 2.0 * self.lattice.section_radius) ** 2
-        return (same & ~linked & near).astype(np.int64)
+        rng[linked] = np.minimum(rng[linked], self._link_rest[pos[linked]])
+        factor = getattr(model, "neighbour_range", 1.0)
+        if factor < 1.0:
+            label = a["fragment"] if "fragment" in a else getattr(self.lattice, "body", None)
+            same = np.ones(len(pairs), dtype=bool) if label is None else label[i] == label[j]
+            X = a["X"]
+            near = np.sum((X[j] - X[i]) ** 2, axis=1) < (
+                model.neighbour_distance * 2.0 * self.lattice.section_radius) ** 2
+            rng[same & ~linked & near] *= factor
+        return rng
 
     def _refuse_unmasked(self, kernels) -> None:
         """With failure, every loop over the links must skip broken ones: only link bodies

@@ -1,8 +1,9 @@
 """Contact law ``coulomb``: penalty contact between elements with Coulomb friction.
 
 Every element pair that is not joined by an intact link (never linked, or linked and broken)
-interacts when the centre distance falls below the contact range 2R (the elements touch);
-never-linked lattice neighbours of one fragment at a shorter range (``neighbour_range``). The
+interacts when the centre distance falls below the contact range 2R (the elements touch); a
+pair across a broken link at its rest length if that is shorter, never-linked lattice
+neighbours of one fragment at ``neighbour_range`` x 2R (the engine's pair ranges). The
 normal penalty is the eq. (1) link stiffness of the pair (series half-links, times the ring
 circumference at the contact point in axisymmetry: ring-ring contact acts over the whole
 circumference), optionally Hertzian, with a dashpot set by the coefficient of restitution; the
@@ -111,7 +112,7 @@ class CoulombContact(Model):
             2.0 * (1.0 - nu) / (2.0 - nu)
         params = np.array([1.0 if lat.axisymmetric else 0.0, self.cutoff(ctx),
                            damping_ratio(self.restitution), self.friction, kt, lat.thickness,
-                           1.0 if self.normal == "hertz" else 0.0, self.neighbour_range])
+                           1.0 if self.normal == "hertz" else 0.0])
         measure = 2.0 * math.pi * lat.positions[:, 0] if lat.axisymmetric else lat.thickness
         mass = ctx.arrays["mass"]
         # a pair of equal elements: k = kappa w / 2 on m_eff = m / 2; Hertz at 5 % overlap
@@ -124,7 +125,7 @@ class CoulombContact(Model):
         omega2 = max(omega_c2 * (1.0 + kt),
                      (2.0 * sf * self.steps_per_contact / math.pi) ** 2 * omega_c2)
         kernel = Kernel("contact", spring_dashpot_coulomb,
-                        ("x", "v", "f", "mass", "pairs", "pair_near", "pair_state", "self.kappa",
+                        ("x", "v", "f", "mass", "pairs", "pair_range", "pair_state", "self.kappa",
                          "energy", "self.params", "dt"), energy="contact_potential")
         return Setup(arrays={"kappa": kappa, "params": params}, kernels=[kernel],
                      omega2_bound=omega2, state=(),

@@ -8,13 +8,14 @@ from numba import njit
 
 
 @njit(cache=True)
-def spring_dashpot_coulomb(x, v, f, mass, pairs, near, hist, kappa, energy, params, dt):
-    """Forces of every candidate pair closer than the contact range; returns the contact
-    potential energy [J].
+def spring_dashpot_coulomb(x, v, f, mass, pairs, pair_range, hist, kappa, energy, params,
+                           dt):
+    """Forces of every candidate pair closer than its contact range (pair_range [m], set by the
+    engine at every rebuild, docs/theory.md §10.2); returns the contact potential energy [J].
 
-    params: 0 axisymmetric flag, 1 contact range (centre distance) [m], 2 damping ratio zeta,
-    3 friction coefficient mu, 4 tangential / normal stiffness, 5 thickness [m], 6 Hertz flag,
-    7 range of ``near`` pairs (never-linked lattice neighbours of one fragment) / range.
+    params: 0 axisymmetric flag, 1 contact range 2R (centre distance) [m], 2 damping ratio
+    zeta, 3 friction coefficient mu, 4 tangential / normal stiffness, 5 thickness [m], 6 Hertz
+    flag.
     Normal: f_n = k_n delta (or k_n delta^1.5 / sqrt(delta_ref) with Hertz) - c v_n, never
     attractive, with k_n the series of the two eq. (1) half-link stiffnesses (kappa, per unit
     out-of-plane measure) times the measure (2 pi r_mid for rings, the thickness in plane strain)
@@ -38,7 +39,7 @@ def spring_dashpot_coulomb(x, v, f, mass, pairs, near, hist, kappa, energy, para
         dx = x[j, 0] - x[i, 0]
         dy = x[j, 1] - x[i, 1]
         d = math.sqrt(dx * dx + dy * dy)
-        rng = params[1] * (params[7] if near[p] else 1.0)
+        rng = pair_range[p]
         if d >= rng:
             hist[p, 0] = 0.0
             hist[p, 1] = 0.0

@@ -62,7 +62,11 @@ class MaxStress(Model):
     weibull_modulus: float = param(0.0, units="1", doc="Weibull modulus m of the link "
                                    "strengths; 0: every link has sigma_t", validator=non_negative)
     reference_volume: float = param(0.0, units="m^3", doc="V0 of the Weibull scaling; 0: the "
-                                    "mean link volume", validator=non_negative)
+                                    "mean link volume of this lattice, so every resolution "
+                                    "draws the same per-link distribution and a finer lattice "
+                                    "is weaker (more links); set a fixed V0 for strengths "
+                                    "consistent across resolutions (weakest-link size effect)",
+                                    validator=non_negative)
     seed: int = param(0, doc="random seed of the strength scatter")
     tension: str = param("principal", doc="principal: a link breaks when the largest principal "
                          "stress exceeds its strength and it lies within 30 degrees of that "

@@ -127,6 +127,11 @@ def test_elastic_bar_impact_contact_time_and_rebound():
     assert res.last_contact_time == pytest.approx(t_c, rel=0.03)
     assert res.mean_velocity_z[-1] == pytest.approx(cfg.velocity_m_s, rel=0.03)
     assert res.bottom_z_m > 0.0  # it has left the wall
+    # L_f is the body's own length (the DEM's convention), not max z, which includes the gap
+    assert res.length_m == pytest.approx(res.top_z_m - res.bottom_z_m, rel=1e-15)
+    assert res.top_z_m - res.length_m == pytest.approx(res.bottom_z_m, rel=1e-12)
+    # elastic and free again: the length rings about L0 with amplitude ~ v0/c0 L0 = 0.26 %
+    assert res.length_m == pytest.approx(cfg.length_m, rel=0.004)
     assert np.max(np.abs(res.energy_error)) < 1e-3
     assert np.max(np.abs(res.work_error)) < 1e-3
     total = (res.kinetic + res.elastic) / res.kinetic0

@@ -12,6 +12,7 @@ from numba import njit
 from ..errors import SceneError
 from ..interfaces import Kernel, Model, Setup, SetupContext
 from ..params import finite, non_negative, param, positive
+from . import wall_end_offset
 from .links.elastic import half_link_stiffness
 
 
@@ -112,6 +113,10 @@ class RigidWall(Model):
                             validator=non_negative)
     tangential_ratio: float | None = param(None, doc="tangential / normal penalty; default "
                                            "Mindlin's 2(1 - nu)/(2 - nu)")
+    end_offset: str = param("deformed", doc="centre-to-end-face distance: deformed (c F_nn, "
+                            "carried by the recovered F; models/wall_end_offset.py) or reference "
+                            "(rigid c); deformed needs a strain recovery and no friction, else "
+                            "reference", choices=("deformed", "reference"))
 
     def setup(self, ctx: SetupContext) -> Setup:
         key = ctx.key
@@ -131,7 +136,17 @@ class RigidWall(Model):
         params = np.array([axis, self.position, sign, 0.0, self.friction, kt])
         arrays = {"offset": offset.astype(float), "stiffness": stiffness, "params": params}
         omega2 = float(np.max(stiffness / (ctx.arrays["mass"])))
-        if self.friction > 0.0:  # only a scene with wall friction pays for it
+        deformed = (self.end_offset == "deformed" and self.friction == 0.0
+                    and "F" in ctx.arrays and "strain.ptr" in ctx.arrays)
+        if deformed:
+            a = ctx.arrays
+            omega2 = wall_end_offset.omega2_bound(offset, stiffness, a["mass"], a["strain.ptr"],
+                                                  a["strain.idx"], a["strain.grad"], axis)
+            kernel = Kernel("boundary", wall_end_offset.wall_forces_deformed,
+                            ("x", "f", "F", "self.offset", "self.stiffness", "strain.ptr",
+                             "strain.idx", "strain.grad", "strain.sign", "self.params"),
+                            energy="boundary_potential")
+        elif self.friction > 0.0:  # only a scene with wall friction pays for it
             arrays["slip"] = np.zeros(lat.n_elements)
             kernel = Kernel("boundary", wall_forces_friction,
                             ("x", "v", "f", "self.offset", "self.stiffness", "self.slip",

@@ -24,6 +24,9 @@ Method (SI units throughout)
 * Central differences with ``dt = safety * min_e(A_e/d_max)/c_L`` recomputed each
   step from the current geometry (``d_max`` = longest element diagonal); the
   rate of deformation uses the mid-step geometry, forces the end-of-step one.
+* Observables: ``length_m`` is the length of the body itself, ``max z - min z`` (the DEM's
+  convention), not ``max z``, which includes the gap once the bar has rebounded off the wall
+  (``bottom_z_m``); ``max_radius_m`` is the largest node radius.
 * Axis: ``v_r = 0``. Rigid frictionless wall at ``z=0`` imposed kinematically:
   after the velocity update ``v_z >= -z/dt``. The kinetic energy the clamp removes
   (a lumped-mass artefact, ~``1/(2 n_axial)`` of KE0 at first touch) is booked as
@@ -139,8 +142,9 @@ class FEResult:
     config: FEConfig
     r: np.ndarray  #: final node radii [m]
     z: np.ndarray  #: final node heights [m]
-    length_m: float  #: L_f = max z [m]
-    bottom_z_m: float  #: min z (0 while the bar touches the wall) [m]
+    length_m: float  #: L_f = max z - min z, the length of the body itself [m]
+    top_z_m: float  #: max z (L_f plus the rebound gap once the bar has left the wall) [m]
+    bottom_z_m: float  #: min z, the rebound gap (0 while the bar touches the wall) [m]
     max_radius_m: float  #: max r over all nodes [m]
     profile_r: np.ndarray  #: outer-surface node radii, bottom to top [m]
     profile_z: np.ndarray  #: outer-surface node heights [m]
@@ -550,7 +554,8 @@ def run_taylor_fe(config: FEConfig = FEConfig(), n_frames: int = 40) -> FEResult
         config=c,
         r=R,
         z=Z,
-        length_m=float(z.max()),
+        length_m=float(z.max() - z.min()),
+        top_z_m=float(z.max()),
         bottom_z_m=float(z.min()),
         max_radius_m=float(r.max()),
         profile_r=R[:, -1].copy(),

@@ -1,0 +1,77 @@
+"""Rigid-wall penalty with the end offset carried by the deformation (docs/theory.md §8).
+
+An element touches the wall with its end face, a distance c (its ``surface_offset``: R for a full
+cell, 0 for an end half cell) from its centre in the reference configuration. The plain penalty
+keeps that distance rigid, so a full cell of the wall row can never come closer to the wall than
+R, however much the material under its centre is compressed. At a Taylor impact face the axial
+stretch F_zz falls to ~0.6 and that rigid spacer holds the full cells of the wall row up: the wall
+layer is under-expanded radially (the hoop stretch along the whole wall 3 % below the FE's at
+K = 16) and R_max comes out low by about one element radius (docs/validation.md §12).
+
+Here the end face is the material point X_i - c n, carried to x_i - c F_i n (n the wall normal,
+F_i the recovered deformation gradient of element i). The penetration and the energy are
+
+    pen_i = s (p - x_i,a) + c_i F_i,aa,     E = ½ k_i max(0, pen_i)^2,
+
+(s the normal sign, p the wall position, a the wall axis) and the forces are its exact gradient:
+f_i,a += s k pen along the normal, plus the part through F_i, dE/dF_i,aa = k pen c, scattered
+through the strain-recovery operator like the element stresses (theory.md §4.2). So the wall stays
+conservative and its potential is booked in ``boundary_potential`` as before. Elements without a
+strain fit have zero operator rows: F = I there and the offset is the reference one.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+
+@njit(cache=True)
+def wall_forces_deformed(x, f, F, offset, stiffness, ptr, idx, grad, sign_k, params):
+    """Frictionless penalty wall, end offset c F_aa (see the module docstring).
+
+    params: axis, position [m], normal sign, total normal force [N] (out). Returns the penalty
+    energy [J]."""
+    axis = int(params[0])
+    pos = params[1]
+    sign = params[2]
+    e = 0.0
+    total = 0.0
+    for i in range(x.shape[0]):
+        c = offset[i]
+        faa = F[i, axis, axis] if c > 0.0 else 1.0
+        pen = sign * (pos - x[i, axis]) + c * max(faa, 0.0)
+        if pen > 0.0:
+            fi = stiffness[i] * pen
+            f[i, axis] += sign * fi
+            total += fi
+            e += 0.5 * stiffness[i] * pen * pen
+            if c > 0.0 and faa > 0.0:
+                t = fi * c  # dE/dF_aa
+                s = 0.0
+                for k in range(ptr[i], ptr[i + 1]):
+                    j = idx[k]
+                    g = t * grad[k, axis]
+                    if axis == 0:
+                        f[j, 0] -= sign_k[k] * g
+                    else:
+                        f[j, axis] -= g
+                    s += g
+                f[i, axis] += s
+    params[3] = total
+    return e
+
+
+def omega2_bound(offset, stiffness, mass, ptr, idx, grad, axis: int) -> float:
+    """Largest k |d pen/d u|_M^2 over the elements [1/s^2]: for the rank-one stiffness k a a^T of
+    one contact, the largest eigenvalue of M^-1 k a a^T is k sum_j a_j^2 / m_j, with
+    a_i = 1 + c |sum_k g_k,a| (bounded) and a_j = c |g_k,a|."""
+    best = 0.0
+    for i in range(offset.size):
+        c = offset[i]
+        lo, hi = ptr[i], ptr[i + 1]
+        g = grad[lo:hi, axis]
+        self_term = (1.0 + c * abs(g.sum())) ** 2 / mass[i]
+        others = float(np.sum((c * g) ** 2 / mass[idx[lo:hi]]))
+        best = max(best, stiffness[i] * (self_term + others))
+    return best

@@ -38,8 +38,12 @@ def fe_reference(case: str, levels) -> dict:
     h = [R0 / n for n in levels]
     ref = {"rows": rows, "levels": list(levels)}
     for key in ("length_m", "max_radius_m"):
-        ex = richardson(h, [r[key] for r in rows])
-        ref[key] = {"value": ex.value, "order": ex.order, "error": ex.error}
+        f = [r[key] for r in rows]
+        try:
+            ex = richardson(h, f)
+            ref[key] = {"value": ex.value, "order": ex.order, "error": ex.error}
+        except ValueError as e:  # not in the asymptotic range: the finest value, no estimate
+            ref[key] = {"value": f[-1], "order": math.nan, "error": math.nan, "note": str(e)}
     return ref
 
 
@@ -49,6 +53,8 @@ def main(argv=None):
     p.add_argument("--levels", type=int, nargs="+", default=[8, 12, 16, 24])
     p.add_argument("--fe-levels", type=int, nargs="+", default=[8, 12, 16, 24])
     p.add_argument("--wall", nargs="+", default=["deformed", "reference"])
+    p.add_argument("--reference-levels", type=int, nargs="+", default=[8, 12, 16],
+                   help="K levels for the rigid (reference) wall offset, the earlier default")
     p.add_argument("--json", default=None, help="write every number to this file")
     args = p.parse_args(argv)
     out = {}
@@ -59,6 +65,9 @@ def main(argv=None):
             f"{n}x{10 * n}: L_f {r['length_m'] * 1e3:.4f} R_max {r['max_radius_m'] * 1e3:.4f} "
             f"(gap {r['gap_m'] * 1e3:.3f}, {r['wall_s']:.1f} s)"
             for n, r in zip(args.fe_levels, ref["rows"], strict=True)))
+        for k in ("length_m", "max_radius_m"):
+            if "note" in ref[k]:
+                print(f"Richardson {k}: {ref[k]['note']}; the finest value is used")
         print(f"Richardson: L_f {L['value'] * 1e3:.4f} ± {L['error'] * 1e3:.4f} mm "
               f"(order {L['order']:.2f}), R_max {R['value'] * 1e3:.4f} ± "
               f"{R['error'] * 1e3:.4f} mm (order {R['order']:.2f})", flush=True)
@@ -67,7 +76,7 @@ def main(argv=None):
         print("|---|---|---|---|---|---|---|---|---|---|---|")
         dem = []
         for wall in args.wall:
-            for K in args.levels:
+            for K in (args.levels if wall == "deformed" else args.reference_levels):
                 s = run_dem(case, K, wall)
                 e = {k: s[k] / ref_v - 1 for k, ref_v in (
                     ("length_m", L["value"]), ("max_radius_surface_m", R["value"]),

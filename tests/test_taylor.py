@@ -24,14 +24,14 @@ def fe():
 
 def test_coarse_taylor_bar_against_reference_fe(coarse, fe):
     """Final length within 1.5 % and maximum radius (reconstructed surface) within 3 % of the FE
-    at the same resolution. Both methods converge as the lattice is refined (validation.md:
-    the DEM length from above and radius from below, at first order in R); at K = 6 the
-    measured differences are +0.8 % (length) and -2.0 % (radius)."""
+    at the same resolution. With the wall's end offsets and the observables' end faces and outer
+    edges carried by the recovered F (validation.md §12) the measured differences at K = 6 are
+    -0.1 % (length) and -0.9 % (radius); with rigid offsets they were +0.8 % and -2.0 %."""
     _, s = coarse
     assert s["length_m"] == pytest.approx(fe.length_m, rel=0.015)
     assert s["max_radius_surface_m"] == pytest.approx(fe.max_radius_m, rel=0.03)
-    # the centre + R convention lies below the reconstructed surface (outer ring stretched ~2x)
-    assert s["max_radius_m"] < s["max_radius_surface_m"]
+    # the two radius conventions (centre + R, edge carried by F) agree to 1.5 % (measured 0.8 %)
+    assert s["max_radius_m"] == pytest.approx(s["max_radius_surface_m"], rel=0.015)
 
 
 def test_taylor_energy_budget(coarse):

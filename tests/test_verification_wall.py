@@ -28,13 +28,23 @@ def test_stiffer_wall_converges_to_the_kinematic_contact_time(fe_contact_time):
     +1.1 % / -0.3 % against the FE's 22.35 us, dt_crit 5.87e-8 s / 1.29e-8 s. Tolerances: the
     stiff wall within 0.5 % of the FE (the FE's own resolution changes it by 0.2 %), the default
     wall at least 0.5 % longer than the stiff one; the step shrinks by more than 4x (the wall
-    spring dominates omega_max; sqrt(64) = 8 if it were alone)."""
+    spring dominates omega_max; sqrt(64) = 8 if it were alone). This is the penalty's own
+    compliance, so it is measured with the rigid end offsets (``end_offset = "reference"``).
+
+    With the default offsets carried by F (validation.md §12) the contact lasts 22.70 us at
+    factor 64 (22.74 us at 1): +1.6 % against the FE, and the wall stiffness no longer sets it;
+    checked within 2.5 % here as a recorded cost of that default (the Taylor radius it fixes
+    is worth 2-3 %)."""
     data = scene_dict(EXAMPLES / "elastic_impact.toml")
+    data["boundary"][0]["end_offset"] = "reference"
     soft = contact_time(data, 1.0)
     stiff = contact_time(data, 64.0)
     assert stiff.contact_time == pytest.approx(fe_contact_time, rel=5e-3)
     assert soft.contact_time > 1.005 * stiff.contact_time
     assert 4.0 < soft.dt_crit / stiff.dt_crit < 8.0
+    data["boundary"][0]["end_offset"] = "deformed"
+    deformed = contact_time(data, 64.0)
+    assert deformed.contact_time == pytest.approx(fe_contact_time, rel=2.5e-2)
 
 
 def test_stiff_wall_example_balances():

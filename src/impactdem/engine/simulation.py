@@ -505,13 +505,18 @@ class Simulation:
         return int(meta["n_steps"]), float(meta["dt_min"])
 
     def observables(self) -> dict:
-        """Scene observables (docs/theory.md §8): length L_f = max(z + c) - min(z - c) with c the
-        centre-to-end-face offset, and the maximum radius two ways: element centre + R (the
-        convention of the paper's Table 1 comparison) and the reconstructed surface, where the
-        outer ring's own hoop stretch r/r0 carries the cell's outer edge r0 + sqrt(3)R/2."""
+        """Scene observables (docs/theory.md §8): length L_f = max(z + c F_zz) - min(z - c F_zz)
+        with c the centre-to-end-face offset carried by the element's recovered F, and the
+        maximum radius two ways: element centre + R (the convention of the paper's Table 1
+        comparison) and the reconstructed surface, the outer cell edge carried by F,
+        r + F_rr sqrt(3)R/2. Without a strain recovery (no F) the offsets are rigid and the edge
+        follows the ring's hoop stretch r/r0."""
         x = self.arrays["x"]
         lat = self.lattice
-        off = lat.surface_offset
+        F = self.arrays.get("F")
+        # end faces and outer edges carried by the recovered F where there is one (validation
+        # §12: the wall row compresses below its rigid offsets; analysis/taylor_accuracy.py)
+        off = lat.surface_offset * (F[:, 1, 1] if F is not None else 1.0)
         out = {"length_m": float(np.max(x[:, 1] + off) - np.min(x[:, 1] - off)),
                "strain_fallback_elements": int(np.count_nonzero(self.arrays.get("strain.flag", 0)))}
         if lat.axisymmetric:
@@ -519,7 +524,9 @@ class Simulation:
             r0 = lat.positions[outer, 0]
             edge = r0 + 0.5 * math.sqrt(3.0) * lat.section_radius
             out["max_radius_m"] = float(np.max(x[:, 0]) + lat.section_radius)
-            out["max_radius_surface_m"] = float(np.max(x[outer, 0] * edge / r0))
+            out["max_radius_surface_m"] = float(np.max(
+                x[outer, 0] + F[outer, 0, 0] * (edge - r0) if F is not None
+                else x[outer, 0] * edge / r0))
         return out
 
 

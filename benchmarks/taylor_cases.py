@@ -11,7 +11,7 @@ import time
 import tomllib
 from pathlib import Path
 
-from impactdem.analysis.taylor_accuracy import taylor_observables
+from impactdem.analysis.taylor_accuracy import fe_radius_at_height, taylor_observables
 from impactdem.config import scene_from_dict
 from impactdem.engine import Simulation
 from impactdem.plugins import get_plugins
@@ -63,4 +63,5 @@ def run_fe(case: str, n: int) -> dict:
     t = time.perf_counter()
     r = run_taylor_fe(fe_config(case, n), n_frames=4)
     return {"length_m": r.length_m, "max_radius_m": r.max_radius_m, "gap_m": r.bottom_z_m,
+            "radius_at_0p5mm_m": fe_radius_at_height(r, 0.5e-3),
             "wall_s": time.perf_counter() - t, "steps": r.n_steps, "elements": n * 10 * n}

@@ -15,7 +15,8 @@ import math
 
 import numpy as np
 
-__all__ = ["surface_radius_f", "body_length", "relative_error", "taylor_observables"]
+__all__ = ["surface_radius_f", "body_length", "radius_at_height", "fe_radius_at_height",
+           "relative_error", "taylor_observables"]
 
 
 def surface_radius_f(sim) -> float:
@@ -36,11 +37,35 @@ def body_length(sim) -> float:
     return float(np.max(x[:, 1] + F[:, 1, 1] * c) - np.min(x[:, 1] - F[:, 1, 1] * c))
 
 
+def radius_at_height(sim, height: float) -> float:
+    """Outer radius at ``height`` [m] above the impact face: the outer cell edges carried by F,
+    (r + F_rr h, z + F_zr h), interpolated linearly in z; the face is min(z - F_zz c). A
+    well-posed alternative to R_max where the corner radius grows with resolution (§12)."""
+    lat = sim.lattice
+    outer = lat.faces["outer"]
+    h = 0.5 * math.sqrt(3.0) * lat.section_radius
+    x, F = sim.arrays["x"], sim.arrays["F"]
+    face = np.min(x[:, 1] - F[:, 1, 1] * lat.surface_offset)
+    r = x[outer, 0] + F[outer, 0, 0] * h
+    z = x[outer, 1] + F[outer, 1, 0] * h - face
+    o = np.argsort(z)
+    return float(np.interp(height, z[o], r[o]))
+
+
+def fe_radius_at_height(result, height: float) -> float:
+    """The same for a reference FE result: its outer node profile at ``height`` [m] above its
+    lowest node."""
+    z = result.profile_z - result.bottom_z_m
+    o = np.argsort(z)
+    return float(np.interp(height, z[o], result.profile_r[o]))
+
+
 def taylor_observables(sim) -> dict:
     """The engine's observables plus ``max_radius_f_m`` and ``length_f_m`` (this module)."""
     out = dict(sim.observables())
     out["max_radius_f_m"] = surface_radius_f(sim)
     out["length_f_m"] = body_length(sim)
+    out["radius_at_0p5mm_m"] = radius_at_height(sim, 0.5e-3)
     return out
 
 

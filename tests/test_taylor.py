@@ -61,7 +61,9 @@ def test_taylor_bar_deforms_like_a_mushroom(coarse):
 @pytest.mark.slow
 def test_taylor_bar_fine_resolution_meets_acceptance_band():
     """K = 24 (5,052 rings, ~100 s): L_f = 21.45 +- 0.3 mm and R_max (element centre + R,
-    physics.md R6) = 7.25 +- 0.15 mm, the issue's acceptance band (measured 21.52 / 7.26)."""
+    physics.md R6) = 7.25 +- 0.15 mm, the issue's acceptance band (measured 21.466 / 7.377 with the
+    wall offsets carried by F, validation.md §12; 21.52 / 7.26 with rigid offsets). The
+    extrapolated FE is 21.462 / 7.368: the band's upper radius edge is 0.02 mm away."""
     sim = Simulation(load_scene("examples/taylor_bar.toml",
                                 ["lattice.elements_across=24", "output.frames=10"]))
     s = sim.run()

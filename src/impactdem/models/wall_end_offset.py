@@ -66,12 +66,10 @@ def omega2_bound(offset, stiffness, mass, ptr, idx, grad, axis: int) -> float:
     """Largest k |d pen/d u|_M^2 over the elements [1/s^2]: for the rank-one stiffness k a a^T of
     one contact, the largest eigenvalue of M^-1 k a a^T is k sum_j a_j^2 / m_j, with
     a_i = 1 + c |sum_k g_k,a| (bounded) and a_j = c |g_k,a|."""
-    best = 0.0
-    for i in range(offset.size):
-        c = offset[i]
-        lo, hi = ptr[i], ptr[i + 1]
-        g = grad[lo:hi, axis]
-        self_term = (1.0 + c * abs(g.sum())) ** 2 / mass[i]
-        others = float(np.sum((c * g) ** 2 / mass[idx[lo:hi]]))
-        best = max(best, stiffness[i] * (self_term + others))
-    return best
+    n = offset.size
+    owner = np.repeat(np.arange(n), np.diff(ptr))
+    g = grad[:, axis]
+    gsum = np.bincount(owner, weights=g, minlength=n)
+    others = np.bincount(owner, weights=g * g / mass[idx], minlength=n)
+    w2 = stiffness * ((1.0 + offset * np.abs(gsum)) ** 2 / mass + offset**2 * others)
+    return float(w2.max()) if n else 0.0

@@ -61,7 +61,10 @@ def fe_reference_problem(resolved: dict) -> str:
 def plot_run(path, out=None, *, frame: int = -1, fe_resolution: int | None = None) -> Path:
     """Write a PNG: the deformed section coloured by plastic strain (or speed) beside the FE
     outline when ``fe_resolution`` is given (the reference solver is run for the same bar), and
-    the outer profile r(z). Returns the PNG path."""
+    the outer profile r(z). A run with broken links (and no ``fe_resolution``) gets the
+    fragmentation figure instead (``plot_pcff``: the section at four stages coloured by
+    fragment, the nominal stress-strain curve and N(>s) with the theory sizes). Returns the PNG
+    path."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -79,6 +82,10 @@ def plot_run(path, out=None, *, frame: int = -1, fe_resolution: int | None = Non
 
     out = Path(out) if out else Path(path).with_suffix(".png")
     check_output_path(out, overwrite=True)
+    if fe_resolution is None and _is_pcff(ds):
+        from .plot_pcff import plot_pcff
+
+        return plot_pcff(ds, out)
     n_frames = ds.sizes["time"]
     if not -n_frames <= frame < n_frames:
         raise SceneError("--frame", f"the run file has {n_frames} frames (0 .. {n_frames - 1}, "
@@ -152,6 +159,13 @@ def plot_run(path, out=None, *, frame: int = -1, fe_resolution: int | None = Non
     fig.savefig(out, dpi=130)
     plt.close(fig)
     return out
+
+
+def _is_pcff(ds) -> bool:
+    """A run with broken links and velocity frames: the fragmentation figure (plot_pcff)."""
+    if "break_time" not in ds or "velocity" not in ds or ds.sizes["time"] < 4:
+        return False
+    return bool(np.isfinite(np.asarray(ds["break_time"].values, dtype=float)).any())
 
 
 def _resolved(ds) -> dict:

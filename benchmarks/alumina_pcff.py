@@ -1,0 +1,257 @@
+"""Alumina post-compressive-failure fragmentation study (issue 8): every table of
+docs/validation.md §11.
+
+    NUMBA_NUM_THREADS=1 python benchmarks/alumina_pcff.py [--tables all|speed,size,...]
+        [--seeds 5] [--out /tmp/alumina_pcff] [--write-examples] [--figures]
+
+Runs are cached by name in ``--out`` (a finished run file is reused; delete it to rerun). Each
+table row is the mean +- standard deviation over ``--seeds`` seeds of the link strengths
+(Weibull modulus 10). Scenes: ``impactdem.analysis.pcff_scene``; observables:
+``impactdem.analysis.pcff``. ``--write-examples`` writes examples/alumina_pcff*.toml from the
+same builder; ``--figures`` writes the fragmentation figure of seed 0 of each table row with
+``impactdem plot``'s function (PNG next to the run file).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import xarray as xr
+
+from impactdem.analysis import pcff
+from impactdem.analysis.pcff_scene import PCFFConfig, pcff_scene, run_to_file
+
+R0 = 0.18e-3  # m, default element radius
+
+#: table name -> (row label, PCFFConfig keyword overrides)
+TABLES = {
+    "speed": [("v = 1 m/s", {}), ("v = 1/3 m/s", {"speed": 1.0 / 3.0})],
+    "size": [("D = 5 mm", {}), ("D = 10 mm", {"diameter": 10e-3})],
+    "resolution": [("R = 180 um", {}), ("R = 120 um", {"section_radius": 0.12e-3}),
+                   ("R = 80 um", {"section_radius": 0.08e-3})],
+    "space": [("plane strain", {}), ("axisymmetric", {"space": "axisymmetric"})],
+    "friction": [("mu = 0.3", {}), ("mu = 0", {"friction": 0.0})],
+    "load_axis": [("plane strain, load along x", {}),
+                  ("plane strain, load along y", {"load_axis": "y"})],
+}
+
+EXAMPLES = {
+    "alumina_pcff": ({"space": "axisymmetric"}, "axisymmetric cylinder D = 5 mm, H = 10 mm"),
+    "alumina_pcff_d10": ({"space": "axisymmetric", "diameter": 10e-3},
+                         "axisymmetric cylinder D = 10 mm, H = 20 mm (size effect)"),
+    "alumina_pcff_plane_strain": ({}, "plane-strain twin: the 5 x 10 mm axial section, loaded "
+                                  "along x"),
+    "alumina_pcff_plane_strain_d10": ({"diameter": 10e-3}, "plane-strain twin, 10 x 20 mm"),
+}
+
+
+def run_file(out: Path, cfg: PCFFConfig) -> Path:
+    tag = (f"{cfg.space}_D{cfg.diameter * 1e3:g}_R{cfg.section_radius * 1e6:.0f}"
+           f"_v{cfg.speed:.3g}_mu{cfg.friction:g}_{cfg.load_axis}_s{cfg.seed}")
+    return out / f"{tag}.nc"
+
+
+def ensure_run(out: Path, cfg: PCFFConfig) -> tuple[Path, float]:
+    path = run_file(out, cfg)
+    if path.exists():
+        with xr.open_dataset(path) as ds:
+            if ds.attrs.get("status") == "complete":
+                return path, float(ds.attrs.get("summary_wall_time_s", float("nan")))
+    t0 = time.perf_counter()
+    run_to_file(pcff_scene(cfg), path)
+    return path, time.perf_counter() - t0
+
+
+def observables(path: Path) -> dict:
+    """The flat numbers of one run (SI, ratios as fractions)."""
+    with xr.open_dataset(path) as ds:
+        s = pcff.summary(ds)
+    pk, b, e, seq = s["peak"], s["burst"], s["energy"], s["sequence"]
+    f, g, th = s["fragments"], s["fragments_final"], s["theory"]
+    inp = e["stored_at_start"] + e["work_since"]
+    end = e["end"]
+    return {
+        "peak_over_sigma_c": pk["stress"] / s["sigma_c"], "peak_MPa": pk["stress"] / 1e6,
+        "peak_strain": pk["strain"], "ke_over_u": pk["ke_over_elastic"],
+        "ke_over_u_intact": pk["ke_over_elastic_intact"],
+        "links_broken_at_peak": pk["links_broken_at_peak"],
+        "first_break_us": seq["first_time"] * 1e6,
+        "first_mode_tension": float(seq["first_mode"] == "tension"),
+        "first_break_pos": seq["events"][0][2] if seq["events"] else float("nan"),
+        "tension_before_peak": seq["before_peak"]["tension"],
+        "compression_before_peak": seq["before_peak"]["compression"],
+        "tension_total": seq["total"]["tension"],
+        "compression_total": seq["total"]["compression"],
+        "split_fraction": seq["splitting_tension"] / max(seq["total"]["tension"], 1),
+        "drop_fraction": b["drop_fraction"], "duration_us": b["duration"] * 1e6,
+        "duration_D_cL": b["duration_D_over_cL"], "rate": b["rate"],
+        "E_peak_J": e["elastic_at_start"], "E_in_J": inp,
+        "frac_fracture": end["fracture"] / inp, "frac_kinetic": end["kinetic"] / inp,
+        "frac_friction": end["friction"] / inp, "frac_elastic": end["elastic"] / inp,
+        "frac_contact": (end["contact_potential"] + end["boundary_potential"]) / inp,
+        "burst_balance": e["balance_error"], "run_balance": s["run_balance_error"],
+        "n_burst": f["count"], "largest_burst": f["largest_mass_fraction"],
+        "n_final": g["count"], "mean_final_mm": g["mean_size"] * 1e3,
+        "mass_mean_final_mm": g["mass_mean_size"] * 1e3,
+        "largest_final": g["largest_mass_fraction"],
+        "blocks_final": g["populations"]["blocks"]["count"],
+        "medium_final": g["populations"]["medium"]["count"],
+        "debris_final": g["populations"]["debris"]["count"],
+        "debris_mass_final": g["populations"]["debris"]["mass_fraction"],
+        "medium_mean_mm": g["populations"]["medium"]["mean_size"] * 1e3,
+        "weibull_shape": g["fits"]["weibull_shape"], "power_exponent": g["fits"]["power_exponent"],
+        "mass_error": g["mass_sum"] / g["body_mass"] - 1.0,
+        "grady_mm": th.get("grady", float("nan")) * 1e3,
+        "gc_mm": th.get("glenn_chudnovsky", float("nan")) * 1e3,
+        "zmr_mm": th.get("zmr", float("nan")) * 1e3,
+        "final_strain": s["final_strain"],
+    }
+
+
+def pm(values, fmt="{:.3g}") -> str:
+    v = np.asarray(values, dtype=float)
+    v = v[np.isfinite(v)]
+    if v.size == 0:
+        return "–"
+    if v.size == 1:
+        return fmt.format(v[0]) + " (1 seed)"
+    return f"{fmt.format(v.mean())} ± {fmt.format(v.std(ddof=1))}"
+
+
+COLUMNS = {
+    "strength": [("peak / σ_c", "peak_over_sigma_c", "{:.3f}"),
+                 ("peak [MPa]", "peak_MPa", "{:.0f}"),
+                 ("max KE/U before 1st break", "ke_over_u_intact", "{:.2e}"),
+                 ("max KE/U before peak", "ke_over_u", "{:.2e}"),
+                 ("links broken at peak", "links_broken_at_peak", "{:.0f}"),
+                 ("first break: tension", "first_mode_tension", "{:.2f}"),
+                 ("first break x/H", "first_break_pos", "{:.2f}")],
+    "burst": [("U released (first drop)", "drop_fraction", "{:.2f}"),
+              ("duration t90−t10 [µs]", "duration_us", "{:.2f}"),
+              ("in D/c_L", "duration_D_cL", "{:.2f}"), ("ε̇_eff [1/s]", "rate", "{:.3g}"),
+              ("tension / compression breaks (end)", None, None),
+              ("tension breaks ⟂ load", "split_fraction", "{:.2f}")],
+    "energy": [("U at peak [J; plane strain per m]", "E_peak_J", "{:.3g}"),
+               ("fracture", "frac_fracture", "{:.3f}"),
+               ("kinetic", "frac_kinetic", "{:.3f}"), ("friction", "frac_friction", "{:.3f}"),
+               ("residual elastic", "frac_elastic", "{:.3f}"),
+               ("contact + wall", "frac_contact", "{:.3f}"),
+               ("balance (burst)", "burst_balance", "{:.1e}"),
+               ("balance (run)", "run_balance", "{:.1e}")],
+    "fragments": [("fragments after 1st burst", "n_burst", "{:.1f}"),
+                  ("largest after 1st burst", "largest_burst", "{:.3f}"),
+                  ("fragments at end", "n_final", "{:.1f}"),
+                  ("largest at end", "largest_final", "{:.3f}"),
+                  ("blocks / medium / debris", None, None),
+                  ("debris mass", "debris_mass_final", "{:.3f}"),
+                  ("mean size [mm]", "mean_final_mm", "{:.3f}"),
+                  ("mass-weighted size [mm]", "mass_mean_final_mm", "{:.2f}"),
+                  ("medium mean [mm]", "medium_mean_mm", "{:.3f}"),
+                  ("Weibull shape", "weibull_shape", "{:.2f}"),
+                  ("power exponent (medium)", "power_exponent", "{:.2f}"),
+                  ("mass sum − 1", "mass_error", "{:.1e}")],
+    "theory": [("ε̇_eff [1/s]", "rate", "{:.3g}"), ("Grady [mm]", "grady_mm", "{:.2f}"),
+               ("Glenn–Chudnovsky [mm]", "gc_mm", "{:.3f}"), ("ZMR [mm]", "zmr_mm", "{:.3f}"),
+               ("DEM mean at end [mm]", "mean_final_mm", "{:.3f}")],
+}
+
+
+def cell(rows: list[dict], key, fmt) -> str:
+    if key is None:
+        return None
+    return pm([r[key] for r in rows], fmt)
+
+
+def table(name: str, results: dict[str, list[dict]]) -> str:
+    lines = []
+    for group, cols in COLUMNS.items():
+        head = ["row"] + [c[0] for c in cols]
+        lines.append(f"\n**{name}: {group}**\n")
+        lines.append("| " + " | ".join(head) + " |")
+        lines.append("|" + "---|" * len(head))
+        for label, rows in results.items():
+            cells = []
+            for title, key, fmt in cols:
+                if title.startswith("tension / compression"):
+                    cells.append(pm([r["tension_total"] for r in rows], "{:.0f}") + " / "
+                                 + pm([r["compression_total"] for r in rows], "{:.0f}"))
+                elif title.startswith("blocks / medium"):
+                    cells.append(" / ".join(pm([r[k] for r in rows], "{:.1f}") for k in
+                                            ("blocks_final", "medium_final", "debris_final")))
+                else:
+                    cells.append(cell(rows, key, fmt))
+            lines.append("| " + " | ".join([label] + cells) + " |")
+    return "\n".join(lines)
+
+
+def args_of(kw: dict) -> str:
+    return ", ".join(f"{k}={v!r}" for k, v in kw.items())
+
+
+def write_examples(root: Path) -> None:
+    from impactdem.io.tomlwrite import dumps
+
+    for name, (kw, what) in EXAMPLES.items():
+        cfg = PCFFConfig(**kw)
+        data = pcff_scene(cfg, name=name)
+        head = (f"# Alumina post-compressive-failure fragmentation (issue 8): {what}.\n"
+                f"# Written by benchmarks/alumina_pcff.py --write-examples from\n"
+                f"# impactdem.analysis.pcff_scene.PCFFConfig({args_of(kw)}).\n"
+                "# Assumed specimen: H = 2 D (the sources give no dimensions). Lower\n"
+                "# platen: fixed rigid wall with friction; upper platen: the driven end row\n"
+                "# (axial only).\n"
+                "# Alumina: E 370 GPa, nu 0.22, rho 3900, sigma_t 300 MPa (Weibull m = 10),\n"
+                "# sigma_c 2.5 GPa (physics.md §5.2). Results: docs/validation.md §11.\n")
+        (root / "examples" / f"{name}.toml").write_text(head + dumps(data))
+        print("wrote", root / "examples" / f"{name}.toml")
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--tables", default="all", help="comma list of " + ", ".join(TABLES))
+    ap.add_argument("--seeds", type=int, default=5)
+    ap.add_argument("--out", default="/tmp/alumina_pcff")
+    ap.add_argument("--json", default="", help="also write every run's numbers here")
+    ap.add_argument("--write-examples", action="store_true")
+    ap.add_argument("--figures", action="store_true")
+    args = ap.parse_args(argv)
+    root = Path(__file__).resolve().parents[1]
+    if args.write_examples:
+        write_examples(root)
+        return 0
+    out = Path(args.out)
+    names = list(TABLES) if args.tables == "all" else args.tables.split(",")
+    everything = {}
+    for name in names:
+        results = {}
+        for label, kw in TABLES[name]:
+            rows = []
+            for seed in range(args.seeds):
+                cfg = PCFFConfig(seed=seed, **kw)
+                path, wall = ensure_run(out, cfg)
+                r = observables(path)
+                r["wall_s"] = wall
+                rows.append(r)
+                print(f"  {name} / {label} / seed {seed}: {path.name} ({wall:.1f} s)",
+                      file=sys.stderr, flush=True)
+                if args.figures and seed == 0:
+                    from impactdem.plot import plot_run
+
+                    plot_run(path, path.with_suffix(".png"))
+            results[label] = rows
+        everything[name] = results
+        print(table(name, results), flush=True)
+        walls = {label: np.mean([r["wall_s"] for r in rows]) for label, rows in results.items()}
+        print("\nwall time per run [s]: " + ", ".join(f"{k} {v:.1f}" for k, v in walls.items()))
+    if args.json:
+        Path(args.json).write_text(json.dumps(everything, indent=1, default=float))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -38,7 +38,14 @@ TABLES = {
     "friction": [("mu = 0.3", {}), ("mu = 0", {"friction": 0.0})],
     "load_axis": [("plane strain, load along x", {}),
                   ("plane strain, load along y", {"load_axis": "y"})],
+    "crushing": [("σ_t = σ_c, m = 0, v = 1 m/s", {"tensile_strength": 2.5e9,
+                                                  "weibull_modulus": 0.0}),
+                 ("σ_t = σ_c, m = 0, v = 1/3 m/s", {"tensile_strength": 2.5e9,
+                                                    "weibull_modulus": 0.0,
+                                                    "speed": 1.0 / 3.0})],
 }
+#: tables without strength scatter: every seed gives the same run, so one is run
+DETERMINISTIC = {"crushing"}
 
 EXAMPLES = {
     "alumina_pcff": ({"space": "axisymmetric"}, "axisymmetric cylinder D = 5 mm, H = 10 mm"),
@@ -53,6 +60,8 @@ EXAMPLES = {
 def run_file(out: Path, cfg: PCFFConfig) -> Path:
     tag = (f"{cfg.space}_D{cfg.diameter * 1e3:g}_R{cfg.section_radius * 1e6:.0f}"
            f"_v{cfg.speed:.3g}_mu{cfg.friction:g}_{cfg.load_axis}_s{cfg.seed}")
+    if cfg.tensile_strength != PCFFConfig().tensile_strength or cfg.weibull_modulus != 10.0:
+        tag += f"_st{cfg.tensile_strength / 1e6:.0f}_m{cfg.weibull_modulus:g}"
     return out / f"{tag}.nc"
 
 
@@ -231,7 +240,7 @@ def main(argv=None) -> int:
         results = {}
         for label, kw in TABLES[name]:
             rows = []
-            for seed in range(args.seeds):
+            for seed in range(1 if name in DETERMINISTIC else args.seeds):
                 cfg = PCFFConfig(seed=seed, **kw)
                 path, wall = ensure_run(out, cfg)
                 r = observables(path)
@@ -246,6 +255,12 @@ def main(argv=None) -> int:
             results[label] = rows
         everything[name] = results
         print(table(name, results), flush=True)
+        labels = list(results)
+        if len(labels) >= 2 and len(results[labels[0]]) == len(results[labels[1]]) > 1:
+            a, b = results[labels[0]], results[labels[1]]
+            for key in ("peak_over_sigma_c", "n_final", "mean_final_mm"):
+                q = [y[key] / x[key] for x, y in zip(a, b, strict=True)]
+                print(f"\npaired by seed, {labels[1]} / {labels[0]}, {key}: {pm(q, '{:.3f}')}")
         walls = {label: np.mean([r["wall_s"] for r in rows]) for label, rows in results.items()}
         print("\nwall time per run [s]: " + ", ".join(f"{k} {v:.1f}" for k, v in walls.items()))
     if args.json:

@@ -1,10 +1,10 @@
 """The fragmentation figure of a run with broken links (``impactdem plot RUN.nc``), like Fig. 4
-of the paper: the section at four stages (peak, 10 % and 90 % of the elastic-energy drop, end of
-the burst) coloured by fragment (elements of debris fragments, at most 2 elements, in grey), the
-nominal stress-strain curve with the four stages marked, and the cumulative fragment-size
-distribution N(>s) on log axes with the exponential and Weibull fits and the Grady,
-Glenn-Chudnovsky and Zhou-Molinari-Ramesh sizes at the burst's effective strain rate
-(analysis/pcff.py)."""
+of the paper: the section at four stages (peak; end of the first burst; the largest stress after
+it; last frame) coloured by fragment (elements of debris fragments, at most 2 elements, in grey;
+broken links as black ticks at their midpoints), the nominal stress-strain curve with the four
+stages marked, and the cumulative fragment-size distribution N(>s) at the last frame on log axes
+with the exponential and Weibull fits and the Grady, Glenn-Chudnovsky and Zhou-Molinari-Ramesh
+sizes at the first burst's effective strain rate (analysis/pcff.py)."""
 
 from __future__ import annotations
 
@@ -29,9 +29,12 @@ def plot_pcff(ds, out) -> Path:
     pk = pcff.peak(ds, curve)
     b = pcff.burst(ds)
     t = np.asarray(ds["time"].values, dtype=float)
-    stages = [("peak", pk["index"]), ("10 % released", int(np.searchsorted(t, b["t10"]))),
-              ("90 % released", int(np.searchsorted(t, b["t90"]))),
-              ("end of burst", b["index_end"])]
+    after = np.nan_to_num(curve["stress"][b["index_end"]:], nan=-np.inf)
+    second = b["index_end"] + int(np.argmax(after))
+    stages = [("peak", pk["index"]), ("end of the first burst", b["index_end"]),
+              ("largest stress after it", second), ("last frame", t.size - 1)]
+    links = np.asarray(ds["link_elements"].values, dtype=np.int64)
+    bt = np.asarray(ds["break_time"].values, dtype=float)
     R = float(ds["section_radius"].values[0])
     mm = 1e3
     fig = plt.figure(figsize=(14, 8.5))
@@ -49,14 +52,17 @@ def plot_pcff(ds, out) -> Path:
                                  offsets=x * mm, transOffset=ax.transData,
                                  facecolors=colours, edgecolors="none")
         ax.add_collection(coll)
+        gone = np.flatnonzero(bt <= t[i])
+        mid = 0.5 * (x[links[gone, 0]] + x[links[gone, 1]]) * mm
+        ax.plot(mid[:, 0], mid[:, 1], "k.", ms=1.5)
         ax.set_aspect("equal")
         ax.autoscale_view()
         a0, a1 = (str(v) for v in ds["axis"].values)
         ax.set_xlabel(f"{a0} [mm]")
         if k == 0:
             ax.set_ylabel(f"{a1} [mm]")
-        ax.set_title(f"{label}\nt = {t[i] * 1e6:.2f} us, {fr.sizes['fragment']} fragments",
-                     fontsize=9)
+        ax.set_title(f"{label}\nt = {t[i] * 1e6:.2f} us, {fr.sizes['fragment']} fragments, "
+                     f"{gone.size} links broken", fontsize=8)
     ax = fig.add_subplot(grid[1, :2])
     ax.plot(curve["strain"] * 1e3, curve["stress"] / 1e6, "k-", lw=1)
     for label, i in stages:
@@ -70,7 +76,7 @@ def plot_pcff(ds, out) -> Path:
     ax.grid(alpha=0.3)
     ax.legend(fontsize=7)
     ax = fig.add_subplot(grid[1, 2:])
-    f = pcff.fragment_statistics(ds, b["index_end"])
+    f = pcff.fragment_statistics(ds, -1)
     s, n = size_distribution(f["sizes"])
     ax.loglog(s * mm, n, "ko", ms=3, label=f"DEM, {f['count']} fragments")
     grid_s = np.geomspace(max(s.min(), 1e-7), s.max(), 100)
@@ -89,9 +95,11 @@ def plot_pcff(ds, out) -> Path:
                                k_ic=4e6)
         for (name, v), c in zip(th.items(), ("r", "m", "c"), strict=True):
             ax.axvline(v * mm, color=c, ls=":", label=f"{name} {v * mm:.3f} mm")
+    ax.set_ylim(0.5, 2.0 * f["count"])
     ax.set_xlabel("fragment size s [mm]")
     ax.set_ylabel("N(>= s)")
-    ax.set_title(f"end of burst; effective strain rate {b['rate']:.3g} 1/s", fontsize=9)
+    ax.set_title(f"last frame; theory at the first burst's effective strain rate "
+                 f"{b['rate']:.3g} 1/s", fontsize=9)
     ax.grid(alpha=0.3, which="both")
     ax.legend(fontsize=7)
     fig.suptitle(f"{ds.attrs.get('title', '')}", fontsize=10)

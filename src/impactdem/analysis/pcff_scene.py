@@ -12,7 +12,8 @@ file (``examples/alumina_pcff*.toml`` are written from here by ``benchmarks/alum
   parameter). **Upper platen**: the top element row moves down at ``speed`` [m/s] after a ramp
   over ``ramp_transits`` axial wave transits H/c_0, axially only (frictionless upper platen).
 - **Failure**: ``max-stress``: links break in tension at Weibull-distributed strengths
-  (characteristic sigma_t at the mean link volume, modulus m, ``seed``); an element whose
+  (characteristic sigma_t at the fixed reference volume ``PCFFConfig.reference_volume``,
+  modulus m, ``seed``); an element whose
   smallest principal stress is below -sigma_c loses all its links (crushing). Elastic links
   (the paper's eq. (1); nu = 0.22 <= 1/4 is stable), regular lattice.
 - **Contact** ``coulomb`` between unlinked elements with the same friction (fragments collide
@@ -40,6 +41,7 @@ ALUMINA = {"model": "elastic", "density": 3900.0, "youngs_modulus": 370e9,
 SIGMA_T = 300e6        # Pa, characteristic link tensile strength
 SIGMA_C = 2.5e9        # Pa, element compressive strength
 K_IC = 4e6             # Pa m^0.5
+REFERENCE_RADIUS = 0.18e-3  # m, element radius at which sigma_t is the link strength
 
 
 @attrs.frozen
@@ -68,6 +70,16 @@ class PCFFConfig:
     end_strain: float = param(1.8, units="1", doc="run to this multiple of the nominal strain "
                               "sigma_c / E (past the first load drop and the crushing peak)")
     frame_interval: float = param(0.25e-6, units="s", doc="time between output frames")
+
+    @property
+    def reference_volume(self) -> float:
+        """[m^3] Weibull V0: the mean link volume 2 sqrt(3) R0^2 w of the R0 = 180 um lattice of
+        the D = 5 mm specimen (w = 1 m in plane strain, 2 pi r with the mean link radius
+        r = (2/3) 2.5 mm in axisymmetry), the same in every run, so that sigma_t is the
+        characteristic strength of a link of that size: smaller links are stronger by
+        (V0 / V)^(1/m), a larger specimen holds more links (the weakest-link size effect)."""
+        w = 2.0 * math.pi * (2.0 / 3.0) * 2.5e-3 if self.space == "axisymmetric" else 1.0
+        return 2.0 * math.sqrt(3.0) * REFERENCE_RADIUS ** 2 * w
 
     @property
     def height(self) -> float:
@@ -124,7 +136,8 @@ def pcff_scene(cfg: PCFFConfig = PCFFConfig(), name: str = "alumina_pcff") -> di
         "link_law": {"model": "elastic"},
         "failure": {"model": "max-stress", "tensile_strength": cfg.tensile_strength,
                     "compressive_strength": cfg.compressive_strength,
-                    "weibull_modulus": cfg.weibull_modulus, "seed": cfg.seed},
+                    "weibull_modulus": cfg.weibull_modulus, "seed": cfg.seed,
+                    "reference_volume": cfg.reference_volume},
         "contact": {"model": "coulomb", "friction": cfg.friction, "steps_per_contact": 2.0,
                     "stiffness_factor": cfg.contact_stiffness},
         "boundary": [

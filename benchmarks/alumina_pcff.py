@@ -145,7 +145,7 @@ COLUMNS = {
               ("duration t90−t10 [µs]", "duration_us", "{:.2f}"),
               ("in D/c_L", "duration_D_cL", "{:.2f}"), ("ε̇_eff [1/s]", "rate", "{:.3g}"),
               ("tension / compression breaks (end)", None, None),
-              ("tension breaks ⟂ load", "split_fraction", "{:.2f}")],
+              ("tension breaks at > 53° to the load", "split_fraction", "{:.2f}")],
     "energy": [("U at peak [J; plane strain per m]", "E_peak_J", "{:.3g}"),
                ("fracture", "frac_fracture", "{:.3f}"),
                ("kinetic", "frac_kinetic", "{:.3f}"), ("friction", "frac_friction", "{:.3f}"),

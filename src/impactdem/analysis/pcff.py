@@ -183,8 +183,10 @@ def peak(ds: xr.Dataset, curve: dict | None = None) -> dict:
 def failure_sequence(ds: xr.Dataset, first: int = 10) -> dict:
     """Break events: the first ``first`` (time [s], mode 'tension'/'compression', z/H of the
     link midpoint, |cos| of the link angle to the load axis), and the counts of each mode before
-    the peak stress and in total. ``splitting_tension`` counts tension breaks of links inclined
-    to the load axis (|cos| < 0.9: the 30-degree links, which an axial crack crosses)."""
+    the peak stress and in total. ``splitting_tension`` counts tension breaks of links at more
+    than 53 degrees to the load axis (|cos| < 0.6): the links an axial (splitting) crack cuts
+    most directly (the 90-degree links when the plane-strain section is loaded along x, the
+    60-degree ones when it is loaded along its links)."""
     bt = np.asarray(ds["break_time"].values, dtype=float)
     bm = np.asarray(ds["break_mode"].values)
     links = np.asarray(ds["link_elements"].values, dtype=np.int64)
@@ -209,7 +211,7 @@ def failure_sequence(ds: xr.Dataset, first: int = 10) -> dict:
                             "compression": int(np.sum(mode[pre] == COMPRESSION))},
             "total": {"tension": int(np.sum(mode[broken] == TENSION)),
                       "compression": int(np.sum(mode[broken] == COMPRESSION))},
-            "splitting_tension": int(np.sum((mode[broken] == TENSION) & (cos[broken] < 0.9))),
+            "splitting_tension": int(np.sum((mode[broken] == TENSION) & (cos[broken] < 0.6))),
             "links": int(links.shape[0])}
 
 

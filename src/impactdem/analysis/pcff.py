@@ -2,25 +2,30 @@
 
 Everything is read from a run file (xarray Dataset of ``impactdem run``) of the scene in
 ``analysis/pcff_scene.py``: a specimen of height H and diameter (plane strain: width) D on a
-fixed lower wall, its top element row driven down.
+fixed wall, its opposite end row driven towards it (the top row, or the right column of a
+plane-strain section loaded along x).
 
 - **Nominal stress** sigma(t) = P / A0 with the platen load P = (dW/dt) / v_top (W the boundary
   work, v_top the speed of the driven row; frames closer than 1e-3 of the final speed are NaN)
   and A0 = D x thickness (plane strain) or pi D^2/4. **Nominal strain** = downward displacement
-  of the driven row / H (it includes the wall's penalty compliance).
+  of the driven row / H (it includes the wall's penalty compliance). **Peak**: the largest
+  nominal stress before 5 % of the links are broken (:func:`failure_frame`).
 - **Quasi-static check**: max of kinetic / elastic energy over the frames before the peak whose
   stress is above half the peak (below that the ratio is set by the ramp start, where the
   elastic energy is near zero); ``ke_over_elastic_intact``: the same over those frames before
   the first broken link (the loading alone, without the kinetic energy that early isolated
   breaks release).
-- **Burst**: U(t) the elastic energy of the links; from its maximum U_pk at t_pk, t10 and t90
+- **Burst**: U(t) the elastic energy of the links; from its maximum U_pk at t_pk (before the
+  failure frame), t10 and t90
   are the first frames at which U has lost 10 % and 90 % of its drop to the minimum after the
   peak; duration t90 - t10. Effective strain rate eps_dot = (eps_U(t10) - eps_U(t90)) / (t90 -
   t10) with eps_U = sqrt(2 U / (E V)) the energy-equivalent elastic strain (V the specimen volume).
-- **Energy partition** from the frame of U_pk to the last frame: changes of every energy bucket,
-  the boundary work done since the peak, and the balance error of that interval.
-- **Fragments** (``impactdem.fragments`` at the last frame): count, mean and mass-weighted mean
-  size (section size sqrt(4A/pi) in plane strain; sphere-equivalent ring volume in axisymmetry),
+- **Energy partition** from the frame of U_pk to the end of the burst (5 D/c_L after t90):
+  changes of every energy bucket, the boundary work done since U_pk, and the balance error of
+  that interval.
+- **Fragments** (``impactdem.fragments`` at the end of the burst and at the last frame):
+  count, mean and mass-weighted mean size (section size sqrt(4A/pi) in plane strain;
+  sphere-equivalent ring volume in axisymmetry),
   three populations (debris: at most ``debris_elements`` elements, i.e. at the lattice scale;
   blocks: at least ``block_fraction`` of the specimen mass; medium: the rest), fits (Weibull by
   maximum likelihood, location 0; exponential = mean of the sizes; power law: least-squares slope
@@ -37,9 +42,8 @@ import math
 import numpy as np
 import xarray as xr
 
+from ..models.failure.kernels import COMPRESSION, TENSION
 from .fragments import fragments, size_distribution
-
-TENSION, COMPRESSION = 1, 2
 
 
 # ----------------------------------------------------------------------------- theory

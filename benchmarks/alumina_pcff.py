@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import sys
 import time
 from pathlib import Path
@@ -45,6 +46,8 @@ TABLES = {
                                                     "weibull_modulus": 0.0,
                                                     "speed": 1.0 / 3.0})],
 }
+#: tables whose rows share the lattice and the link strengths seed by seed (paired comparison)
+PAIRED = {"speed", "friction"}
 #: tables without strength scatter: every seed gives the same run, so one is run
 DETERMINISTIC = {"crushing"}
 
@@ -260,8 +263,16 @@ def main(argv=None) -> int:
         if len(labels) >= 2 and len(results[labels[0]]) == len(results[labels[1]]) > 1:
             a, b = results[labels[0]], results[labels[1]]
             for key in ("peak_over_sigma_c", "n_final", "mean_final_mm"):
-                q = [y[key] / x[key] for x, y in zip(a, b, strict=True)]
-                print(f"\npaired by seed, {labels[1]} / {labels[0]}, {key}: {pm(q, '{:.3f}')}")
+                if name in PAIRED:  # same lattice and strengths in both rows
+                    q = [y[key] / x[key] for x, y in zip(a, b, strict=True)]
+                    print(f"\npaired by seed, {labels[1]} / {labels[0]}, {key}: "
+                          f"{pm(q, '{:.3f}')}")
+                else:  # different lattices: difference of the means and its standard error
+                    x = np.array([r[key] for r in a])
+                    y = np.array([r[key] for r in b])
+                    se = math.sqrt(x.var(ddof=1) / x.size + y.var(ddof=1) / y.size)
+                    print(f"\n{labels[1]} / {labels[0]}, {key}: {y.mean() / x.mean():.3f} "
+                          f"± {se / x.mean():.3f} (difference of the means ± standard error)")
         walls = {label: np.mean([r["wall_s"] for r in rows]) for label, rows in results.items()}
         print("\nwall time per run [s]: " + ", ".join(f"{k} {v:.1f}" for k, v in walls.items()))
     if args.json:

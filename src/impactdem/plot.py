@@ -162,8 +162,17 @@ def plot_run(path, out=None, *, frame: int = -1, fe_resolution: int | None = Non
 
 
 def _is_pcff(ds) -> bool:
-    """A run with broken links and velocity frames: the fragmentation figure (plot_pcff)."""
+    """A compression-to-fragmentation run (one rectangle or cylinder, a face driven in
+    compression, broken links, velocity frames): the fragmentation figure (plot_pcff)."""
     if "break_time" not in ds or "velocity" not in ds or ds.sizes["time"] < 4:
+        return False
+    scene = _resolved(ds)
+    if scene.get("body", {}).get("shape") not in ("rectangle", "cylinder"):
+        return False
+    # compression: a driven face moving towards negative coordinates (the top row down, the
+    # right column left); tension runs keep the deformed-section figure
+    if not any(b.get("model") == "velocity" and min(b.get("velocity", [0.0])) < 0.0
+               for b in scene.get("boundary", [])):
         return False
     return bool(np.isfinite(np.asarray(ds["break_time"].values, dtype=float)).any())
 

@@ -98,7 +98,7 @@ def plot_pcff(ds, out) -> Path:
     ax.set_ylim(0.5, 2.0 * f["count"])
     ax.set_xlabel("fragment size s [mm]")
     ax.set_ylabel("N(>= s)")
-    ax.set_title(f"last frame; theory at the first burst's effective strain rate "
+    ax.set_title(f"last frame; theory (K_IC 4 MPa m^0.5) at the first burst's strain rate "
                  f"{b['rate']:.3g} 1/s", fontsize=9)
     ax.grid(alpha=0.3, which="both")
     ax.legend(fontsize=7)

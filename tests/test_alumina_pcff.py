@@ -16,12 +16,17 @@ COARSE = dict(section_radius=0.25e-3, end_strain=1.2)
 
 
 @pytest.fixture(scope="module")
-def crushing_run(tmp_path_factory):
+def crushing_path(tmp_path_factory):
     """sigma_t = sigma_c, no scatter: the first failure is the element criterion."""
     path = tmp_path_factory.mktemp("pcff") / "crush.nc"
     run_to_file(pcff_scene(PCFFConfig(tensile_strength=2.5e9, weibull_modulus=0.0, **COARSE)),
                 path)
-    ds = xr.open_dataset(path)
+    return path
+
+
+@pytest.fixture(scope="module")
+def crushing_run(crushing_path):
+    ds = xr.open_dataset(crushing_path)
     yield ds, pcff.summary(ds)
     ds.close()
 
@@ -125,3 +130,13 @@ def test_burst_observables_are_consistent(crushing_run):
     sel = (curve["stress"] > 0.2 * curve["stress"][i]) & (np.arange(t.size) < i)
     slope = np.polyfit(curve["strain"][sel], curve["stress"][sel], 1)[0]
     assert slope == pytest.approx(370e9 / (1 - 0.22 ** 2), rel=0.15)
+
+
+def test_plot_writes_the_fragmentation_figure(crushing_path, tmp_path):
+    """``impactdem plot`` picks the fragmentation figure for a compression run with breaks."""
+    from impactdem.plot import _is_pcff, plot_run
+
+    with xr.open_dataset(crushing_path) as ds:
+        assert _is_pcff(ds)
+    out = plot_run(crushing_path, tmp_path / "pcff.png")
+    assert out.stat().st_size > 10_000

@@ -22,7 +22,7 @@ import numba
 
 from ..interfaces import ENERGY_BUCKETS, POTENTIAL_BUCKETS, Kernel, resolve
 
-TEMPLATE_VERSION = "2"
+TEMPLATE_VERSION = "3"
 CORE_ARRAYS = ("x", "X", "v", "f", "mass", "energy")
 SCALARS = ("t", "dt")
 FASTMATH = '{"nsz", "arcp", "contract", "reassoc"}'
@@ -61,40 +61,73 @@ def link_loop_params(prefix: str, kern: Kernel, arg_names) -> list[str]:
     return sig + [a for a in own if a not in sig] + [s for s in kern.args if s in SCALARS]
 
 
-def _link_loop(k: int, prefix: str, kern: Kernel, dim: int, present: set):
+def _link_loop(k: int, prefix: str, kern: Kernel, dim: int, present: set, parallel: bool):
     """The loop over the links around the per-link body of a ``link`` kernel (written once, here).
 
     The body is called as ``body(l, i, j, dx, dy[, dz], d, *args)`` with the current link vector
     x_j - x_i and its length, and returns the force on i (minus the force on j) and the link's
-    energy: ``(fx, fy[, fz], e)``.
+    energy: ``(fx, fy[, fz], e)``. A body may write per-link arrays at ``l``, per-element arrays
+    at ``i`` and ``j`` only, and ``energy`` (it gets a private row per chunk).
+
+    The links run in the chunks and colours of ``schedule.link_schedule`` (passed in as
+    ``lsched``): the chunks of one colour touch disjoint elements and run in parallel
+    (``prange``) when ``parallel``; the order of the additions into every element is the same for
+    any thread count, and the same in the serial module. Two functions: ``link_loop{k}(...)``
+    (the arrays only; computes the schedule) and ``_link_loop{k}(..., lsched)``.
     """
     params = [ident(a) for a in link_loop_params(prefix, kern, present)]
     ax = AXES[:dim]
     comps = [f"d{a}" for a in ax]
     fm = f", fastmath={FASTMATH}" if kern.fastmath else ""
-    lines = [f"@njit(cache=True{fm})", f"def link_loop{k}({', '.join(params)}):"]
+    par = ", parallel=True" if parallel else ""
+    rng = "prange" if parallel else "range"
+    uses_energy = "energy" in kern.args
+    lines = [f"@njit(cache=True{fm}{par})", f"def _link_loop{k}({', '.join(params)}, lsched):"]
+    lines += ["    start, order, cptr, echunk = lsched"]
     lines += [f"    {ident(resolve(prefix, z))}.fill(0.0)" for z in kern.zero]
-    lines += ["    e = 0.0", "    for l in range(links.shape[0]):"]
+    if uses_energy:  # a private energy row per chunk, added in chunk order afterwards
+        lines += ["    ebuf = np.zeros((echunk.shape[0], energy.shape[0]))"]
+    lines += ["    for col in range(cptr.shape[0] - 1):",
+              f"        for q in {rng}(cptr[col], cptr[col + 1]):",
+              "            c = order[q]",
+              "            ec = 0.0",
+              "            for l in range(start[c], start[c + 1]):"]
+    ind = " " * 16
     if "intact" in present:
-        lines += ["        if intact[l] == 0:", "            continue"]
-    lines += ["        i = links[l, 0]", "        j = links[l, 1]"]
-    lines += [f"        d{a} = x[j, {c}] - x[i, {c}]" for c, a in enumerate(ax)]
-    lines += ["        d = math.sqrt(" + " + ".join(f"{c} * {c}" for c in comps) + ")"]
+        lines += [ind + "if intact[l] == 0:", ind + "    continue"]
+    lines += [ind + "i = links[l, 0]", ind + "j = links[l, 1]"]
+    lines += [ind + f"d{a} = x[j, {c}] - x[i, {c}]" for c, a in enumerate(ax)]
+    lines += [ind + "d = math.sqrt(" + " + ".join(f"{c} * {c}" for c in comps) + ")"]
     outs = [f"f{a}" for a in ax]
-    lines += [f"        {', '.join(outs)}, el = k{k}(l, i, j, {', '.join(comps)}, d"
-              + "".join(f", {ident(resolve(prefix, s)) if s not in SCALARS else s}"
-                        for s in kern.args) + ")"]
+
+    def arg(s):
+        if s in SCALARS:
+            return s
+        if s == "energy":
+            return "ebuf[c]"
+        return ident(resolve(prefix, s))
+
+    lines += [ind + f"{', '.join(outs)}, el = k{k}(l, i, j, {', '.join(comps)}, d"
+              + "".join(f", {arg(s)}" for s in kern.args) + ")"]
     if "link_e" in present:
-        lines += ["        link_e[l] += el"]
+        lines += [ind + "link_e[l] += el"]
     if "link_scale" in present:
-        lines += ["        s = link_scale[l]", *(f"        f{a} *= s" for a in ax),
-                  "        el *= s"]
+        lines += [ind + "s = link_scale[l]", *(ind + f"f{a} *= s" for a in ax),
+                  ind + "el *= s"]
     for c, a in enumerate(ax):
-        lines += [f"        f[i, {c}] += f{a}", f"        f[j, {c}] -= f{a}"]
+        lines += [ind + f"f[i, {c}] += f{a}", ind + f"f[j, {c}] -= f{a}"]
     if "link_f" in present:  # the force of the link on element i [N], for virial stresses
-        lines += [f"        link_f[l, {c}] += f{a}" for c, a in enumerate(ax)]
-    lines += ["        e += el", "    return e", "", ""]
-    call = f"link_loop{k}({', '.join(params)})"
+        lines += [ind + f"link_f[l, {c}] += f{a}" for c, a in enumerate(ax)]
+    lines += [ind + "ec += el", "            echunk[c] = ec"]
+    lines += ["    e = 0.0", "    for c in range(echunk.shape[0]):", "        e += echunk[c]"]
+    if uses_energy:
+        lines += ["        for b in range(energy.shape[0]):",
+                  "            energy[b] += ebuf[c, b]"]
+    lines += ["    return e", "", ""]
+    lines += ["@njit(cache=True)", f"def link_loop{k}({', '.join(params)}):",
+              '    """The link loop alone (benchmarks, tests): computes the schedule."""',
+              f"    return _link_loop{k}({', '.join(params)}, link_schedule(links))", "", ""]
+    call = f"_link_loop{k}({', '.join(params)}, lsched)"
     return lines, call
 
 
@@ -116,16 +149,31 @@ def _rebuild_check(dim: int) -> list[str]:
     ]
 
 
-def render(kernels: list[tuple[str, Kernel]], arg_names: list[str], dim: int = 2) -> str:
+def _variant(kern: Kernel, parallel: bool) -> str:
+    """Name of the kernel function to import: ``<name>_parallel`` when the parallel module is
+    rendered and the kernel's module defines one (an element-parallel ``prange`` version of the
+    same source), else the kernel itself."""
+    name = kern.name
+    if parallel and kern.phase != "link":
+        module = sys.modules.get(kern.module) or importlib.import_module(kern.module)
+        if getattr(module, f"{name}_parallel", None) is not None:
+            return f"{name}_parallel"
+    return name
+
+
+def render(kernels: list[tuple[str, Kernel]], arg_names: list[str], dim: int = 2,
+           parallel: bool = False) -> str:
     """Source of the step module. ``kernels``: (model prefix, kernel) in call order; ``dim``: the
-    spatial dimension of the position arrays (n, dim)."""
+    spatial dimension of the position arrays (n, dim); ``parallel``: the engine-written loops
+    (links, kicks, drift) use ``prange`` (numba ``parallel=True``). The serial and the parallel
+    module add the forces in the same order (bit-identical forces)."""
     imports, loops, force_lines, internal_lines, constrain_lines, failure_lines = \
         [], [], [], [], [], []
     present = {a for a in LINK_LOOP_ARRAYS if a in arg_names}
     for k, (prefix, kern) in enumerate(kernels):
-        imports.append(f"from {kern.module} import {kern.name} as k{k}")
+        imports.append(f"from {kern.module} import {_variant(kern, parallel)} as k{k}")
         if kern.phase == "link":
-            loop, call = _link_loop(k, prefix, kern, dim, present)
+            loop, call = _link_loop(k, prefix, kern, dim, present, parallel)
             loops += loop
         else:
             call = _call(k, prefix, kern)
@@ -165,22 +213,38 @@ def render(kernels: list[tuple[str, Kernel]], arg_names: list[str], dim: int = 2
                      for b in POTENTIAL_BUCKETS)
     ax = range(dim)
 
+    has_links = any(kern.phase == "link" for _, kern in kernels)
+    # the link schedule: computed once per call of run (up to a chunk of steps), or per call of
+    # forces / internal_forces from Python
+    sched = "lsched, " if has_links else ""
+    make_sched = ["    lsched = link_schedule(links)"] if has_links else []
+    par = ", parallel=True" if parallel else ""
+    rng = "prange" if parallel else "range"
+
     def kick():
-        return ["        for i in range(n):", "            a = 0.5 * dt / mass[i]",
+        return [f"        for i in {rng}(n):", "            a = 0.5 * dt / mass[i]",
                 *(f"            v[i, {c}] += a * f[i, {c}]" for c in ax)]
+
+    def wrapper(name, doc):
+        return ["@njit(cache=True)", f"def {name}(t, dt, {args}):", f'    """{doc}"""',
+                *make_sched, f"    return _{name}(t, dt, {sched}{args})", "", ""]
 
     body = [
         "# generated by impactdem.engine.codegen -- do not edit",
         "import math",
         "",
         "import numpy as np",
-        "from numba import njit",
+        "from numba import njit, prange",
+        "",
+        "from impactdem.engine.schedule import link_schedule",
         *imports,
+        "",
+        f"PARALLEL = {parallel}",
         "",
         "",
         *loops,
-        "@njit(cache=True)",
-        f"def forces(t, dt, {args}):",
+        f"@njit(cache=True{par})",
+        f"def _forces(t, dt, {sched}{args}):",
         "    f[:, :] = 0.0",
         *(["    link_f[:, :] = 0.0"] if "link_f" in present else []),
         *(["    link_e[:] = 0.0"] if "link_e" in arg_names else []),
@@ -188,15 +252,17 @@ def render(kernels: list[tuple[str, Kernel]], arg_names: list[str], dim: int = 2
         *force_lines,
         "",
         "",
-        "@njit(cache=True)",
-        f"def internal_forces(t, dt, {args}):",
-        '    """Strain, stress, link and internal phases only (used for the stable time step)."""',
+        *wrapper("forces", "All forces at the current state."),
+        f"@njit(cache=True{par})",
+        f"def _internal_forces(t, dt, {sched}{args}):",
         "    f[:, :] = 0.0",
         *(["    link_f[:, :] = 0.0"] if "link_f" in present else []),
         *(["    link_e[:] = 0.0"] if "link_e" in arg_names else []),
         *(internal_lines or ["    pass"]),
         "",
         "",
+        *wrapper("internal_forces",
+                 "Strain, stress, link and internal phases only (used for the stable time step)."),
         "@njit(cache=True)",
         f"def constrain(t, dt, {args}):",
         *(constrain_lines or ["    pass"]),
@@ -210,21 +276,22 @@ def render(kernels: list[tuple[str, Kernel]], arg_names: list[str], dim: int = 2
         "    return nb",
         "",
         "",
-        "@njit(cache=True)",
+        f"@njit(cache=True{par})",
         f"def run(n_steps, t, dt, {args}):",
         '    """Up to n_steps velocity-Verlet steps; stops early after a step that broke links.',
         '    Returns (t, steps taken, links broken in the last step, contact list due)."""',
         "    n = x.shape[0]",
+        *make_sched,
         "    taken = 0",
         "    nb = 0",
         "    moved = 0",
         "    for step in range(n_steps):",
         *kick(),
         f"        constrain(t + 0.5 * dt, dt, {args})",
-        "        for i in range(n):",
+        f"        for i in {rng}(n):",
         *(f"            x[i, {c}] += dt * v[i, {c}]" for c in ax),
         "        t += dt",
-        f"        forces(t, dt, {args})",
+        f"        _forces(t, dt, {sched}{args})",
         *kick(),
         f"        constrain(t, dt, {args})",
         "        taken += 1",
@@ -265,14 +332,26 @@ def jit_dependencies(names) -> list[str]:
     return sorted(seen)
 
 
-def build(kernels: list[tuple[str, Kernel]], arg_names: list[str], dim: int = 2):
-    """Write (if new) and import the step module; returns the module."""
-    source = render(kernels, arg_names, dim)
+def build(kernels: list[tuple[str, Kernel]], arg_names: list[str], dim: int = 2,
+          parallel: bool | None = None):
+    """Write (if new) and import the step module; returns the module. ``parallel``: render the
+    parallel loops (default: when numba will run more than one thread, engine/threads.py).
+
+    The cache key hashes the rendered source (which carries the parallel and fastmath settings
+    in its decorators), the kernel modules and their jitted helpers (the schedule module
+    included), the numba version, the template version and, explicitly, the parallel flag and
+    the fastmath flag set."""
+    from . import threads
+
+    if parallel is None:
+        parallel = threads.current() > 1
+    source = render(kernels, arg_names, dim, parallel=parallel)
     h = hashlib.sha256(source.encode())
-    for mod in jit_dependencies({k.module for _, k in kernels}):
+    for mod in jit_dependencies({k.module for _, k in kernels} | {__package__ + ".schedule"}):
         h.update(_module_source(mod).encode())
     h.update(numba.__version__.encode())
     h.update(TEMPLATE_VERSION.encode())
+    h.update(f"parallel={bool(parallel)};fastmath={FASTMATH}".encode())
     key = h.hexdigest()[:20]
     name = f"impactdem_step_{key}"
     if name in sys.modules:

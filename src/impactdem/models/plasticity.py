@@ -23,7 +23,7 @@ from __future__ import annotations
 
 import math
 
-from numba import njit
+from numba import njit, prange
 
 INF_YIELD = 1e300
 """Yield stress the legacy ``yield_parameters()`` reports for a material that never yields."""
@@ -119,12 +119,12 @@ def hencky_commit(F, P, sigma, state, i, K, mu, cs, sn, mean, d1, d2, d3, plasti
 
 
 # fastmath without nnan/ninf: NaN and Inf still reach the health check (7 % faster, measured)
-@njit(cache=True, fastmath=_FM)
 def j2_hencky_stress(F, P, sigma, state, volume, energy, params):
     """Stress update of every element; returns the stored elastic energy [J].
 
     params: bulk modulus K, shear modulus mu, yield stress, plastic modulus H [Pa].
-    Adds the plastic work of this update to energy[4].
+    Adds the plastic work of this update to energy[4]. Element-parallel (the parallel variant
+    sums the energies per thread: equal to the serial sums to round-off).
     """
     K = params[0]
     mu = params[1]
@@ -132,7 +132,7 @@ def j2_hencky_stress(F, P, sigma, state, volume, energy, params):
     H = params[3]
     e_total = 0.0
     wp = 0.0
-    for i in range(F.shape[0]):
+    for i in prange(F.shape[0]):
         cs, sn, mean, d1, d2, d3 = hencky_trial(F, state, i)
         q = 2.0 * mu * math.sqrt(1.5 * (d1 * d1 + d2 * d2 + d3 * d3))
         eps_p = state[i, 4]
@@ -150,3 +150,8 @@ def j2_hencky_stress(F, P, sigma, state, volume, energy, params):
                                              d1, d2, d3, plastic)
     energy[4] += wp
     return e_total
+
+
+#: the variant the parallel step module calls (engine/codegen.py); compiled into the cached step
+j2_hencky_stress_parallel = njit(fastmath=_FM, parallel=True)(j2_hencky_stress)
+j2_hencky_stress = njit(cache=True, fastmath=_FM)(j2_hencky_stress)

@@ -27,7 +27,7 @@ ghosts), the rows a set of broken links invalidates, row splicing, and Python he
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
+from numba import njit, prange
 
 #: Neighbours closer than (1 - SUPPORT_EPS) * radius are inside the support. Nodes on the support
 #: boundary have zero weight for every weight function offered; leaving them out keeps nnz (and
@@ -194,12 +194,12 @@ def splice_rows(ptr, idx, grad, sign, rows, sub_ptr, sub_idx, sub_grad, sub_sign
     return new_ptr, out_idx, out_grad, out_sign
 
 
-@njit(cache=True)
 def apply_gradient(x, X, F, ptr, idx, grad, sign, params):
-    """Write F (n, 3, 3) from positions x; params[0] > 0 in axisymmetry (phase ``strain``)."""
+    """Write F (n, 3, 3) from positions x; params[0] > 0 in axisymmetry (phase ``strain``).
+    A gather (each element reads its stencil, writes only its own F): element-parallel."""
     axisymmetric = params[0] > 0.0
     n = x.shape[0]
-    for i in range(n):
+    for i in prange(n):
         uix = x[i, 0] - X[i, 0]
         uiy = x[i, 1] - X[i, 1]
         g00 = 0.0
@@ -224,6 +224,12 @@ def apply_gradient(x, X, F, ptr, idx, grad, sign, params):
         F[i, 2, 1] = 0.0
         F[i, 2, 2] = x[i, 0] / X[i, 0] if axisymmetric else 1.0
     return 0.0
+
+
+#: the variant the parallel step module calls (engine/codegen.py: ``<kernel>_parallel``); not
+#: cached on its own, it is compiled into the cached step module
+apply_gradient_parallel = njit(parallel=True)(apply_gradient)
+apply_gradient = njit(cache=True)(apply_gradient)
 
 
 def gradient(ptr, idx, grad, sign, u: np.ndarray) -> np.ndarray:

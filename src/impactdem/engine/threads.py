@@ -1,0 +1,53 @@
+"""Thread count of the compiled step (``impactdem run --threads N``, ``IMPACTDEM_THREADS``).
+
+Default: every thread numba may start (``NUMBA_NUM_THREADS``, by default the number of cores).
+With one thread the engine renders the serial step module (no ``prange`` overhead, a faster
+cold compile); with more, the parallel one. Both add forces in the same order (docs/performance.md,
+"Threads and step cost"), so the choice changes the speed, not the forces.
+"""
+
+from __future__ import annotations
+
+import os
+
+import numba
+
+from ..errors import SceneError
+
+ENV = "IMPACTDEM_THREADS"
+
+
+def available() -> int:
+    """Most threads numba can run (``NUMBA_NUM_THREADS``, fixed when numba starts)."""
+    return int(numba.config.NUMBA_NUM_THREADS)
+
+
+def requested(value=None, key: str = "--threads") -> int:
+    """Thread count from ``value`` (CLI / scene), else ``IMPACTDEM_THREADS``, else all cores.
+    Raises SceneError naming ``key`` (or the variable) for anything but 1..available()."""
+    if value is None:
+        env = os.environ.get(ENV)
+        if env is None or env.strip() == "":
+            return available()
+        value, key = env, ENV
+    try:
+        n = int(value)
+    except (TypeError, ValueError):
+        raise SceneError(key, f"must be a whole number of threads, 1 to {available()}",
+                         value=value) from None
+    if not 1 <= n <= available():
+        raise SceneError(key, f"must be between 1 and {available()} (the threads numba may "
+                         f"start here: NUMBA_NUM_THREADS={available()})", value=value)
+    return n
+
+
+def apply(value=None, key: str = "--threads") -> int:
+    """Set numba's thread count for the following runs; returns it."""
+    n = requested(value, key)
+    numba.set_num_threads(n)
+    return n
+
+
+def current() -> int:
+    """Threads the next parallel region will use."""
+    return int(numba.get_num_threads())

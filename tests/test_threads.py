@@ -1,0 +1,191 @@
+"""Threads (issue 12): the parallel step gives the same forces for any thread count.
+
+The link loops run in chunks whose colours touch disjoint elements (engine/schedule.py), so every
+element adds its link forces in the same order at 1 and 2 threads: positions and velocities are
+bit-identical; energies summed per thread (the stress update's reduction) agree to round-off.
+The serial module (``--threads 1``) adds in the same order but is compiled separately (LLVM may
+contract / vectorise differently under fastmath), so it agrees to round-off.
+
+The 1-vs-2-thread runs need NUMBA_NUM_THREADS >= 2, which is fixed when numba starts: they run in
+a subprocess with NUMBA_NUM_THREADS=2 (on a one-core machine the two threads share it; the
+results do not depend on that).
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from impactdem.engine import threads
+from impactdem.engine.schedule import check_schedule, link_schedule, rows_schedule
+from impactdem.errors import SceneError
+
+ROOT = Path(__file__).resolve().parents[1]
+
+WORKER = r"""
+import json, sys, tomllib
+import numba, numpy as np
+from impactdem.bench import bench_simulation
+from impactdem.config import scene_from_dict
+from impactdem.engine import Simulation, codegen
+from impactdem.plugins import get_plugins
+
+root, out = sys.argv[1], sys.argv[2]
+reg = get_plugins().registry
+
+def toml(name, **edit):
+    data = tomllib.load(open(f"{root}/examples/{name}.toml", "rb"))
+    for key, val in edit.items():
+        sec, k = key.split("__")
+        data.setdefault(sec, {})[k] = val
+    return data
+
+def taylor():  # K = 8, the first 6 us of the impact (plastic flow at the corner), 3 frames
+    sim = Simulation(scene_from_dict(toml("taylor_bar", lattice__elements_across=8,
+                                          time__end=6e-6, output__frames=3), reg))
+    return sim, lambda: sim.run()
+
+def elastic():  # free elastic block, 2e4 links, randomly strained, 60 steps
+    sim = bench_simulation(20_000)
+    return sim, lambda: sim.advance(60, sim.dt)
+
+def fracture():  # max-stress failure: a block stretched 0.2 % at t = 0 breaks at once
+    data = {"body": {"shape": "rectangle", "width": 0.03, "height": 0.03},
+            "lattice": {"elements_across": 60}, "link_law": {"model": "elastic"},
+            "material": {"model": "elastic", "density": 7800.0, "youngs_modulus": 200e9,
+                         "poisson_ratio": 0.2},
+            "failure": {"model": "max-stress", "tensile_strength": 100e6,
+                        "compressive_strength": 1e9},
+            "time": {"end": 1e-6}}
+    sim = Simulation(scene_from_dict(data, reg))
+    sim.arrays["x"][:] = sim.arrays["X"] * 1.002
+    return sim, lambda: sim.advance(40, sim.dt)
+
+result = {}
+for name, make in (("taylor", taylor), ("elastic", elastic), ("fracture", fracture)):
+    runs = {}
+    for label, parallel, nthreads in (("serial", False, 1), ("p1", True, 1), ("p2", True, 2),
+                                      ("p2again", True, 2)):
+        numba.set_num_threads(nthreads)
+        sim, go = make()
+        sim.module = codegen.build(sim.kernels, sim.arg_names, parallel=parallel)
+        assert sim.module.PARALLEL == parallel
+        go()
+        a = sim.arrays
+        e = sim.energies()
+        runs[label] = {"x": a["x"].tolist(), "v": a["v"].tolist(),
+                       "energy": [e[k] for k in sorted(e)],
+                       "events": [list(ev) for ev in getattr(sim, "events", [])]}
+    result[name] = runs
+json.dump(result, open(out, "w"))
+"""
+
+
+@pytest.fixture(scope="module")
+def runs(tmp_path_factory):
+    out = tmp_path_factory.mktemp("threads") / "runs.json"
+    env = dict(os.environ, NUMBA_NUM_THREADS="2")
+    subprocess.run([sys.executable, "-c", WORKER, str(ROOT), str(out)], env=env, check=True,
+                   cwd=ROOT, timeout=900)
+    return json.loads(out.read_text())
+
+
+@pytest.mark.parametrize("scene", ["taylor", "elastic", "fracture"])
+def test_one_and_two_threads_give_bit_identical_motion(runs, scene):
+    """Parallel module at 1 and 2 threads, and twice at 2: x, v and the break events equal bit
+    for bit; energies (per-thread reductions in the stress update) to 1e-12 of the largest."""
+    r = runs[scene]
+    for other in ("p2", "p2again"):
+        assert np.array_equal(r["p1"]["x"], r[other]["x"]), other
+        assert np.array_equal(r["p1"]["v"], r[other]["v"]), other
+        assert r["p1"]["events"] == r[other]["events"]
+        e1, e2 = np.array(r["p1"]["energy"]), np.array(r[other]["energy"])
+        assert np.allclose(e1, e2, rtol=0, atol=1e-12 * np.abs(e1).max())
+    assert np.array_equal(r["p2"]["energy"], r["p2again"]["energy"])  # run to run, same count
+    if scene == "fracture":
+        assert len(r["p1"]["events"]) > 0  # the comparison did include links breaking
+
+
+@pytest.mark.parametrize("scene", ["taylor", "elastic", "fracture"])
+def test_serial_module_agrees_with_parallel_to_round_off(runs, scene):
+    """The serial module (``--threads 1``) against the parallel one: positions within 1e-9 of
+    the largest displacement (round-off, 1e-16 per operation, grown over the runs' 40-400
+    steps; the motion itself is 9 orders larger), the same break events (same links, times
+    within 1e-9 relative)."""
+    r = runs[scene]
+    x_s, x_p = np.array(r["serial"]["x"]), np.array(r["p2"]["x"])
+    v_s = np.array(r["serial"]["v"])
+    scale = np.abs(v_s).max() + 1e-300
+    assert np.abs(x_s - x_p).max() <= 1e-9 * np.abs(x_s).max()
+    assert np.abs(v_s - np.array(r["p2"]["v"])).max() <= 1e-9 * scale
+    ev_s, ev_p = r["serial"]["events"], r["p2"]["events"]
+    assert [e[1:] for e in ev_s] == [e[1:] for e in ev_p]
+    assert np.allclose([e[0] for e in ev_s], [e[0] for e in ev_p], rtol=1e-9, atol=0)
+
+
+def _square_links(nx: int, ny: int, rng=None) -> np.ndarray:
+    idx = np.arange(nx * ny).reshape(ny, nx)
+    links = np.concatenate([np.stack([idx[:, :-1].ravel(), idx[:, 1:].ravel()], 1),
+                            np.stack([idx[:-1, :].ravel(), idx[1:, :].ravel()], 1),
+                            np.stack([idx[:-1, :-1].ravel(), idx[1:, 1:].ravel()], 1)])
+    links = links[np.lexsort((links[:, 1], links[:, 0]))]
+    if rng is not None:
+        links = links[rng.permutation(links.shape[0])]
+    return links.astype(np.int64)
+
+
+@pytest.mark.parametrize("shuffled", [False, True])
+def test_link_schedule_colours_touch_disjoint_elements(shuffled):
+    """Every link in exactly one chunk; within a colour no two chunks share an element. A sorted
+    lattice needs two colours; a shuffled link list is still race-free (more colours)."""
+    links = _square_links(120, 100, np.random.default_rng(0) if shuffled else None)
+    start, order, cptr, e = link_schedule(links)
+    assert start[0] == 0 and start[-1] == links.shape[0] and np.all(np.diff(start) > 0)
+    assert sorted(order.tolist()) == list(range(start.size - 1)) and e.size == start.size - 1
+    check_schedule(start, order, cptr, lambda c: links[start[c]:start[c + 1]].ravel())
+    if not shuffled:
+        assert cptr.size - 1 == 2 and start.size - 1 > 16
+    else:
+        assert cptr.size - 1 > 2
+
+
+def test_rows_schedule_colours_touch_disjoint_elements():
+    """The CSR variant (a scatter over stencil rows): rows covered once, colours disjoint."""
+    links = _square_links(150, 90)
+    n = 150 * 90
+    both = np.concatenate([links, links[:, ::-1]])
+    both = both[np.lexsort((both[:, 1], both[:, 0]))]
+    ptr = np.searchsorted(both[:, 0], np.arange(n + 1)).astype(np.int64)
+    idx = both[:, 1].copy()
+    start, order, cptr, _ = rows_schedule(ptr, idx)
+    assert start[0] == 0 and start[-1] == n and np.all(np.diff(start) > 0)
+
+    def touched(c):
+        rows = np.arange(start[c], start[c + 1])
+        return np.concatenate([rows, idx[ptr[start[c]]:ptr[start[c + 1]]]])
+
+    check_schedule(start, order, cptr, touched)
+    assert cptr.size - 1 == 2
+
+
+def test_thread_count_errors_name_the_setting(monkeypatch):
+    """--threads / IMPACTDEM_THREADS: whole numbers 1..NUMBA_NUM_THREADS, else a SceneError
+    naming the option or the variable and the allowed range."""
+    monkeypatch.delenv(threads.ENV, raising=False)
+    assert threads.requested() == threads.available()
+    assert threads.requested(1) == 1
+    with pytest.raises(SceneError, match=r"--threads.*between 1 and"):
+        threads.requested(threads.available() + 1)
+    with pytest.raises(SceneError, match=r"--threads.*whole number"):
+        threads.requested("two")
+    monkeypatch.setenv(threads.ENV, "0")
+    with pytest.raises(SceneError, match=r"IMPACTDEM_THREADS.*between 1 and"):
+        threads.requested()
+    monkeypatch.setenv(threads.ENV, "1")
+    assert threads.requested() == 1

@@ -189,3 +189,29 @@ def test_thread_count_errors_name_the_setting(monkeypatch):
         threads.requested()
     monkeypatch.setenv(threads.ENV, "1")
     assert threads.requested() == 1
+
+
+def test_cli_threads_option(tmp_path, monkeypatch):
+    """``impactdem run --threads N``: N = 1 runs (the serial step); N beyond what numba may
+    start exits 2 naming --threads; a bad IMPACTDEM_THREADS exits 2 naming the variable."""
+    import numba
+    from click.testing import CliRunner
+
+    from impactdem.cli import main
+
+    before = numba.get_num_threads()
+    scene = ROOT / "examples" / "plane_strain_wave.toml"
+    try:
+        r = CliRunner().invoke(main, ["run", str(scene), "-o", str(tmp_path / "a.nc"),
+                                      "--threads", "1", "--set", "time.end=2e-7"])
+        assert r.exit_code == 0, r.output
+        assert numba.get_num_threads() == 1
+        bad = str(threads.available() + 1)
+        r = CliRunner().invoke(main, ["run", str(scene), "-o", str(tmp_path / "b.nc"),
+                                      "--threads", bad])
+        assert r.exit_code == 2 and "--threads" in r.output and "between 1 and" in r.output
+        monkeypatch.setenv(threads.ENV, "many")
+        r = CliRunner().invoke(main, ["run", str(scene), "-o", str(tmp_path / "c.nc")])
+        assert r.exit_code == 2 and "IMPACTDEM_THREADS" in r.output
+    finally:
+        numba.set_num_threads(before)

@@ -291,7 +291,10 @@ class _Progress:
 @click.option("--restart", "restart", type=click.Path(dir_okay=False), default=None,
               metavar="RUN.nc", help="continue RUN.nc from its last complete checkpoint "
               "(RUN.nc.ckpt.npz), with the same scene and --set overrides")
-def run(scene_path, out, overrides, progress, overwrite, force, restart):
+@click.option("--threads", "n_threads", default=None, metavar="N",
+              help="threads of the compiled step (default: $IMPACTDEM_THREADS, else all cores "
+                   "numba may use); 1 runs the serial step (results agree to round-off for any N)")
+def run(scene_path, out, overrides, progress, overwrite, force, restart, n_threads):
     """Run SCENE and write the frames to a netCDF file.
 
     The output must not exist (or --overwrite) and is locked for the run: a second run on the
@@ -328,6 +331,9 @@ def run(scene_path, out, overrides, progress, overwrite, force, restart):
 
     with _Signals(cleanup) as sig:
         try:
+            from .engine import threads as _threads
+
+            _threads.apply(n_threads)  # before the step is built: 1 thread = the serial module
             scene = _load(scene_path, overrides, notes)
             if restart is not None:
                 st["path"] = path = Path(restart)

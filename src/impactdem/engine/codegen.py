@@ -344,6 +344,7 @@ def build(kernels: list[tuple[str, Kernel]], arg_names: list[str], dim: int = 2,
     from . import threads
 
     if parallel is None:
+        threads.apply_env_once()
         parallel = threads.current() > 1
     source = render(kernels, arg_names, dim, parallel=parallel)
     h = hashlib.sha256(source.encode())

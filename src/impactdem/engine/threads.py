@@ -1,9 +1,12 @@
 """Thread count of the compiled step (``impactdem run --threads N``, ``IMPACTDEM_THREADS``).
 
-Default: every thread numba may start (``NUMBA_NUM_THREADS``, by default the number of cores).
-With one thread the engine renders the serial step module (no ``prange`` overhead, a faster
-cold compile); with more, the parallel one. Both add forces in the same order (docs/performance.md,
-"Threads and step cost"), so the choice changes the speed, not the forces.
+``impactdem run`` applies ``--threads`` (else the variable, else all cores) before it builds the
+step; through the Python API numba's own setting counts (``numba.set_num_threads``, or
+``IMPACTDEM_THREADS``, applied at the first step build). Default: every thread numba may start
+(``NUMBA_NUM_THREADS``, by default the number of cores). With one thread the engine renders the
+serial step module (no ``prange`` overhead, a faster cold compile); with more, the parallel one.
+Both add the forces in the same order (docs/performance.md, "Threads and step cost"): the choice
+changes the speed, and the results only at round-off.
 """
 
 from __future__ import annotations
@@ -46,6 +49,19 @@ def apply(value=None, key: str = "--threads") -> int:
     n = requested(value, key)
     numba.set_num_threads(n)
     return n
+
+
+_ENV_APPLIED = False
+
+
+def apply_env_once() -> None:
+    """Honour ``IMPACTDEM_THREADS`` for Python-API users too: applied at the first step build of
+    the process (later ``numba.set_num_threads`` calls still win)."""
+    global _ENV_APPLIED
+    if not _ENV_APPLIED:
+        _ENV_APPLIED = True
+        if os.environ.get(ENV, "").strip():
+            apply()
 
 
 def current() -> int:

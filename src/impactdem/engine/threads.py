@@ -19,6 +19,13 @@ from ..errors import SceneError
 
 ENV = "IMPACTDEM_THREADS"
 
+# OpenMP (numba's threading layer here) lets idle threads spin by default. On a machine shared
+# with other jobs a spinning thread takes the core its partner needs, and every parallel region
+# of the step then waits a scheduler slice: measured 0.02-0.6x the one-thread speed with spinning,
+# 0.95-1.5x with the passive policy (docs/performance.md, "Threads and step cost"). Passive
+# unless the user chose; read by libgomp when it loads (at the first parallel region).
+os.environ.setdefault("OMP_WAIT_POLICY", "passive")
+
 
 def available() -> int:
     """Most threads numba can run (``NUMBA_NUM_THREADS``, fixed when numba starts)."""

@@ -138,6 +138,30 @@ def link_kernel(sim: Simulation, repeat: int) -> None:
               f"({BYTES_PER_LINK:.0f} B/link)")
 
 
+def scatter(sim: Simulation, repeat: int) -> None:
+    """Mode H's stress scatter: the serial scatter_dEdF against engine.parallel_scatter."""
+    from impactdem.engine.parallel_scatter import scatter_dEdF_parallel
+    from impactdem.models.links.scatter import scatter_dEdF
+
+    a = sim.arrays
+    ops = [a[k] for k in ("strain.ptr", "strain.idx", "strain.grad", "strain.sign")]
+    T = a["link_law.dEdF"]
+    f = np.zeros_like(a["f"])
+    n = f.shape[0]
+    for name, fn, threads in (("serial scatter_dEdF", scatter_dEdF, 1),
+                              ("scatter_dEdF_parallel", scatter_dEdF_parallel, 1),
+                              ("scatter_dEdF_parallel", scatter_dEdF_parallel, 2)):
+        numba.set_num_threads(threads)
+        fn(f, T, *ops)
+        best = math.inf
+        for _ in range(repeat):
+            t0 = time.perf_counter()
+            for _ in range(20):
+                fn(f, T, *ops)
+            best = min(best, (time.perf_counter() - t0) / 20)
+        print(f"  {name:22s} {threads} thread(s): {1e9 * best / n:.3g} ns/element")
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--taylor", type=int, default=24, help="Taylor bar columns (0: skip)")
@@ -153,6 +177,7 @@ def main() -> None:
         sim.advance(max(1, round(3e-6 / sim.dt)), sim.dt)  # into the plastic impact
         report(f"Taylor bar K = {opt.taylor} (mls-stress, J2)", sim.lattice.n_elements,
                compare(Stepper(sim), opt.steps, opt.repeat))
+        scatter(sim, opt.repeat)
     if opt.links:
         sim = bench_simulation(int(opt.links))
         n = sim.lattice.n_elements

@@ -83,6 +83,18 @@ for name, make in (("taylor", taylor), ("elastic", elastic), ("fracture", fractu
                        "energy": [e[k] for k in sorted(e)],
                        "events": [list(ev) for ev in getattr(sim, "events", [])]}
     result[name] = runs
+from impactdem.engine.parallel_scatter import scatter_dEdF_parallel
+sim, _ = taylor()
+a = sim.arrays
+T = np.random.default_rng(0).standard_normal((sim.lattice.n_elements, 2, 2))
+ops = [a[k] for k in ("strain.ptr", "strain.idx", "strain.grad", "strain.sign")]
+scat = {}
+for nthreads in (1, 2):
+    numba.set_num_threads(nthreads)
+    f = np.zeros_like(a["f"])
+    scatter_dEdF_parallel(f, T, *ops)
+    scat[f"p{nthreads}"] = f.tolist()
+result["scatter"] = scat
 json.dump(result, open(out, "w"))
 """
 
@@ -215,3 +227,30 @@ def test_cli_threads_option(tmp_path, monkeypatch):
         assert r.exit_code == 2 and "IMPACTDEM_THREADS" in r.output
     finally:
         numba.set_num_threads(before)
+
+
+def test_parallel_scatter_matches_the_serial_scatter(runs):
+    """engine.parallel_scatter against models.links.scatter on the Taylor bar's least-squares
+    operator with random dE/dF: bit-identical at 1 and 2 threads, and equal to the serial
+    scatter to 1e-12 of the largest force (only the order between chunks differs)."""
+    from impactdem.analysis import scenes  # noqa: F401 (plugins registered)
+    from impactdem.models.links.scatter import scatter_dEdF
+
+    assert np.array_equal(runs["scatter"]["p1"], runs["scatter"]["p2"])
+    import tomllib
+
+    from impactdem.config import scene_from_dict
+    from impactdem.engine import Simulation
+    from impactdem.plugins import get_plugins
+
+    data = tomllib.loads((ROOT / "examples" / "taylor_bar.toml").read_text())
+    data["lattice"]["elements_across"] = 8
+    sim = Simulation(scene_from_dict(data, get_plugins().registry))
+    a = sim.arrays
+    T = np.random.default_rng(0).standard_normal((sim.lattice.n_elements, 2, 2))
+    f = np.zeros_like(a["f"])
+    scatter_dEdF(f, T, *(a[k] for k in ("strain.ptr", "strain.idx", "strain.grad",
+                                          "strain.sign")))
+    fp = np.array(runs["scatter"]["p2"])
+    assert np.abs(fp - f).max() <= 1e-12 * np.abs(f).max()
+    assert np.abs(f).max() > 0

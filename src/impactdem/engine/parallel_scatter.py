@@ -1,0 +1,46 @@
+"""Race-free parallel version of the dE/dF force scatter (``models.links.scatter.scatter_dEdF``).
+
+The scatter adds, for every element i, into f[i] and into the forces of its stencil elements
+idx[ptr[i]:ptr[i+1]]: under ``prange`` over i two threads could add into one f[j] at once. Here
+the rows run in the chunks and colours of ``schedule.rows_schedule`` (chunks of one colour touch
+disjoint elements), so every f[j] receives its contributions in one fixed order: the result is
+bit-identical for any thread count and equal to the serial scatter to round-off (the per-row
+order is the same; only the order between rows of different chunks changes).
+
+Not wired into a link law yet (models/links/* belong to another session): Mode H would call it
+from a ``element_stress_forces_parallel`` variant (docs/performance.md, "Threads and step cost").
+"""
+
+from __future__ import annotations
+
+from numba import njit, prange
+
+from .schedule import rows_schedule
+
+
+# fastmath without nnan/ninf, as the serial scatter: NaN and Inf still reach the health check
+@njit(fastmath={"nsz", "arcp", "contract", "reassoc"}, parallel=True)
+def scatter_dEdF_parallel(f, T, ptr, idx, grad, sign):  # noqa: N802 (dE/dF)
+    """f -= dE/du for E depending on u through F_i: T_i = dE/dF_i (in-plane 2x2 block); the
+    same sums as ``scatter_dEdF``, in race-free chunk colours."""
+    start, order, cptr, _ = rows_schedule(ptr, idx)
+    for col in range(cptr.shape[0] - 1):
+        for q in prange(cptr[col], cptr[col + 1]):
+            c = order[q]
+            for i in range(start[c], start[c + 1]):
+                t00 = T[i, 0, 0]
+                t01 = T[i, 0, 1]
+                t10 = T[i, 1, 0]
+                t11 = T[i, 1, 1]
+                sx = 0.0
+                sy = 0.0
+                for k in range(ptr[i], ptr[i + 1]):
+                    j = idx[k]
+                    gx = t00 * grad[k, 0] + t01 * grad[k, 1]
+                    gy = t10 * grad[k, 0] + t11 * grad[k, 1]
+                    f[j, 0] -= sign[k] * gx
+                    f[j, 1] -= gy
+                    sx += gx
+                    sy += gy
+                f[i, 0] += sx
+                f[i, 1] += sy

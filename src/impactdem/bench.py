@@ -95,7 +95,11 @@ def run_benchmarks(n_links: int = 100_000, repeat: int = 5, echo=print) -> dict:
            "bytes_per_link_update": bw / rate, "bandwidth_bound_fraction":
                rate * BYTES_PER_LINK / bw, "element_steps_per_s": step_rate,
            "floor_link_updates_per_s": FLOOR, "floor_met": rate >= FLOOR}
-    echo(f"lattice: {ne} elements, {nl} links (plane strain, one thread)")
+    import numba
+
+    kind = "parallel" if getattr(sim.module, "PARALLEL", False) else "serial"
+    echo(f"lattice: {ne} elements, {nl} links (plane strain, {numba.get_num_threads()} "
+         f"thread(s), {kind} step module; the triad runs on one thread)")
     echo(f"elastic link kernel: {rate:.3g} link-updates/s (best of {repeat}; "
          f"{1e9 * t_link / nl:.3g} ns/link)")
     echo(f"STREAM triad:        {bw / 1e9:.3g} GB/s")

@@ -492,10 +492,17 @@ def models(kind, show):
               type=click.IntRange(min=100, max=50_000_000), help="approximate number of links")
 @click.option("--repeat", default=5, show_default=True, type=click.IntRange(min=1, max=1000),
               help="timed repetitions (best of)")
-def bench(n_links, repeat):
+@click.option("--threads", "n_threads", default=None, metavar="N",
+              help="threads of the compiled step (default: $IMPACTDEM_THREADS, else all cores)")
+def bench(n_links, repeat, n_threads):
     """Time the elastic link step against a STREAM-triad bandwidth measured in this process."""
     from .bench import run_benchmarks
+    from .engine import threads as _threads
 
+    try:
+        _threads.apply(n_threads)
+    except ImpactDEMError as e:
+        _fail(e)
     run_benchmarks(n_links=n_links, repeat=repeat, echo=click.echo)
 
 

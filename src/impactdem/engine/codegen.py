@@ -245,7 +245,7 @@ def render(kernels: list[tuple[str, Kernel]], arg_names: list[str], dim: int = 2
         "",
         "",
         *loops,
-        f"@njit(cache=True{par})",
+        "@njit(cache=True)",  # calls only (the parallel loops are in the callees)
         f"def _forces(t, dt, {sched}{args}):",
         '    """All forces; f must be zero on entry (run zeroes it in the drift loop)."""',
         *(["    link_f[:, :] = 0.0"] if "link_f" in present else []),
@@ -255,7 +255,7 @@ def render(kernels: list[tuple[str, Kernel]], arg_names: list[str], dim: int = 2
         "",
         "",
         *wrapper("forces", "All forces at the current state."),
-        f"@njit(cache=True{par})",
+        "@njit(cache=True)",
         f"def _internal_forces(t, dt, {sched}{args}):",
         *(["    link_f[:, :] = 0.0"] if "link_f" in present else []),
         *(["    link_e[:] = 0.0"] if "link_e" in arg_names else []),

@@ -140,7 +140,8 @@ def link_kernel(sim: Simulation, repeat: int) -> None:
 
 def scatter(sim: Simulation, repeat: int) -> None:
     """Mode H's stress scatter: the serial scatter_dEdF against engine.parallel_scatter."""
-    from impactdem.engine.parallel_scatter import scatter_dEdF_parallel
+    from impactdem.engine.parallel_scatter import scatter_dEdF_parallel, scatter_dEdF_scheduled
+    from impactdem.engine.schedule import rows_schedule
     from impactdem.models.links.scatter import scatter_dEdF
 
     a = sim.arrays
@@ -148,9 +149,16 @@ def scatter(sim: Simulation, repeat: int) -> None:
     T = a["link_law.dEdF"]
     f = np.zeros_like(a["f"])
     n = f.shape[0]
+    sched = rows_schedule(*ops[:2])[:3]
+
+    def pre(f, T, *ops):
+        scatter_dEdF_scheduled(f, T, *ops, *sched)
+
     for name, fn, threads in (("serial scatter_dEdF", scatter_dEdF, 1),
-                              ("scatter_dEdF_parallel", scatter_dEdF_parallel, 1),
-                              ("scatter_dEdF_parallel", scatter_dEdF_parallel, 2)):
+                              ("schedule on the spot", scatter_dEdF_parallel, 1),
+                              ("schedule on the spot", scatter_dEdF_parallel, 2),
+                              ("schedule precomputed", pre, 1),
+                              ("schedule precomputed", pre, 2)):
         numba.set_num_threads(threads)
         fn(f, T, *ops)
         best = math.inf

@@ -20,10 +20,10 @@ from .schedule import rows_schedule
 
 # fastmath without nnan/ninf, as the serial scatter: NaN and Inf still reach the health check
 @njit(fastmath={"nsz", "arcp", "contract", "reassoc"}, parallel=True)
-def scatter_dEdF_parallel(f, T, ptr, idx, grad, sign):  # noqa: N802 (dE/dF)
+def scatter_dEdF_scheduled(f, T, ptr, idx, grad, sign, start, order, cptr):  # noqa: N802
     """f -= dE/du for E depending on u through F_i: T_i = dE/dF_i (in-plane 2x2 block); the
-    same sums as ``scatter_dEdF``, in race-free chunk colours."""
-    start, order, cptr, _ = rows_schedule(ptr, idx)
+    same sums as ``scatter_dEdF``, in the race-free chunk colours of a precomputed
+    ``rows_schedule(ptr, idx)`` (compute it when the operator is built or rebuilt)."""
     for col in range(cptr.shape[0] - 1):
         for q in prange(cptr[col], cptr[col + 1]):
             c = order[q]
@@ -44,3 +44,11 @@ def scatter_dEdF_parallel(f, T, ptr, idx, grad, sign):  # noqa: N802 (dE/dF)
                     sy += gy
                 f[i, 0] += sx
                 f[i, 1] += sy
+
+
+@njit
+def scatter_dEdF_parallel(f, T, ptr, idx, grad, sign):  # noqa: N802 (dE/dF)
+    """``scatter_dEdF_scheduled`` with the schedule computed on the spot (one more pass over
+    the stencil: measured 2.4x the serial scatter at 1 thread, so precompute it in a step)."""
+    start, order, cptr, _ = rows_schedule(ptr, idx)
+    scatter_dEdF_scheduled(f, T, ptr, idx, grad, sign, start, order, cptr)

@@ -24,9 +24,13 @@ from numba import njit
 MAX_CHUNKS = 64
 #: Fewest items (links, stencil rows) per chunk: the per-chunk overhead stays small.
 MIN_CHUNK = 256
-#: A chunk spans at least this many times the index bandwidth, so that chunk c and c + 2 never
-#: overlap (two colours) on a lattice with up to ~6 links per element.
-BANDWIDTH_FACTOR = 8
+#: Links per chunk, in index bandwidths w = max |j - i|: chunks c and c + 2 are disjoint (two
+#: colours) when chunk c + 1 spans more than w elements, i.e. with up to 4 links per element (the
+#: hexagonal lattice has 3); denser lattices get a third colour, still race-free.
+LINK_BANDWIDTHS = 4
+#: Rows per chunk of a CSR scatter, in bandwidths: a row chunk touches w on either side, so chunk
+#: c + 1 must span more than 2 w rows.
+ROW_BANDWIDTHS = 3
 
 
 @njit(cache=True)
@@ -59,9 +63,11 @@ def _colour(lo, hi):
 
 
 @njit(cache=True)
-def _n_chunks(m, w):
-    size = max(MIN_CHUNK, BANDWIDTH_FACTOR * w)
-    return max(1, min(MAX_CHUNKS, m // size))
+def _n_chunks(m, w, factor):
+    size = max(MIN_CHUNK, factor * w)
+    C = max(1, min(MAX_CHUNKS, m // size))
+    # a multiple of 4 (of 2 below 4): two colours of equal chunk counts split evenly on 2 threads
+    return C - C % 4 if C >= 4 else C - C % 2 if C >= 2 else C
 
 
 @njit(cache=True)
@@ -73,7 +79,7 @@ def link_schedule(links):
     w = 0
     for l in range(m):
         w = max(w, abs(links[l, 1] - links[l, 0]))
-    C = _n_chunks(m, w)
+    C = _n_chunks(m, w, LINK_BANDWIDTHS)
     start = np.empty(C + 1, dtype=np.int64)
     for c in range(C + 1):
         start[c] = (c * m) // C
@@ -102,7 +108,7 @@ def rows_schedule(ptr, idx):
     for i in range(n):
         for k in range(ptr[i], ptr[i + 1]):
             w = max(w, abs(idx[k] - i))
-    C = _n_chunks(max(n, 1), w)
+    C = _n_chunks(max(n, 1), w, ROW_BANDWIDTHS)
     start = np.empty(C + 1, dtype=np.int64)
     start[0] = 0
     r = 0

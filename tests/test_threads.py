@@ -254,3 +254,21 @@ def test_parallel_scatter_matches_the_serial_scatter(runs):
     fp = np.array(runs["scatter"]["p2"])
     assert np.abs(fp - f).max() <= 1e-12 * np.abs(f).max()
     assert np.abs(f).max() > 0
+
+
+def test_cache_key_and_source_carry_the_parallel_setting():
+    """The serial and the parallel step module of one scene are different files (the key hashes
+    the parallel flag and the fastmath set); the serial one has no prange and no parallel flag,
+    and imports the serial kernels, the parallel one their ``_parallel`` variants."""
+    from impactdem.analysis import scenes
+    from impactdem.engine import codegen
+
+    sim = scenes.make(scenes.patch("mls-stress", 0.3, across=6, rows=3))
+    serial = codegen.build(sim.kernels, sim.arg_names, parallel=False)
+    par = codegen.build(sim.kernels, sim.arg_names, parallel=True)
+    assert serial.__name__ != par.__name__
+    s, p = serial.SOURCE_PATH.read_text(), par.SOURCE_PATH.read_text()
+    assert "prange(" not in s and "parallel=True" not in s and "PARALLEL = False" in s
+    assert "prange(" in p and "parallel=True" in p and "PARALLEL = True" in p
+    assert "apply_gradient_parallel" in p and "j2_hencky_stress_parallel" in p
+    assert "apply_gradient as k0" in s and "_parallel" not in s

@@ -291,7 +291,10 @@ class _Progress:
 @click.option("--restart", "restart", type=click.Path(dir_okay=False), default=None,
               metavar="RUN.nc", help="continue RUN.nc from its last complete checkpoint "
               "(RUN.nc.ckpt.npz), with the same scene and --set overrides")
-def run(scene_path, out, overrides, progress, overwrite, force, restart):
+@click.option("--threads", "n_threads", default=None, metavar="N",
+              help="threads of the compiled step (default: $IMPACTDEM_THREADS, else all cores "
+                   "numba may use); 1 runs the serial step (results agree to round-off for any N)")
+def run(scene_path, out, overrides, progress, overwrite, force, restart, n_threads):
     """Run SCENE and write the frames to a netCDF file.
 
     The output must not exist (or --overwrite) and is locked for the run: a second run on the
@@ -328,6 +331,9 @@ def run(scene_path, out, overrides, progress, overwrite, force, restart):
 
     with _Signals(cleanup) as sig:
         try:
+            from .engine import threads as _threads
+
+            _threads.apply(n_threads)  # before the step is built: 1 thread = the serial module
             scene = _load(scene_path, overrides, notes)
             if restart is not None:
                 st["path"] = path = Path(restart)
@@ -486,10 +492,17 @@ def models(kind, show):
               type=click.IntRange(min=100, max=50_000_000), help="approximate number of links")
 @click.option("--repeat", default=5, show_default=True, type=click.IntRange(min=1, max=1000),
               help="timed repetitions (best of)")
-def bench(n_links, repeat):
+@click.option("--threads", "n_threads", default=None, metavar="N",
+              help="threads of the compiled step (default: $IMPACTDEM_THREADS, else all cores)")
+def bench(n_links, repeat, n_threads):
     """Time the elastic link step against a STREAM-triad bandwidth measured in this process."""
     from .bench import run_benchmarks
+    from .engine import threads as _threads
 
+    try:
+        _threads.apply(n_threads)
+    except ImpactDEMError as e:
+        _fail(e)
     run_benchmarks(n_links=n_links, repeat=repeat, echo=click.echo)
 
 

@@ -33,15 +33,14 @@ class Simulation:
         self.lattice = lat = shape.build_lattice(scene.lattice) \
             if hasattr(shape, "build_lattice") else scene.lattice.build(shape)
         mat = scene.material
-        n = lat.n_elements
         X = lat.positions
         if hasattr(shape, "initial_velocity"):
             v = shape.initial_velocity(lat, scene.initial.velocity)
         else:
-            v = np.zeros((n, 2))
+            v = np.zeros_like(X)
             v[:] = scene.initial.velocity
         self.arrays = a = {
-            "x": X.copy(), "X": X.copy(), "v": v, "f": np.zeros((n, 2)),
+            "x": X.copy(), "X": X.copy(), "v": v, "f": np.zeros_like(X),
             "mass": mat.density * lat.volume, "volume": lat.volume.copy(),
             "links": lat.links.copy(), "energy": np.zeros(len(ENERGY_BUCKETS)),
         }
@@ -341,8 +340,11 @@ class Simulation:
         self._f_base = a["f"].copy()
         for k, v in self._saved.items():
             a[k][...] = v
+        start = getattr(self, "_mode", None)
+        if start is None:  # the same draw omega_max makes in 2D, in the lattice's dimension
+            start = np.random.default_rng(1).standard_normal(a["x"].shape)
         w_int, self._mode = timestep.omega_max(self._apply_k, a["mass"], n_iter=n_iter,
-                                               start=getattr(self, "_mode", None))
+                                               start=start)
         del self._saved, self._x_base, self._f_base
         w = math.sqrt(w_int ** 2 + self._omega2_extra * timestep.MARGIN ** 2)
         return 2.0 / w if w > 0 else math.inf

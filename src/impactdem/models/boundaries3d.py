@@ -1,0 +1,212 @@
+"""Boundary conditions of 3D bodies: symmetry plane, fixed face, prescribed velocity, rigid wall.
+
+The 2D conditions (:mod:`impactdem.models.boundaries`) constrain two components; these take the
+three of a 3D lattice (axis names x, y, z). ``symmetry-plane`` sets the normal velocity of the
+elements on a symmetry face to zero and leaves them free to slide in the plane: with the FCC
+lattice's half cells and half-weighted in-plane links on that face (lattices/fcc.py) the model
+is the exact mirror half of the whole body in symmetric motion (docs/theory.md §11.4).
+"""
+
+from __future__ import annotations
+
+import attrs
+import numpy as np
+from numba import njit
+
+from ..errors import SceneError
+from ..interfaces import Kernel, Model, Setup, SetupContext
+from ..params import finite, non_negative, param, positive
+
+AXES = ("x", "y", "z")
+
+
+def _need_3d(ctx: SetupContext, key: str, name: str) -> None:
+    if ctx.lattice.positions.shape[1] != 3:
+        raise SceneError(f"{key}.model", "is a boundary condition of 3D bodies; use the 2D "
+                         "conditions (fixed, velocity, rigid-wall) for plane strain and "
+                         "axisymmetry", value=name)
+
+
+def _face(ctx: SetupContext, face: str, key: str) -> np.ndarray:
+    faces = ctx.lattice.faces
+    if face not in faces:
+        raise SceneError(f"{key}.face", "unknown face of this lattice", value=face,
+                         allowed=sorted(faces))
+    return faces[face].astype(np.int64)
+
+
+def _axis(axis: str, key: str) -> int:
+    if axis not in AXES:
+        raise SceneError(f"{key}.axis", "unknown axis", value=axis, allowed=AXES)
+    return AXES.index(axis)
+
+
+@njit(cache=True)
+def constrain_velocity3(t, v, mass, elements, params):
+    """v[e, c] = ramp(t) * value_c for the constrained components c (3D); returns the work of
+    the constraint, sum m (v_c - v_free) v_c [J]. params: mask x, y, z, value x, y, z [m/s],
+    ramp time [s]."""
+    ramp = params[6]
+    s = 1.0 if ramp <= 0.0 else min(1.0, t / ramp)
+    w = 0.0
+    for k in range(elements.shape[0]):
+        i = elements[k]
+        for c in range(3):
+            if params[c] > 0.0:
+                vc = s * params[3 + c]
+                w += mass[i] * (vc - v[i, c]) * vc
+                v[i, c] = vc
+    return w
+
+
+def _mask(components, key) -> list[float]:
+    if "all" in components:
+        return [1.0, 1.0, 1.0]
+    for c in components:
+        if c not in AXES:
+            raise SceneError(f"{key}.components", "unknown component", value=c,
+                             allowed=(*AXES, "all"))
+    return [1.0 if a in components else 0.0 for a in AXES]
+
+
+def _velocity3(inst, attribute, value):
+    from ..params import ParamError
+    if not (isinstance(value, tuple) and len(value) == 3):
+        raise ParamError(attribute.name, value, "must be 3 numbers (x, y, z) [m/s]")
+
+
+@attrs.frozen
+class PrescribedVelocity3D(Model):
+    """Elements of a face of a 3D body move with a prescribed velocity (optionally ramped)."""
+
+    kind = "boundary"
+    name = "velocity-3d"
+
+    face: str = param(doc="lattice face: xmin ... zmax, bottom, top, symmetry-x/-y/-z")
+    velocity: tuple[float, float, float] = param((0.0, 0.0, 0.0), units="m/s",
+                                                 doc="prescribed velocity (x, y, z)",
+                                                 validator=_velocity3)
+    components: tuple[str, ...] = param(("all",), doc="constrained components: x, y, z or all")
+    ramp_time: float = param(0.0, units="s", doc="linear ramp from rest; 0 = immediate",
+                             validator=non_negative)
+
+    def setup(self, ctx: SetupContext) -> Setup:
+        _need_3d(ctx, ctx.key, self.name)
+        elements = _face(ctx, self.face, ctx.key)
+        params = np.array(_mask(self.components, ctx.key) + list(self.velocity)
+                          + [self.ramp_time], dtype=float)
+        kernel = Kernel("constrain", constrain_velocity3,
+                        ("t", "v", "mass", "self.elements", "self.params"),
+                        energy="boundary_work")
+        return Setup(arrays={"elements": elements, "params": params}, kernels=[kernel],
+                     state=())
+
+
+@attrs.frozen
+class FixedFace3D(PrescribedVelocity3D):
+    """Elements of a face of a 3D body do not move (in the constrained components)."""
+
+    name = "fixed-3d"
+
+    velocity: tuple[float, float, float] = attrs.field(
+        default=(0.0, 0.0, 0.0), init=False, metadata={"units": "m/s", "doc": "always zero"})
+    ramp_time: float = attrs.field(default=0.0, init=False, metadata={"units": "s",
+                                                                        "doc": "n/a"})
+
+
+@attrs.frozen
+class SymmetryPlane(Model):
+    """Mirror symmetry: the elements of a face lying in a plane normal to ``axis`` keep zero
+    velocity along ``axis`` and slide freely in the plane."""
+
+    kind = "boundary"
+    name = "symmetry-plane"
+
+    axis: str = param(doc="normal of the symmetry plane: x, y or z", choices=AXES)
+    face: str = param("", doc="face on the plane; default symmetry-<axis> (the shape's cut), "
+                      "else e.g. xmin of a box")
+
+    def setup(self, ctx: SetupContext) -> Setup:
+        _need_3d(ctx, ctx.key, self.name)
+        a = _axis(self.axis, ctx.key)
+        elements = _face(ctx, self.face or f"symmetry-{self.axis}", ctx.key)
+        coord = ctx.lattice.positions[elements, a]
+        spread = float(np.ptp(coord)) if coord.size else 0.0
+        if spread > 1e-9 * ctx.lattice.section_radius:
+            raise SceneError(f"{ctx.key}.face", f"is not a plane normal to {self.axis} (its "
+                             f"elements span {spread:.3g} m along {self.axis})",
+                             value=self.face or f"symmetry-{self.axis}")
+        mask = [0.0, 0.0, 0.0]
+        mask[a] = 1.0
+        params = np.array(mask + [0.0, 0.0, 0.0, 0.0])
+        kernel = Kernel("constrain", constrain_velocity3,
+                        ("t", "v", "mass", "self.elements", "self.params"),
+                        energy="boundary_work")
+        return Setup(arrays={"elements": elements, "params": params}, kernels=[kernel],
+                     state=(), derived={"elements on the plane": int(elements.size),
+                                        "plane position [m]": float(coord[0])
+                                        if coord.size else float("nan")})
+
+
+@njit(cache=True)
+def wall_forces3(x, f, offset, stiffness, params):
+    """Frictionless penalty wall normal to axis params[0] at params[1], on the side params[2]
+    (+1 below, -1 above): f = k max(0, gap deficit); params[3] gets the total normal force
+    [N]. Returns the penalty energy [J]."""
+    axis = int(params[0])
+    pos = params[1]
+    sign = params[2]
+    e = 0.0
+    total = 0.0
+    for i in range(x.shape[0]):
+        pen = sign * (pos - x[i, axis]) + offset[i]
+        if pen > 0.0:
+            fi = stiffness[i] * pen
+            f[i, axis] += sign * fi
+            total += fi
+            e += 0.5 * stiffness[i] * pen * pen
+    params[3] = total
+    return e
+
+
+@attrs.frozen
+class RigidWall3D(Model):
+    """Fixed frictionless rigid plane normal to ``axis`` (penalty contact) for 3D bodies.
+
+    An element touches the wall when its surface (centre minus its offset to the body's planar
+    face along ``axis``: h for a full cell, 0 on the face) reaches it. The penalty stiffness is
+    ``stiffness_factor`` x 2 k_n of the element's 3D normal link (the wall is the other half of
+    a link, docs/theory.md §11.2) x the number of face links per face element (4 on a {100}
+    face)."""
+
+    kind = "boundary"
+    name = "rigid-wall-3d"
+
+    axis: str = param("z", doc="axis the wall is normal to", choices=AXES)
+    position: float = param(0.0, units="m", doc="coordinate of the wall plane", validator=finite)
+    side: str = param("below", doc="side of the plane the wall occupies",
+                      choices=("below", "above"))
+    stiffness_factor: float = param(1.0, doc="penalty stiffness / 4 x 2 k_n", validator=positive)
+
+    def setup(self, ctx: SetupContext) -> Setup:
+        from .links.paper3d import normal_stiffness
+
+        _need_3d(ctx, ctx.key, self.name)
+        lat, mat = ctx.lattice, ctx.material
+        a = _axis(self.axis, ctx.key)
+        kn = normal_stiffness(mat.youngs_modulus, mat.poisson_ratio, 2.0 * lat.section_radius)
+        stiffness = np.full(lat.n_elements, self.stiffness_factor * 4.0 * 2.0 * kn)
+        offsets = getattr(lat, "surface_offsets", None)
+        offset = offsets[:, a].copy() if offsets is not None else \
+            np.full(lat.n_elements, lat.section_radius)
+        params = np.array([a, self.position, 1.0 if self.side == "below" else -1.0, 0.0])
+        kernel = Kernel("boundary", wall_forces3,
+                        ("x", "f", "self.offset", "self.stiffness", "self.params"),
+                        energy="boundary_potential")
+        omega2 = float(np.max(stiffness / ctx.arrays["mass"]))
+        return Setup(arrays={"offset": offset, "stiffness": stiffness, "params": params},
+                     kernels=[kernel], omega2_bound=omega2, state=(),
+                     derived={"wall penalty stiffness [N/m]": float(stiffness[0])})
+
+
+MODELS = (SymmetryPlane, FixedFace3D, PrescribedVelocity3D, RigidWall3D)

@@ -1,0 +1,211 @@
+"""Face-centred cubic lattice (12 neighbours, link length 2R) for 3D bodies (docs/theory.md §11).
+
+The elements sit on the points (i, j, k) h of a cubic grid with i + j + k even, counted from the
+lower corner of the body's bounding box, cube axes along x, y, z; h = sqrt(2) R is half the cubic
+lattice constant, so the nearest-neighbour distance (the link length) is sqrt(2) h = 2R. The
+Voronoi cell of an element is the rhombic dodecahedron |x| + |y|, |y| + |z|, |z| + |x| <= h, of
+volume 2 h^3 = 4 sqrt(2) R^3; it reaches h along each cube axis.
+
+Why FCC rather than HCP (both close-packed, 12 neighbours). The brief expected FCC's cubic
+symmetry to make the response easier to make isotropic in the mean; checked, that is not so:
+the orientation mean (Voigt average) of any 12 unit link directions with an isotropic second
+moment is the same, and HCP's fourth moment is closer to isotropic than FCC's (relative
+deviation from the isotropic tensor 0.10 for ideal HCP, 0.20 for FCC; sum (n.e)^4 over the
+links ranges 2.29-2.67 for HCP, 2.00-2.67 for FCC, isotropic 2.4; tests/test_3d_lattice.py).
+FCC is chosen because (1) the coordinate planes through lattice points are mirror planes of
+the lattice and of its Voronoi cells, so a quarter bar cut by x = 0 and y = 0 is exactly the
+mirror image of the whole bar, and a box is tiled exactly; (2) its points are a plain integer
+grid; (3) cubic symmetry gives the pairwise links' elastic tensor in three closed-form
+constants (docs/theory.md §11.2). Formulations whose stress comes from the recovered F do not
+inherit the lattice's anisotropy at all.
+
+Cells: an element whose centre lies on the body's boundary owns the inner part of its cell:
+one half for each coordinate direction along which one side of the centre (a probe h/2 away) is
+outside and the other inside (a quarter on an edge, an eighth at a corner). A box whose sizes
+are whole multiples of h is then tiled exactly (the planes through the centres are mirror planes
+of the cells). Links that lie in such a boundary plane (both ends halved along the normal, same
+coordinate) carry ``link_weight`` 1/2: the energy of a uniform strain in the box is then exactly
+the volume times the continuum energy density, and a symmetry plane (both ends on it) makes the
+model the exact half of the mirrored body. Curved surfaces (cylinder side, sphere) keep the
+elements whose centre lies inside; their volumes sum to the body's up to a surface-layer error
+that shrinks with h (measured in tests/test_3d_lattice.py).
+
+Faces: ``xmin`` ... ``zmax`` (elements at the smallest / largest coordinate; ``bottom`` = zmin,
+``top`` = zmax), ``symmetry-x`` / ``-y`` / ``-z`` (elements on the shape's symmetry planes) and
+``boundary`` (fewer than 12 links).
+"""
+
+from __future__ import annotations
+
+import math
+
+import attrs
+import numpy as np
+
+from ...errors import SceneError
+from ...interfaces import LatticeData, Model
+from ...params import param
+
+#: Half of the 12 nearest-neighbour offsets (in units of h); the other half are their negatives.
+OFFSETS = np.array([(1, 1, 0), (1, -1, 0), (1, 0, 1), (1, 0, -1), (0, 1, 1), (0, 1, -1)],
+                   dtype=np.int64)
+AXES = ("x", "y", "z")
+
+
+@attrs.define
+class LatticeData3D(LatticeData):
+    """A 3D lattice: ``positions`` (n, 3), plus per-link weights and per-axis surface offsets."""
+
+    link_weight: np.ndarray | None = None   # (n_links,) 1, or 1/2 for links in a boundary plane
+    surface_offsets: np.ndarray | None = None  # (n, 3) centre -> planar face along x, y, z [m]
+    spacing: float = 0.0                    # h [m]: half the cubic lattice constant
+
+    @property
+    def cell_volume(self) -> float:
+        """Volume of a full cell, 2 h^3 [m^3]."""
+        return 2.0 * self.spacing ** 3
+
+    def link_ring_factor(self) -> np.ndarray:
+        """The 2D links' out-of-plane measure has no meaning in 3D."""
+        raise TypeError("a 3D lattice has no out-of-plane measure; 3D link laws use "
+                        "link_weight")
+
+
+def _positive_or_none(inst, attribute, value):
+    if value is not None and not (isinstance(value, int | float) and value > 0):
+        from ...params import ParamError
+        raise ParamError(attribute.name, value, "must be a number > 0")
+
+
+def _need_3d(shape) -> None:
+    if getattr(shape, "space", None) != "3d":
+        raise SceneError("lattice.model", "the fcc lattice fills 3D shapes (box, cylinder-3d, "
+                         "sphere); use 'hexagonal' for a plane-strain or axisymmetric body",
+                         value="fcc")
+
+
+@attrs.frozen
+class FCC(Model):
+    """Face-centred cubic lattice for 3D shapes; give ``elements_across`` or
+    ``section_radius``."""
+
+    kind = "lattice"
+    name = "fcc"
+
+    elements_across: int | None = param(
+        None, units="1", doc="grid steps h across the shape's `across` length (the radius of a "
+        "cylinder or sphere, lx of a box)", validator=_positive_or_none)
+    section_radius: float | None = param(
+        None, units="m", doc="element radius R (link length 2R, grid step h = sqrt(2) R); "
+        "overrides elements_across", validator=_positive_or_none)
+
+    def validate(self, scene) -> None:
+        _need_3d(scene.shape)
+
+    def spacing_for(self, shape) -> float:
+        """Grid step h [m]."""
+        if self.section_radius is not None:
+            return math.sqrt(2.0) * float(self.section_radius)
+        if self.elements_across is None:
+            raise SceneError("lattice", "give elements_across or section_radius")
+        return shape.across / self.elements_across
+
+    def build(self, shape) -> LatticeData3D:
+        _need_3d(shape)
+        h = self.spacing_for(shape)
+        lo = np.asarray(shape.origin, float)
+        counts = [max(1, int(round(e / h))) for e in shape.extent]
+        grid = np.stack(np.meshgrid(*(np.arange(c + 1) for c in counts), indexing="ij"),
+                        axis=-1).reshape(-1, 3)
+        grid = grid[grid.sum(axis=1) % 2 == 0]
+        X = lo + grid * h
+        tol = 1e-9 * h
+        if not getattr(shape, "fills_box", False):
+            keep = shape.contains(X, tol=tol)
+            if not keep.any():
+                raise SceneError("lattice", "no element centre lies inside the body; use a "
+                                 "finer lattice (smaller section_radius or more "
+                                 "elements_across)")
+            grid, X = grid[keep], X[keep]
+        n = X.shape[0]
+        index = -np.ones([c + 1 for c in counts], dtype=np.int64)
+        index[grid[:, 0], grid[:, 1], grid[:, 2]] = np.arange(n)
+        links = _links(grid, index, counts)
+        halved = _halved(shape, X, h, tol)
+        volume = 2.0 * h ** 3 * 0.5 ** halved.sum(axis=1)
+        same = np.abs(X[links[:, 0]] - X[links[:, 1]]) <= tol
+        in_plane = halved[links[:, 0]] & halved[links[:, 1]] & same
+        weight = 0.5 ** in_plane.sum(axis=1)
+        offsets = np.where(halved, 0.0, h)
+        R = h / math.sqrt(2.0)
+        faces = _faces(shape, X, links, n, tol)
+        return LatticeData3D(space="3d", positions=X, section_radius=R, volume=volume,
+                             cell_area=np.full(n, 2.0 * h * h), links=links, faces=faces,
+                             surface_offset=offsets[:, 2].copy(), thickness=1.0,
+                             axis_names=AXES, link_weight=weight, surface_offsets=offsets,
+                             spacing=h)
+
+
+def _links(grid: np.ndarray, index: np.ndarray, counts) -> np.ndarray:
+    """(m, 2) int64 nearest-neighbour pairs i < j, sorted."""
+    out = []
+    upper = np.asarray(counts)
+    for off in OFFSETS:
+        g = grid + off
+        ok = np.all((g >= 0) & (g <= upper), axis=1)
+        i = np.flatnonzero(ok)
+        j = index[g[ok, 0], g[ok, 1], g[ok, 2]]
+        has = j >= 0
+        out.append(np.stack([i[has], j[has]], axis=1))
+    links = np.concatenate(out) if out else np.zeros((0, 2), np.int64)
+    links = np.sort(links, axis=1)
+    order = np.lexsort((links[:, 1], links[:, 0]))
+    return np.ascontiguousarray(links[order], dtype=np.int64)
+
+
+def _halved(shape, X: np.ndarray, h: float, tol: float) -> np.ndarray:
+    """(n, 3) bool: the cell is cut through its centre normal to each axis: the centre lies on
+    a planar face of the shape normal to that axis (``shape.planes()``), or on its curved
+    surface (``shape.curved_distance``; without it, anywhere on the boundary) with exactly one
+    of the probes X -+ h/2 e_a outside."""
+    out = np.zeros(X.shape, dtype=bool)
+    for a, c in getattr(shape, "planes", list)():
+        out[:, a] |= np.abs(X[:, a] - c) <= tol
+    curved = getattr(shape, "curved_distance", None)
+    if curved is None and hasattr(shape, "planes"):
+        return out
+    on = np.abs(curved(X) if curved is not None else shape.signed_distance(X)) <= tol
+    if not on.any():
+        return out
+    idx = np.flatnonzero(on)
+    for a in range(3):
+        step = np.zeros(3)
+        step[a] = 0.5 * h
+        hi = ~shape.contains(X[idx] + step, tol=tol)
+        lo = ~shape.contains(X[idx] - step, tol=tol)
+        out[idx, a] |= hi ^ lo
+    return out
+
+
+def _faces(shape, X, links, n, tol) -> dict[str, np.ndarray]:
+    faces = {}
+    for a, name in enumerate(AXES):
+        c = X[:, a]
+        faces[f"{name}min"] = np.flatnonzero(c <= c.min() + tol)
+        faces[f"{name}max"] = np.flatnonzero(c >= c.max() - tol)
+    faces["bottom"], faces["top"] = faces["zmin"], faces["zmax"]
+    planes = getattr(shape, "symmetry_planes", dict)()
+    for a, pos in planes.items():
+        faces[f"symmetry-{a}"] = np.flatnonzero(np.abs(X[:, AXES.index(a)] - pos) <= tol)
+    faces["boundary"] = np.flatnonzero(np.bincount(links.ravel(), minlength=n) < 12)
+    return faces
+
+
+def _no_2d_kit(cls):
+    """The lattice conformance kit (impactdem.testing.lattice) builds on 2D shapes; the FCC
+    lattice is checked in tests/test_3d_lattice.py instead."""
+    return []
+
+
+FCC.conformance_examples = classmethod(_no_2d_kit)
+MODELS = (FCC,)

@@ -1,0 +1,126 @@
+"""3D validation helpers (issue 13): box scenes, the free-patch stiffness census and long-wave
+speeds along the cube axis [100] of the FCC lattice (docs/validation.md §13).
+
+Wave strip: a box along x whose lateral faces are mirror planes of the plane wave, so the strip
+is exactly a slice of an infinite body: for P (polarised x) the y and z faces are symmetry
+planes (uniaxial strain); for S (polarised y) the z faces are symmetry planes and the y faces
+are held in x and z (they carry the shear traction of the plane wave, which the mirror image
+would otherwise supply). The x = 0 face is driven by a velocity ramp of ``ramp_spacings``
+lattice steps; the arrival of the half plateau at 25 % and 55 % of the length gives c = dx/dt.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from . import scenes
+
+MM = 1e-3
+
+
+def box_scene(link_law: str | dict, nu: float, size=(2, 2, 2), steps_per_mm: int = 4,
+              material: dict | None = None, **extra) -> dict:
+    """Free FCC box of ``size`` [mm], grid step h = 1 mm / ``steps_per_mm``."""
+    law = {"model": link_law} if isinstance(link_law, str) else dict(link_law)
+    lx, ly, lz = size
+    data = {"name": "box3d",
+            "body": {"shape": "box", "lx": lx * MM, "ly": ly * MM, "lz": lz * MM},
+            "lattice": {"model": "fcc", "section_radius": MM / steps_per_mm / 2 ** 0.5},
+            "material": dict(material or scenes.ELASTIC, poisson_ratio=nu),
+            "link_law": law, "time": {"end": 1e-6}, "health": {"inversion": "off"},
+            "output": {"frames": 1}, "allow_unstable": True}
+    data.update(extra)
+    return data
+
+
+def assembled_stiffness(sim, h: float | None = None) -> np.ndarray:
+    """K (dn x dn) by central differences of the internal force about the reference state
+    (exact to O(h^2) for kernels smooth at the reference; h = 1e-7 R), any dimension d."""
+    a = sim.arrays
+    n, dim = a["x"].shape
+    h = h or 1e-7 * sim.lattice.section_radius
+    saved = {k: v.copy() for k, v in a.items()}
+    K = np.empty((dim * n, dim * n))
+    for dof in range(dim * n):
+        cols = []
+        for s in (1.0, -1.0):
+            a["x"][:] = a["X"]
+            a["x"][dof // dim, dof % dim] += s * h
+            sim.module.internal_forces(0.0, 0.0, *sim.args())
+            cols.append(a["f"].reshape(-1).copy())
+            for k, v in saved.items():
+                a[k][...] = v
+        K[:, dof] = -(cols[0] - cols[1]) / (2 * h)
+    return K
+
+
+def census(link_law, nus, size=(1.5, 1.5, 1.5), steps_per_mm: int = 2, rel_tol: float = 1e-8,
+           **law) -> list[dict]:
+    """Negative / zero eigenvalue counts (relative to the largest) of the free box's stiffness
+    for each Poisson ratio."""
+    from .stability import eigen_census
+
+    rows = []
+    for nu in nus:
+        sim = scenes.make(box_scene(dict(model=link_law, **law), nu, size, steps_per_mm))
+        row = eigen_census(assembled_stiffness(sim), rel_tol)
+        row.update(link_law=link_law, nu=nu, elements=sim.lattice.n_elements)
+        rows.append(row)
+    return rows
+
+
+def strip_scene(link_law, nu: float, polarization: str, *, length_steps: int = 96,
+                width_steps: int = 4, ramp_spacings: float = 12.0, **law) -> dict:
+    """Wave strip along x of ``length_steps`` x ``width_steps``^2 grid steps (h = 0.25 mm)."""
+    h = 0.25 * MM
+    size = (length_steps * h / MM, width_steps * h / MM, width_steps * h / MM)
+    data = box_scene(dict(model=link_law, **law), nu, size, steps_per_mm=4)
+    E, rho = scenes.ELASTIC["youngs_modulus"], scenes.ELASTIC["density"]
+    lam = E * nu / ((1 + nu) * (1 - 2 * nu))
+    mu = E / (2 * (1 + nu))
+    c = np.sqrt(((lam + 2 * mu) if polarization == "P" else mu) / rho)
+    ramp = ramp_spacings * np.sqrt(2.0) * h / c
+    drive = [1e-3, 0.0, 0.0] if polarization == "P" else [0.0, 1e-3, 0.0]
+    bc = [{"model": "velocity-3d", "face": "xmin", "velocity": drive, "ramp_time": ramp}]
+    bc += [{"model": "symmetry-plane", "axis": "z", "face": f} for f in ("zmin", "zmax")]
+    if polarization == "P":
+        bc += [{"model": "symmetry-plane", "axis": "y", "face": f} for f in ("ymin", "ymax")]
+    else:
+        bc += [{"model": "fixed-3d", "face": f, "components": ["x", "z"]}
+               for f in ("ymin", "ymax")]
+    data["boundary"] = bc
+    data["time"] = {"end": 0.8 * size[0] * MM / c + ramp}
+    data["c_iso"] = float(c)
+    return data
+
+
+def wave_speed(link_law, nu: float, polarization: str, **kw) -> dict:
+    """Measured long-wave speed along [100] [m/s] and the isotropic target."""
+    data = strip_scene(link_law, nu, polarization, **kw)
+    c_iso = data.pop("c_iso")
+    sim = scenes.make(data)
+    a = sim.arrays
+    x = a["X"][:, 0]
+    length = x.max()
+    stations = []
+    for s in (0.25, 0.55):
+        plane = x[np.argmin(np.abs(x - s * length))]
+        stations.append(np.flatnonzero(np.abs(x - plane) < 1e-9 * length))
+    comp = 0 if polarization == "P" else 1
+    v0 = 1e-3
+    dt = sim.dt
+    times, vel = [0.0], [[0.0, 0.0]]
+    while sim.time < sim.scene.time.end:
+        sim.advance(2, dt)
+        times.append(sim.time)
+        vel.append([float(a["v"][st, comp].mean()) for st in stations])
+    times, vel = np.asarray(times), np.asarray(vel)
+    arrivals = []
+    for k in range(2):
+        i = np.flatnonzero(vel[:, k] >= 0.5 * v0)[0]
+        t0, t1, va, vb = times[i - 1], times[i], vel[i - 1, k], vel[i, k]
+        arrivals.append(t0 + (0.5 * v0 - va) / (vb - va) * (t1 - t0))
+    dx = x[stations[1][0]] - x[stations[0][0]]
+    c = dx / (arrivals[1] - arrivals[0])
+    return {"measured": float(c), "isotropic": c_iso, "error": float(c / c_iso - 1.0),
+            "elements": sim.lattice.n_elements}

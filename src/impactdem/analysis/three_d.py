@@ -6,7 +6,8 @@ is exactly a slice of an infinite body: for P (polarised x) the y and z faces ar
 planes (uniaxial strain); for S (polarised y) the z faces are symmetry planes and the y faces
 are held in x and z (they carry the shear traction of the plane wave, which the mirror image
 would otherwise supply). The x = 0 face is driven by a velocity ramp of ``ramp_spacings``
-lattice steps; the arrival of the half plateau at 25 % and 55 % of the length gives c = dx/dt.
+lattice steps; c is the slope of the arrival of the half plateau against position over the
+planes between 15 % and 65 % of the length.
 """
 
 from __future__ import annotations
@@ -16,6 +17,9 @@ import numpy as np
 from . import scenes
 
 MM = 1e-3
+#: 3D link laws that need the 3D strain recovery (the scene must name it: the engine's default
+#: strain recovery is the 2D one).
+NEEDS_STRAIN = ("mls-stress-3d",)
 
 
 def box_scene(link_law: str | dict, nu: float, size=(2, 2, 2), steps_per_mm: int = 4,
@@ -29,6 +33,8 @@ def box_scene(link_law: str | dict, nu: float, size=(2, 2, 2), steps_per_mm: int
             "material": dict(material or scenes.ELASTIC, poisson_ratio=nu),
             "link_law": law, "time": {"end": 1e-6}, "health": {"inversion": "off"},
             "output": {"frames": 1}, "allow_unstable": True}
+    if law["model"] in NEEDS_STRAIN:
+        data["strain_recovery"] = {"model": "least-squares-3d"}
     data.update(extra)
     return data
 
@@ -70,7 +76,7 @@ def census(link_law, nus, size=(1.5, 1.5, 1.5), steps_per_mm: int = 2, rel_tol: 
 
 
 def strip_scene(link_law, nu: float, polarization: str, *, length_steps: int = 96,
-                width_steps: int = 4, ramp_spacings: float = 12.0, **law) -> dict:
+                width_steps: int = 4, ramp_spacings: float = 24.0, **law) -> dict:
     """Wave strip along x of ``length_steps`` x ``width_steps``^2 grid steps (h = 0.25 mm)."""
     h = 0.25 * MM
     size = (length_steps * h / MM, width_steps * h / MM, width_steps * h / MM)
@@ -95,32 +101,62 @@ def strip_scene(link_law, nu: float, polarization: str, *, length_steps: int = 9
 
 
 def wave_speed(link_law, nu: float, polarization: str, **kw) -> dict:
-    """Measured long-wave speed along [100] [m/s] and the isotropic target."""
+    """Measured long-wave speed along [100] [m/s] and the isotropic target: the arrival of the
+    half plateau at every lattice plane between 15 % and 65 % of the length (interpolated
+    between steps), c the slope of a straight-line fit of position against arrival time."""
     data = strip_scene(link_law, nu, polarization, **kw)
     c_iso = data.pop("c_iso")
     sim = scenes.make(data)
     a = sim.arrays
-    x = a["X"][:, 0]
-    length = x.max()
-    stations = []
-    for s in (0.25, 0.55):
-        plane = x[np.argmin(np.abs(x - s * length))]
-        stations.append(np.flatnonzero(np.abs(x - plane) < 1e-9 * length))
+    h = sim.lattice.spacing
+    plane = np.round(a["X"][:, 0] / h).astype(int)
+    n_planes = int(plane.max())
+    sel = [p for p in range(n_planes + 1) if 0.15 * n_planes < p < 0.65 * n_planes]
+    groups = [np.flatnonzero(plane == p) for p in sel]
     comp = 0 if polarization == "P" else 1
     v0 = 1e-3
-    dt = sim.dt
-    times, vel = [0.0], [[0.0, 0.0]]
+    times, vel = [0.0], [np.zeros(len(sel))]
     while sim.time < sim.scene.time.end:
-        sim.advance(2, dt)
+        sim.advance(1, sim.dt)
         times.append(sim.time)
-        vel.append([float(a["v"][st, comp].mean()) for st in stations])
+        vel.append([float(a["v"][g, comp].mean()) for g in groups])
     times, vel = np.asarray(times), np.asarray(vel)
     arrivals = []
-    for k in range(2):
+    for k in range(len(sel)):
         i = np.flatnonzero(vel[:, k] >= 0.5 * v0)[0]
         t0, t1, va, vb = times[i - 1], times[i], vel[i - 1, k], vel[i, k]
         arrivals.append(t0 + (0.5 * v0 - va) / (vb - va) * (t1 - t0))
-    dx = x[stations[1][0]] - x[stations[0][0]]
-    c = dx / (arrivals[1] - arrivals[0])
-    return {"measured": float(c), "isotropic": c_iso, "error": float(c / c_iso - 1.0),
+    c = float(np.polyfit(arrivals, np.asarray(sel) * h, 1)[0])
+    return {"measured": c, "isotropic": c_iso, "error": c / c_iso - 1.0,
+            "elements": sim.lattice.n_elements}
+
+
+def modal_speed(link_law, nu: float, polarization: str, *, length_steps: int = 96,
+                width_steps: int = 4, **law) -> dict:
+    """Long-wave speed along [100] from the fundamental mode of the wave strip [m/s]: the
+    Rayleigh quotient omega^2 = u.K u / u.M u of u = sin(pi x / L) e_pol (K u by a central
+    difference of the engine's internal forces, h = 1e-7 R), c = omega L / pi. The strip's
+    lateral faces are the mirror faces of ``strip_scene`` and u vanishes at both ends, so u lies
+    in the constrained space; with kh = pi/length_steps the lattice dispersion is
+    O((kh)^2) ~ 1e-3 of the dispersion at the pulse scale of ``wave_speed``."""
+    data = strip_scene(link_law, nu, polarization, length_steps=length_steps,
+                       width_steps=width_steps, **law)
+    c_iso = data.pop("c_iso")
+    sim = scenes.make(data)
+    a = sim.arrays
+    X = a["X"]
+    length = float(np.ptp(X[:, 0]))
+    u = np.zeros_like(X)
+    u[:, 0 if polarization == "P" else 1] = np.sin(np.pi * (X[:, 0] - X[:, 0].min()) / length)
+    eps = 1e-7 * sim.lattice.section_radius
+    f = []
+    for s in (1.0, -1.0):
+        a["x"][:] = X + s * eps * u
+        sim.module.internal_forces(0.0, 0.0, *sim.args())
+        f.append(a["f"].copy())
+    a["x"][:] = X
+    Ku = -(f[0] - f[1]) / (2 * eps)
+    omega2 = float(np.sum(u * Ku) / np.sum(a["mass"][:, None] * u * u))
+    c = float(np.sqrt(omega2) * length / np.pi)
+    return {"measured": c, "isotropic": c_iso, "error": c / c_iso - 1.0,
             "elements": sim.lattice.n_elements}

@@ -1,0 +1,168 @@
+"""3D stress-based formulation (issue 13, item 4): strain recovery ``least-squares-3d`` and
+link law ``mls-stress-3d`` (Mode H in 3D, neo-Hookean) through the whole engine.
+
+Tolerances: patch and rigid-motion forces are round-off (1e-10 of the largest force of the
+strained state); energy consistency O(h^2) ~ 1e-10 by central differences; long-wave (modal)
+speeds within 1 % as the issue asks (measured within 0.02 %, the O((kh)^2) dispersion of the
+strip's fundamental mode); pulse arrival speeds within 1.5 % (they carry the dispersion at the
+pulse scale, measured up to 1.06 % at nu = 0.49).
+"""
+
+import math
+
+import numpy as np
+import pytest
+
+from impactdem.analysis import scenes, three_d
+from impactdem.errors import ModelError
+from impactdem.models.strain.least_squares3d import (
+    consistency_residual3,
+    least_squares_operator3,
+)
+
+
+def _sim(nu=0.3, size=(2, 1.5, 2.5), **extra):
+    return scenes.make(three_d.box_scene("mls-stress-3d", nu, size, steps_per_mm=4, **extra))
+
+
+def _strain_rows(lat):
+    return np.bincount(lat.links.ravel(), minlength=lat.n_elements) == 12
+
+
+def test_operator_is_exact_for_affine_fields_and_corrected_at_box_edges():
+    sim = _sim()
+    lat = sim.lattice
+    G = np.random.default_rng(2).standard_normal((3, 3)) * 1e-3
+    sim.arrays["x"][:] = lat.positions @ (np.eye(3) + G).T + 2e-4
+    sim.compute_forces()
+    assert np.abs(sim.arrays["F"] - (np.eye(3) + G)).max() <= 1e-13
+    # the plain fit is not integration consistent next to the box's edges; the corrected one is
+    ptr, idx, grad, _ = least_squares_operator3(lat.positions, lat.links)
+    full = _strain_rows(lat)
+    scale = lat.volume.max() / lat.section_radius
+    plain = np.abs(consistency_residual3(ptr, idx, grad, lat.volume)[full]).max() / scale
+    used = consistency_residual3(sim.arrays["strain.ptr"], sim.arrays["strain.idx"],
+                                 sim.arrays["strain.grad"], lat.volume)
+    assert plain > 1e-3
+    assert np.abs(used[full]).max() / scale <= 1e-12
+
+
+def test_patch_test_no_force_at_any_element_with_its_full_star():
+    sim = _sim()
+    lat = sim.lattice
+    G = np.random.default_rng(0).standard_normal((3, 3)) * 1e-3
+    sim.arrays["x"][:] = lat.positions @ (np.eye(3) + G).T
+    f = sim.compute_forces()
+    full = _strain_rows(lat)
+    assert full.sum() > 50
+    assert np.abs(f[full]).max() <= 1e-10 * np.abs(f).max()
+    assert np.abs(f.sum(axis=0)).max() <= 1e-10 * np.abs(f).sum()
+
+
+@pytest.mark.parametrize("angle", [0.3, 2.0])
+def test_rigid_rotation_is_force_free(angle):
+    sim = _sim()
+    X = sim.lattice.positions
+    sim.arrays["x"][:] = X * 1.001
+    f_ref = np.abs(sim.compute_forces()).max()
+    axis = np.array([1.0, 2.0, -0.5]) / math.sqrt(5.25)
+    K = np.array([[0, -axis[2], axis[1]], [axis[2], 0, -axis[0]], [-axis[1], axis[0], 0]])
+    Q = np.eye(3) + math.sin(angle) * K + (1 - math.cos(angle)) * K @ K
+    sim.arrays["x"][:] = X @ Q.T + 1e-3
+    assert np.abs(sim.compute_forces()).max() <= 1e-8 * f_ref
+
+
+def test_forces_are_minus_the_energy_gradient():
+    sim = _sim(size=(1, 1, 1))
+    X = sim.lattice.positions
+    rng = np.random.default_rng(1)
+    base = X @ (np.eye(3) + rng.standard_normal((3, 3)) * 1e-3).T \
+        + rng.standard_normal(X.shape) * 1e-3 * sim.lattice.section_radius
+    d = rng.standard_normal(X.shape)
+    h = 1e-6 * sim.lattice.section_radius
+    e = []
+    for s in (1.0, -1.0):
+        sim.arrays["x"][:] = base + s * h * d
+        sim.compute_forces()
+        e.append(sim.energies()["elastic"])
+    sim.arrays["x"][:] = base
+    f = sim.compute_forces()
+    assert -(e[0] - e[1]) / (2 * h) == pytest.approx(float(np.sum(f * d)), rel=1e-6)
+
+
+@pytest.mark.parametrize("nu", [0.0, 0.35, 0.49])
+@pytest.mark.parametrize("pol", ["P", "S"])
+def test_long_wave_speeds_within_one_percent(nu, pol):
+    modal = three_d.modal_speed("mls-stress-3d", nu, pol)
+    assert abs(modal["error"]) < 0.01
+    assert abs(modal["error"]) < 5e-4  # measured 1.8e-4 at 96 steps: O((kh)^2)
+    pulse = three_d.wave_speed("mls-stress-3d", nu, pol)
+    assert abs(pulse["error"]) < 0.015
+
+
+def test_stability_census_stays_positive_to_nu_049():
+    """Free 4 x 4 x 4-step box: no negative eigenvalue and exactly the 6 rigid-body zero modes
+    (the formulation is objective) for nu up to 0.49."""
+    rows = three_d.census("mls-stress-3d", (0.0, 0.2, 0.35, 0.45, 0.49), size=(2, 2, 2),
+                          steps_per_mm=2)
+    for r in rows:
+        assert r["negative"] == 0 and r["zero"] == 6, r
+        assert r["asymmetry"] < 1e-6
+
+
+def test_stabilisation_gives_the_x_point_mode_its_energy():
+    """The X-point checkerboard u_y = cos(pi i_x) has zero first-ring least-squares gradient at
+    every element whose neighbours have full stars (plain fit, ``integration = "nodal"``: zero
+    bulk strain energy: an hourglass mode
+    of nodal integration on the infinite lattice; on the small free boxes of the census the
+    surface rows still stiffen it, so the census alone does not show it). The non-affine links
+    (alpha > 0) give it a bulk energy."""
+    energies = {}
+    for alpha in (0.0, 0.03):
+        sim = scenes.make(three_d.box_scene({"model": "mls-stress-3d", "alpha": alpha}, 0.3,
+                                            (3, 3, 3), steps_per_mm=2, allow_unstable=True,
+                                            strain_recovery={"model": "least-squares-3d",
+                                                             "integration": "nodal"}))
+        lat = sim.lattice
+        X, h = lat.positions, lat.spacing
+        amp = 1e-9
+        sim.arrays["x"][:] = X
+        sim.arrays["x"][:, 1] += amp * np.cos(np.pi * np.round((X[:, 0] - X[:, 0].min()) / h))
+        sim.compute_forces()
+        full = _strain_rows(lat)
+        deep = full.copy()
+        np.logical_and.at(deep, lat.links[:, 0], full[lat.links[:, 1]])
+        np.logical_and.at(deep, lat.links[:, 1], full[lat.links[:, 0]])
+        grad = np.abs(sim.arrays["F"][deep] - np.eye(3)).max() * h / amp
+        assert deep.sum() > 10 and grad <= 1e-6
+        energies[alpha] = sim.energies()["elastic"]
+        D = X[lat.links[:, 1]] - X[lat.links[:, 0]]
+        xy = (np.abs(D[:, 0]) > 0.5 * h) & (np.abs(D[:, 1]) > 0.5 * h)
+        k = sim.arrays["link_law.table"][:, 0]
+        expected = float(np.sum(k[xy])) * amp ** 2  # ½ k (sqrt 2 amp)^2 per x-y link
+    # the links' share is their stretch energy (F_bar ~ I: within 30 %, the surface rows)
+    assert energies[0.03] - energies[0.0] == pytest.approx(expected, rel=0.3)
+    assert expected > 0.0
+
+
+def test_energy_is_conserved_in_a_free_vibration():
+    sim = _sim(nu=0.45, size=(1.5, 1.5, 3))
+    rng = np.random.default_rng(5)
+    sim.arrays["v"][:] = rng.standard_normal(sim.arrays["v"].shape) * 1e-2
+    sim.arrays["v"] -= sim.arrays["v"].mean(axis=0)
+    s = sim.run()
+    assert s["steps"] > 10
+    assert abs(s["energy_balance_error"]) < 1e-3
+
+
+def test_refusals_name_the_key():
+    data = three_d.box_scene("mls-stress-3d", 0.3)
+    del data["strain_recovery"]
+    with pytest.raises(ModelError, match="least-squares-3d"):
+        scenes.make(data)
+    with pytest.raises(ModelError, match="3D plasticity is not implemented"):
+        scenes.make(three_d.box_scene("mls-stress-3d", 0.3, material={
+            "model": "j2-linear-hardening", "density": 8930.0, "youngs_modulus": 117e9,
+            "yield_stress": 400e6, "tangent_modulus": 100e6}))
+    with pytest.raises(ModelError, match="for 3D lattices"):
+        scenes.make(scenes.patch("mls-stress-3d", 0.3))

@@ -145,14 +145,16 @@ def test_stabilisation_gives_the_x_point_mode_its_energy():
     assert expected > 0.0
 
 
-def test_energy_is_conserved_in_a_free_vibration():
-    sim = _sim(nu=0.45, size=(1.5, 1.5, 3))
-    rng = np.random.default_rng(5)
-    sim.arrays["v"][:] = rng.standard_normal(sim.arrays["v"].shape) * 1e-2
-    sim.arrays["v"] -= sim.arrays["v"].mean(axis=0)
-    s = sim.run()
-    assert s["steps"] > 10
-    assert abs(s["energy_balance_error"]) < 1e-3
+@pytest.mark.parametrize("nu", [0.0, 0.49])
+def test_random_velocity_run_at_0_9_dt_crit_is_stable(nu):
+    """Free box, random velocities, 2000 steps at 0.9 dt_crit (the engine's power-iteration
+    estimate): the central-difference shadow energy, exactly conserved by a stable linear
+    system, changes by less than 1e-4 (an unstable mode grows it without bound)."""
+    from impactdem.analysis.stability import random_velocity_run
+
+    sim = _sim(nu=nu, size=(1.5, 1.5, 1.5))
+    growth = random_velocity_run(sim, steps=2000, dt_factor=0.9)
+    assert abs(growth) < 1e-4
 
 
 def test_refusals_name_the_key():

@@ -37,11 +37,13 @@ import xarray as xr  # noqa: E402
 from .. import __version__  # noqa: E402
 from ..errors import ImpactDEMError, SceneError  # noqa: E402
 from ..models.strain.measures import strain_from_F  # noqa: E402
+from ..models.strain.measures3d import strain3_from_F  # noqa: E402
 from .provenance import provenance  # noqa: E402
 from .tomlwrite import dumps  # noqa: E402
 
 STRAIN_COMPONENTS = {"axisymmetric": ("rr", "zz", "rz", "tt"),
-                     "plane-strain": ("xx", "yy", "xy", "zz")}
+                     "plane-strain": ("xx", "yy", "xy", "zz"),
+                     "3d": ("xx", "yy", "zz", "xy", "yz", "xz")}  # models/strain/measures3d.py
 #: Per-element fields the writer itself provides: name -> (units, long_name).
 CORE_FIELDS = {"position": ("m", "element centre"), "velocity": ("m/s", "element velocity"),
                "force": ("N", "total force on element")}
@@ -143,7 +145,7 @@ class RunWriter:
         ds.createDimension("time", None)
         ds.createDimension("element", lat.n_elements)
         ds.createDimension("link", lat.n_links)
-        ds.createDimension("axis", 2)
+        ds.createDimension("axis", a["X"].shape[1])
         ds.createDimension("pair", 2)
         self._mesh(lat, a)
         t = self._var("time", "f8", ("time",), "s", "simulation time", fill_value=np.nan)
@@ -285,7 +287,8 @@ class RunWriter:
         if "force" in self.fields:
             ds["force"][k] = a["f"]
         if self.has_strain:
-            ds["strain"][k] = strain_from_F(a["F"], self.measure)
+            ds["strain"][k] = strain3_from_F(a["F"], self.measure) if a["X"].shape[1] == 3 \
+                else strain_from_F(a["F"], self.measure)
         for name in self.model_fields:
             ds[name][k] = sim.output_field(name)
         for name in self.link_outputs:

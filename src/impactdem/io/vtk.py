@@ -87,7 +87,10 @@ def _link_fields(ds: xr.Dataset, k: int, t: float) -> dict[str, np.ndarray]:
 
 
 def _section_points(x: np.ndarray, axisymmetric: bool) -> np.ndarray:
-    """(n, 2) section coordinates or vectors -> (n, 3): (r, 0, z) or (x, y, 0)."""
+    """(n, 2) section coordinates or vectors -> (n, 3): (r, 0, z) or (x, y, 0); a 3D run's
+    (n, 3) as it is."""
+    if x.shape[1] == 3:
+        return np.asarray(x, dtype=np.float64)
     p = np.zeros((x.shape[0], 3))
     if axisymmetric:
         p[:, 0], p[:, 2] = x[:, 0], x[:, 1]

@@ -110,6 +110,21 @@ class FCC(Model):
             raise SceneError("lattice", "give elements_across or section_radius")
         return shape.across / self.elements_across
 
+    def section_radius_for(self, shape) -> float:
+        """R = h / sqrt(2) [m] (engine/estimate.py asks for it before building)."""
+        return self.spacing_for(shape) / math.sqrt(2.0)
+
+    def estimate_counts(self, shape) -> tuple[int, int]:
+        """(elements, links) without building: exact for a box, volume / cell volume
+        otherwise (each element has at most 12 links, 6 per element in the bulk)."""
+        h = self.spacing_for(shape)
+        if getattr(shape, "fills_box", False):
+            c = [max(1, int(round(e / h))) + 1 for e in shape.extent]
+            n = (c[0] * c[1] * c[2] + 1) // 2
+        else:
+            n = max(1, int(round(shape.volume / (2.0 * h ** 3))))
+        return n, 6 * n
+
     def build(self, shape) -> LatticeData3D:
         _need_3d(shape)
         h = self.spacing_for(shape)

@@ -1,0 +1,62 @@
+"""3D runs end to end through the command line (issue 13): `impactdem run` of a 3D scene file
+(FCC box, mls-stress-3d, rigid wall), the netCDF run file (3 axis components, 6 strain
+components) and the ParaView export with the 3D positions as they are."""
+
+from pathlib import Path
+
+import numpy as np
+from click.testing import CliRunner
+
+from impactdem.cli import main
+from impactdem.io.netcdf import open_run
+from impactdem.models.strain.measures3d import strain3_from_F
+
+SCENE = Path(__file__).parent / "data" / "box3d_wall.toml"
+
+
+def test_run_and_export_a_3d_scene(tmp_path):
+    out = tmp_path / "box.nc"
+    r = CliRunner().invoke(main, ["run", str(SCENE), "--output", str(out)])
+    assert r.exit_code == 0, r.output
+    ds = open_run(out)
+    assert ds.sizes["axis"] == 3 and list(ds["axis"].values) == ["x", "y", "z"]
+    assert ds.attrs["space"] == "3d"
+    assert list(ds["component"].values) == ["xx", "yy", "zz", "xy", "yz", "xz"]
+    x = ds["position"].values
+    assert x.shape[2] == 3
+    # the body moves down at 5 m/s onto the wall at z = 0: its mean z falls at every frame, the
+    # wall holds its bottom layer within a tenth of the grid step h = 1/3 mm, and the energy
+    # stays within 1 % (penalty contact; measured 0.34 %)
+    e = ds["energy_total"].values
+    assert abs(e[-1] / e[0] - 1.0) < 0.01
+    assert np.all(np.diff(x[:, :, 2].mean(axis=1)) < 0)
+    assert x[:, :, 2].min() > -0.1e-3 / 3
+    # the strain written is the recovered F's small strain (6 components, float32 file)
+    eps = ds["strain"].values[0]
+    assert np.abs(eps).max() < 1e-12
+    vtk = tmp_path / "vtk"
+    r = CliRunner().invoke(main, ["export", str(out), "--vtk", str(vtk)])
+    assert r.exit_code == 0, r.output
+    import meshio
+
+    last = sorted(vtk.glob("*.vtu"))[-1]
+    mesh = meshio.read(last)
+    assert np.allclose(mesh.points, x[-1])
+    assert {"strain_xx", "strain_yz", "velocity"} <= set(mesh.point_data)
+
+
+def test_strain_measures_of_a_3d_F():
+    rng = np.random.default_rng(0)
+    G = rng.standard_normal((5, 3, 3)) * 1e-2
+    F = np.eye(3) + G
+    small = strain3_from_F(F, "small")
+    assert np.allclose(small[:, 0], G[:, 0, 0]) and np.allclose(small[:, 4],
+                                                                0.5 * (G[:, 1, 2] + G[:, 2, 1]))
+    # rotation: Green-Lagrange and Hencky vanish for F = Q
+    t = 0.7
+    Q = np.array([[np.cos(t), -np.sin(t), 0], [np.sin(t), np.cos(t), 0], [0, 0, 1.0]])
+    for m in ("green-lagrange", "hencky"):
+        assert np.abs(strain3_from_F(Q[None], m)).max() < 1e-14
+    # Hencky of a stretch is the log of the stretches
+    h = strain3_from_F(np.diag([1.2, 0.9, 1.0])[None], "hencky")[0]
+    assert np.allclose(h[:3], np.log([1.2, 0.9, 1.0]))

@@ -11,7 +11,7 @@ import math
 import numpy as np
 import pytest
 
-from impactdem.analysis import scenes
+from impactdem.analysis import scenes, three_d
 from impactdem.errors import SceneError
 from impactdem.models.lattices.fcc import FCC
 from impactdem.models.shapes3d import Box, Cylinder3D, Sphere
@@ -154,14 +154,6 @@ def test_fcc_against_hcp_link_direction_moments():
     assert dev_hcp < dev_fcc
 
 
-def _symmetric_displacement(X):
-    x, y, z = X[:, 0], X[:, 1], X[:, 2]
-    s = 1e-3 / MM ** 2
-    return np.stack([x * (1e-4 + s * 1e-4 * (z ** 2 + y ** 2)),
-                     y * (2e-4 - s * 1e-4 * (x ** 2 - z ** 2)),
-                     1e-4 * z + s * 3e-4 * (x ** 2 + 2 * y ** 2) * z / 1e3], axis=1)
-
-
 def test_quarter_model_is_the_exact_quarter_of_the_whole_cylinder():
     """Under a mirror-symmetric displacement the quarter's forces equal the whole cylinder's on
     interior elements and half of them (per plane) on the symmetry planes (their cells and
@@ -182,7 +174,7 @@ def test_quarter_model_is_the_exact_quarter_of_the_whole_cylinder():
                        * 0.5 ** ((np.abs(Xq[:, :2]) < 1e-12).sum(axis=1)),
                        quarter.lattice.volume, rtol=1e-12)
     for sim in (full, quarter):
-        sim.arrays["x"][:] = sim.arrays["X"] + _symmetric_displacement(sim.arrays["X"])
+        sim.arrays["x"][:] = sim.arrays["X"] + three_d.mirror_symmetric_field(sim.arrays["X"])
     ff, fq = full.compute_forces()[match], quarter.compute_forces()
     planes = (np.abs(Xq[:, :2]) < 1e-12)
     scale = np.abs(ff).max()

@@ -37,7 +37,7 @@ def test_operator_is_exact_for_affine_fields_and_corrected_at_box_edges():
     sim.compute_forces()
     assert np.abs(sim.arrays["F"] - (np.eye(3) + G)).max() <= 1e-13
     # the plain fit is not integration consistent next to the box's edges; the corrected one is
-    ptr, idx, grad, _ = least_squares_operator3(lat.positions, lat.links)
+    ptr, idx, grad, _, _ = least_squares_operator3(lat.positions, lat.links)
     full = _strain_rows(lat)
     scale = lat.volume.max() / lat.section_radius
     plain = np.abs(consistency_residual3(ptr, idx, grad, lat.volume)[full]).max() / scale
@@ -168,3 +168,35 @@ def test_refusals_name_the_key():
             "yield_stress": 400e6, "tangent_modulus": 100e6}))
     with pytest.raises(ModelError, match="for 3D lattices"):
         scenes.make(scenes.patch("mls-stress-3d", 0.3))
+
+
+def test_quarter_model_is_the_exact_quarter_of_the_whole_cylinder():
+    """With mirror ghosts on the symmetry planes (and half cells / half links there) the
+    quarter of an mls-stress-3d cylinder follows the whole one: the same forces on interior
+    elements, half per plane on the planes, and the same motion over 200 steps (1e-9 of the
+    displacement: round-off)."""
+    body = {"shape": "cylinder-3d", "radius": 1.5e-3, "length": 3e-3}
+    lattice = {"model": "fcc", "elements_across": 3}
+    full = scenes.make(three_d.box_scene("mls-stress-3d", 0.35, body=body, lattice=lattice))
+    quarter = scenes.make(three_d.box_scene(
+        "mls-stress-3d", 0.35, body=dict(body, symmetry=["x", "y"]), lattice=lattice,
+        boundary=[{"model": "symmetry-plane", "axis": "x"},
+                  {"model": "symmetry-plane", "axis": "y"}]))
+    Xf, Xq = full.lattice.positions, quarter.lattice.positions
+    key = {tuple(np.round(p / 1e-3, 9)): i for i, p in enumerate(Xf)}
+    match = np.array([key[tuple(np.round(p / 1e-3, 9))] for p in Xq])
+    for sim in (full, quarter):
+        sim.arrays["x"][:] = sim.arrays["X"] + three_d.mirror_symmetric_field(sim.arrays["X"])
+    ff, fq = full.compute_forces()[match], quarter.compute_forces()
+    assert np.abs(quarter.arrays["F"] - full.arrays["F"][match]).max() <= 1e-12
+    planes = np.abs(Xq[:, :2]) < 1e-12
+    scale = np.abs(ff).max()
+    for a in range(3):
+        expect = ff[:, a] * 0.5 ** planes.sum(axis=1)
+        free = ~planes[:, a] if a < 2 else np.ones(len(Xq), bool)
+        assert np.abs(fq[free, a] - expect[free]).max() <= 1e-9 * scale
+    dt = 0.5 * min(full.dt_crit, quarter.dt_crit)
+    full.advance(200, dt)
+    quarter.advance(200, dt)
+    u = np.abs(full.arrays["x"] - full.arrays["X"]).max()
+    assert np.abs(quarter.arrays["x"] - full.arrays["x"][match]).max() <= 1e-9 * u

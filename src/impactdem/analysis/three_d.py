@@ -160,3 +160,14 @@ def modal_speed(link_law, nu: float, polarization: str, *, length_steps: int = 9
     c = float(np.sqrt(omega2) * length / np.pi)
     return {"measured": c, "isotropic": c_iso, "error": c / c_iso - 1.0,
             "elements": sim.lattice.n_elements}
+
+
+def mirror_symmetric_field(X: np.ndarray) -> np.ndarray:
+    """(n, 3) displacement [m] symmetric under the mirrors x -> -x and y -> -y (u_x odd in x,
+    even in y; u_y the reverse; u_z even in both), smooth and non-affine: a test field for
+    quarter models."""
+    x, y, z = X[:, 0], X[:, 1], X[:, 2]
+    s = 1e-3 / MM ** 2
+    return np.stack([x * (1e-4 + s * 1e-4 * (z ** 2 + y ** 2)),
+                     y * (2e-4 - s * 1e-4 * (x ** 2 - z ** 2)),
+                     1e-4 * z + s * 3e-4 * (x ** 2 + 2 * y ** 2) * z / 1e3], axis=1)

@@ -103,10 +103,10 @@ def stabilisation_link3(l, i, j, dx, dy, dz, d, X, F, dEdF, table):
 
 
 @njit(cache=True)
-def element_stress_forces3(f, volume, P, ptr, idx, grad, dEdF):
+def element_stress_forces3(f, volume, P, ptr, idx, grad, sign, dEdF):
     """T_i = dEdF_i (stabilisation) + V0_i P_i, scattered through the operator:
-    f_j -= T_i g_k, f_i += sum_k T_i g_k. Returns 0 (energies are booked by the stress and link
-    kernels)."""
+    f_j -= s_k T_i g_k (s_k the reflection of a mirror ghost entry), f_i += sum_k T_i g_k.
+    Returns 0 (energies are booked by the stress and link kernels)."""
     for i in range(f.shape[0]):
         V = volume[i]
         t = np.empty((3, 3))
@@ -124,9 +124,9 @@ def element_stress_forces3(f, volume, P, ptr, idx, grad, dEdF):
             q0 = t[0, 0] * g0 + t[0, 1] * g1 + t[0, 2] * g2
             q1 = t[1, 0] * g0 + t[1, 1] * g1 + t[1, 2] * g2
             q2 = t[2, 0] * g0 + t[2, 1] * g1 + t[2, 2] * g2
-            f[j, 0] -= q0
-            f[j, 1] -= q1
-            f[j, 2] -= q2
+            f[j, 0] -= sign[k, 0] * q0
+            f[j, 1] -= sign[k, 1] * q1
+            f[j, 2] -= sign[k, 2] * q2
             s0 += q0
             s1 += q1
             s2 += q2
@@ -189,7 +189,7 @@ class MLSStress3D(Model):
                    zero=("self.dEdF",)),
             Kernel("internal", element_stress_forces3,
                    ("f", "volume", "self.P", "strain.ptr", "strain.idx", "strain.grad",
-                    "self.dEdF")),
+                    "strain.sign3", "self.dEdF")),
         ]
         return Setup(arrays=arrays, kernels=kernels, state=(),
                      derived={"stabilisation k (full link) [N/m]": float(k.max())

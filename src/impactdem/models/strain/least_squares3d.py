@@ -123,7 +123,8 @@ def consistency_residual3(ptr, idx, grad, volume, sign=None) -> np.ndarray:
 
 
 def consistent_gradients3(ptr, idx, grad, flag, X, volume, interior, sign=None, *,
-                          source=None, multiplicity=None, mirror=None, tol: float = 1e-12):
+                          source=None, multiplicity=None, mirror=None, rows=None,
+                          tol: float = 1e-12):
     """The least-norm correction of the weights that makes the operator integration
     consistent (B_j = 0) at the ``interior`` elements while every fitted row stays exact for
     affine fields (sum_k g_k (x) d_k = I): the 3D form of operator.consistent_gradients
@@ -136,7 +137,8 @@ def consistent_gradients3(ptr, idx, grad, flag, X, volume, interior, sign=None, 
     the whole body relative to an interior row (1/2 per plane the element lies on), and every
     source by the number of entries tied to it. On a symmetry plane (bit a of ``mirror``) the
     normal component B_j[a] is not constrained: in the whole body it vanishes by symmetry (the
-    rows on the far side of the plane, absent here, cancel it)."""
+    rows on the far side of the plane, absent here, cancel it). ``rows`` (n,) bool: only these
+    rows change (the band around the inconsistent elements; None: all)."""
     from scipy.sparse import coo_matrix, identity
     from scipy.sparse.linalg import splu
 
@@ -151,13 +153,14 @@ def consistent_gradients3(ptr, idx, grad, flag, X, volume, interior, sign=None, 
     d = offsets / L
     m = np.ones(n) if multiplicity is None else np.asarray(multiplicity, dtype=float)
     weight = np.bincount(source, weights=m[owner], minlength=nnz)  # per source entry
-    real = np.flatnonzero(source == np.arange(nnz))
+    changes = np.ones(n, dtype=bool) if rows is None else np.asarray(rows, dtype=bool)
+    real = np.flatnonzero((source == np.arange(nnz)) & changes[owner])
     unknown = np.full(nnz, -1, dtype=np.int64)
     unknown[real] = np.arange(real.size)
-    col_of = unknown[source]  # the unknown an entry is tied to
+    col_of = unknown[source]  # the unknown an entry is tied to (-1: a fixed row)
     scale_of = 1.0 / np.sqrt(weight[real])  # dg_source = D y, min |y|^2 = weighted norm
     rows, cols, vals = [], [], []
-    k = np.flatnonzero(flag[owner] < FLAG_NONE)
+    k = np.flatnonzero((flag[owner] < FLAG_NONE) & changes[owner])
     for a in range(dim):  # exactness: sum_k dg_k[b] d_k[a] = 0 (dim^2 rows per fitted row)
         for b in range(dim):
             rows.append(dim * dim * owner[k] + dim * a + b)
@@ -171,11 +174,11 @@ def consistent_gradients3(ptr, idx, grad, flag, X, volume, interior, sign=None, 
         for a in range(dim):
             free[:, a] = (np.asarray(mirror) >> a & 1) == 0
     for comp in range(dim):  # consistency: B_j = 0 at the interior elements
-        hit = np.flatnonzero((pos[idx] >= 0) & free[idx, comp])  # V s_k dg_k to B_idx
+        hit = np.flatnonzero((pos[idx] >= 0) & free[idx, comp] & changes[owner])  # to B_idx
         rows.append(base + dim * pos[idx[hit]] + comp)
         cols.append(dim * col_of[hit] + comp)
         vals.append(vol[owner[hit]] * scale_of[col_of[hit]])
-        hit = np.flatnonzero((pos[owner] >= 0) & free[owner, comp])  # -V dg_k to B_owner
+        hit = np.flatnonzero((pos[owner] >= 0) & free[owner, comp] & changes[owner])
         rows.append(base + dim * pos[owner[hit]] + comp)
         cols.append(dim * col_of[hit] + comp)
         vals.append(-vol[owner[hit]] * sign[hit, comp] * scale_of[col_of[hit]])
@@ -195,10 +198,12 @@ def consistent_gradients3(ptr, idx, grad, flag, X, volume, interior, sign=None, 
     for _ in range(2):  # iterative refinement against the regularisation
         sol += A.T @ lu.solve(b - A @ sol)
     dg_real = sol.reshape(real.size, dim) * scale_of[:, None]
-    out = grad + sign * dg_real[col_of] * rscale / L
+    out = grad.copy()
+    moved = col_of >= 0
+    out[moved] += sign[moved] * dg_real[col_of[moved]] * rscale / L
     M = np.zeros((n, dim, dim))  # exactness to round-off, row by row
     np.add.at(M, owner, out[:, :, None] * (d * L)[:, None, :])
-    ok = flag < FLAG_NONE
+    ok = (flag < FLAG_NONE) & changes
     Minv = np.tile(np.eye(dim), (n, 1, 1))
     Minv[ok] = np.linalg.inv(M[ok])
     return np.einsum("kab,kb->ka", Minv[owner], out)
@@ -253,13 +258,19 @@ class LeastSquares3D(Model):
             for a in range(3):
                 res[(np.asarray(mirror) >> a & 1) == 1, a] = 0.0
         scale = lattice.volume / lattice.section_radius
-        if interior.size and np.max(np.abs(res[interior]).max(axis=1) / scale[interior]) \
-                > AUTO_CONSISTENCY:
+        bad = interior[np.abs(res[interior]).max(axis=1) / scale[interior] > AUTO_CONSISTENCY]
+        if bad.size:
+            # only the rows that touch an inconsistent element change (a band along edges);
+            # the constraints are the interior elements those rows touch
+            n = lattice.n_elements
+            band = _grow(ptr, idx, bad, n)
+            touched = _grow(ptr, idx, np.flatnonzero(band), n)
+            interior = interior[touched[interior]]
             mult = None if mirror is None else \
                 2.0 ** -np.array([bin(int(b)).count("1") for b in mirror])
             grad = consistent_gradients3(ptr, idx, grad, flag, X, lattice.volume, interior,
                                          sign, source=source, multiplicity=mult,
-                                         mirror=mirror)
+                                         mirror=mirror, rows=band)
         return ptr, idx, grad, flag, sign
 
     def _shared(self, ptr, idx, grad, flag, sign) -> dict:
@@ -284,6 +295,15 @@ class LeastSquares3D(Model):
         return Setup(shared=shared, arrays={"mirror": mirror}, kernels=[kernel], state=(),
                      derived={"flagged elements": int(np.count_nonzero(shared["strain.flag"])),
                               "mirror ghost entries": ghosts})
+
+
+def _grow(ptr, idx, elements, n) -> np.ndarray:
+    """(n,) bool: ``elements`` and their operator neighbours."""
+    out = np.zeros(n, dtype=bool)
+    out[elements] = True
+    owner = np.repeat(np.arange(n), np.diff(ptr))
+    out[idx[np.isin(owner, elements)]] = True
+    return out
 
 
 def symmetry_mask(ctx: SetupContext) -> np.ndarray:

@@ -162,10 +162,8 @@ def test_refusals_name_the_key():
     del data["strain_recovery"]
     with pytest.raises(ModelError, match="least-squares-3d"):
         scenes.make(data)
-    with pytest.raises(ModelError, match="3D plasticity is not implemented"):
-        scenes.make(three_d.box_scene("mls-stress-3d", 0.3, material={
-            "model": "j2-linear-hardening", "density": 8930.0, "youngs_modulus": 117e9,
-            "yield_stress": 400e6, "tangent_modulus": 100e6}))
+    assert "j2-linear-hardening" in __import__(
+        "impactdem.models.links.mls_stress3d", fromlist=["MATERIALS"]).MATERIALS
     with pytest.raises(ModelError, match="for 3D lattices"):
         scenes.make(scenes.patch("mls-stress-3d", 0.3))
 
@@ -200,3 +198,24 @@ def test_quarter_model_is_the_exact_quarter_of_the_whole_cylinder():
     quarter.advance(200, dt)
     u = np.abs(full.arrays["x"] - full.arrays["X"]).max()
     assert np.abs(quarter.arrays["x"] - full.arrays["x"][match]).max() <= 1e-9 * u
+
+
+def test_yield_in_uniaxial_stress_within_two_percent():
+    """Quarter copper bar (sigma_y 400 MPa, E_t 100 MPa, nu 0.35) compressed quasi-statically
+    (60 transits) in uniaxial stress to 3 eps_y with mls-stress-3d + Hencky J2 (plasticity3d):
+    the mean Cauchy stress against the log strain of the gauge follows the bilinear curve within
+    2 % (the issue's tolerance; measured <= 0.2 %), the modulus within 2 %, and the energy
+    balance (stored + plastic work - boundary work) closes to 1e-3 of the boundary work."""
+    r = three_d.uniaxial_stress()
+    E, Et, sy = 117e9, 100e6, 400e6
+    eps, sig = r["strain"], r["stress"]
+    ref = np.where(eps < sy / E, E * eps, sy + Et * (eps - sy / E))
+    plastic = eps > 1.5 * r["eps_y"]
+    assert plastic.sum() >= 5
+    assert np.abs(sig[plastic] / ref[plastic] - 1).max() < 0.02
+    elastic = (eps > 0.2 * r["eps_y"]) & (eps < 0.8 * r["eps_y"])
+    modulus = np.polyfit(eps[elastic], sig[elastic], 1)[0]
+    assert modulus == pytest.approx(E, rel=0.02)
+    e = r["energy"]
+    assert e["plastic_work"] > 0.5 * e["boundary_work"]
+    assert abs(e["total"]) < 1e-3 * e["boundary_work"]

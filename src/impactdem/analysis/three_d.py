@@ -12,6 +12,8 @@ planes between 15 % and 65 % of the length.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from . import scenes
@@ -171,3 +173,50 @@ def mirror_symmetric_field(X: np.ndarray) -> np.ndarray:
     return np.stack([x * (1e-4 + s * 1e-4 * (z ** 2 + y ** 2)),
                      y * (2e-4 - s * 1e-4 * (x ** 2 - z ** 2)),
                      1e-4 * z + s * 3e-4 * (x ** 2 + 2 * y ** 2) * z / 1e3], axis=1)
+
+
+COPPER = {"model": "j2-linear-hardening", "density": 8930.0, "youngs_modulus": 117e9,
+          "poisson_ratio": 0.35, "yield_stress": 400e6, "tangent_modulus": 100e6}
+
+
+def uniaxial_stress(strain_end: float = 3.0, transits: float = 60.0, steps_per_mm: int = 4,
+                    size=(1.0, 1.0, 3.0), material: dict | None = None,
+                    samples: int = 40) -> dict:
+    """Quasi-static compression of a quarter bar in uniaxial stress: symmetry planes on xmin,
+    ymin, zmin, the zmax face driven along -z (ramped over 5 transits), lateral faces free.
+    Driven to ``strain_end`` x the yield strain over ``transits`` bar-wave transits. Returns
+    the log strain between the planes at 1/4 and 3/4 of the length and the mean Cauchy sigma_zz
+    of the elements between them, at ``samples`` times [1, Pa]."""
+    mat = dict(material or COPPER)
+    E, rho = mat["youngs_modulus"], mat["density"]
+    eps_y = mat["yield_stress"] / E
+    L = size[2] * MM
+    c0 = math.sqrt(E / rho)
+    t_end = transits * L / c0
+    v = strain_end * eps_y * L / t_end
+    data = box_scene("mls-stress-3d", mat["poisson_ratio"], size, steps_per_mm,
+                     material=mat)
+    data["boundary"] = [
+        {"model": "symmetry-plane", "axis": "x", "face": "xmin"},
+        {"model": "symmetry-plane", "axis": "y", "face": "ymin"},
+        {"model": "symmetry-plane", "axis": "z", "face": "zmin"},
+        {"model": "velocity-3d", "face": "zmax", "velocity": [0.0, 0.0, -v],
+         "components": ["z"], "ramp_time": 5 * L / c0}]
+    data["time"] = {"end": t_end}
+    sim = scenes.make(data)
+    a = sim.arrays
+    Z = a["X"][:, 2]
+    h = sim.lattice.spacing
+    lo = np.flatnonzero(np.abs(Z - round(0.25 * L / h) * h) < 1e-9 * L)
+    hi = np.flatnonzero(np.abs(Z - round(0.75 * L / h) * h) < 1e-9 * L)
+    mid = np.flatnonzero((Z > Z[lo[0]] + 1e-9 * L) & (Z < Z[hi[0]] - 1e-9 * L))
+    gauge = Z[hi[0]] - Z[lo[0]]
+    strain, stress = [], []
+    for k in range(1, samples + 1):
+        n = max(1, int(round((k * t_end / samples - sim.time) / sim.dt)))
+        sim.advance(n, sim.dt)
+        x = a["x"][:, 2]
+        strain.append(-math.log((x[hi].mean() - x[lo].mean()) / gauge))
+        stress.append(-float(a["link_law.sigma"][mid, 2].mean()))
+    return {"strain": np.asarray(strain), "stress": np.asarray(stress), "eps_y": eps_y,
+            "elements": sim.lattice.n_elements, "energy": sim.energies()}

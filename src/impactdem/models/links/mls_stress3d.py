@@ -12,8 +12,9 @@ f = -dU/dx with U = sum_i V0_i W(F_i). The links resist only non-affine motion,
 E_l = ½ alpha k_l (|x_ij| - |F_bar X_ij|)^2, F_bar = ½(F_i + F_j), with its exact gradient (the
 part through F folded into dU/dF_i before the scatter); k_l = w_l mu L / sqrt(2), the 3D normal
 link stiffness of §11.2 with E -> 2 mu, nu -> 0 (it scales with mu and does not stiffen as
-nu -> 1/2), w_l the lattice's link weight. Plasticity in 3D is not implemented: a material with
-a yield stress is refused.
+nu -> 1/2), w_l the lattice's link weight. With material ``j2-linear-hardening`` the stress is
+the Hencky J2 update of :mod:`impactdem.models.plasticity3d` instead (the 2D materials' stress
+kernels assume the in-plane block form of F).
 """
 
 from __future__ import annotations
@@ -27,6 +28,11 @@ from numba import njit
 from ...errors import ModelError
 from ...interfaces import Kernel, Model, Setup, SetupContext
 from ...params import in_range, param
+from ..plasticity import INF_YIELD
+from ..plasticity3d import initial_state, j2_hencky_stress3
+
+#: Materials with a 3D stress update here.
+MATERIALS = ("elastic", "j2-linear-hardening")
 
 
 @njit(cache=True)
@@ -162,11 +168,11 @@ class MLSStress3D(Model):
             raise ModelError("strain_recovery.model", "mls-stress-3d needs the 3D strain "
                              "recovery: set [strain_recovery] model = \"least-squares-3d\"",
                              value=None if strain is None else strain.name)
-        yields = getattr(scene.material, "yield_parameters", lambda: (1e300, 0.0))()[0]
-        if yields < 1e300:
-            raise ModelError("material.model", "3D plasticity is not implemented; "
-                             "mls-stress-3d is elastic (neo-Hookean): use material 'elastic'",
-                             value=scene.material.name)
+        if scene.material.name not in MATERIALS:
+            raise ModelError("material.model", "mls-stress-3d has its own 3D stress updates "
+                             "(neo-Hookean elastic, Hencky J2 with linear hardening); other "
+                             "materials have no 3D update yet", value=scene.material.name,
+                             allowed=MATERIALS)
         if self.alpha == 0.0 and not scene.allow_unstable:
             raise ModelError("link_law.alpha", "alpha = 0 leaves the zero-energy modes of nodal "
                              "integration free; use alpha > 0 or set allow_unstable = true",
@@ -182,16 +188,30 @@ class MLSStress3D(Model):
         n = lat.n_elements
         arrays = {"table": k[:, None].copy(), "dEdF": np.zeros((n, 3, 3)),
                   "P": np.zeros((n, 3, 3)), "params": np.array([lam, mu])}
+        y0, H = mat.yield_parameters()
+        outputs, state = {}, ()
+        if y0 < INF_YIELD:  # Hencky J2 (plasticity3d.py)
+            arrays.update(params=np.array([lam + 2.0 * mu / 3.0, mu, y0, H]),
+                          state=initial_state(n), sigma=np.zeros((n, 6)))
+            stress = Kernel("stress", j2_hencky_stress3,
+                            ("F", "volume", "strain.flag", "self.P", "self.sigma",
+                             "self.state", "energy", "self.params"))
+            outputs = {"plastic_strain": ("self.state", 9, "1", "equivalent plastic strain"),
+                       "stress": ("self.sigma", None, "Pa",
+                                  "Cauchy stress (xx, yy, zz, xy, yz, xz)")}
+            state = ("state",)
+        else:
+            stress = Kernel("stress", neo_hookean_stress,
+                            ("F", "volume", "strain.flag", "self.P", "self.params"))
         kernels = [
-            Kernel("stress", neo_hookean_stress,
-                   ("F", "volume", "strain.flag", "self.P", "self.params")),
+            stress,
             Kernel("link", stabilisation_link3, ("X", "F", "self.dEdF", "self.table"),
                    zero=("self.dEdF",)),
             Kernel("internal", element_stress_forces3,
                    ("f", "volume", "self.P", "strain.ptr", "strain.idx", "strain.grad",
                     "strain.sign3", "self.dEdF")),
         ]
-        return Setup(arrays=arrays, kernels=kernels, state=(),
+        return Setup(arrays=arrays, kernels=kernels, state=state, outputs=outputs,
                      derived={"stabilisation k (full link) [N/m]": float(k.max())
                               if k.size else 0.0})
 

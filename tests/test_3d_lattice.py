@@ -222,3 +222,18 @@ def test_lattice_is_deterministic_and_the_grid_is_cubic():
     assert np.allclose(g, np.round(g), atol=1e-9)
     assert np.all(np.round(g).sum(axis=1) % 2 == 0)
     assert list(itertools.islice(sorted(a.faces), 0, None))  # faces exist
+
+
+def test_fit_volume_scales_only_the_curved_surface_layer():
+    s = Cylinder3D(radius=2 * MM, length=6 * MM, symmetry=("x", "y"))
+    plain = FCC(elements_across=8).build(s)
+    fit = FCC(elements_across=8, fit_volume=True).build(s)
+    assert fit.volume.sum() == pytest.approx(s.volume, rel=1e-12)
+    changed = ~np.isclose(fit.volume, plain.volume, rtol=1e-14, atol=0.0)
+    count = np.bincount(plain.links.ravel(), minlength=plain.n_elements)
+    assert np.all(count[changed] < 12)
+    assert np.allclose(fit.volume[changed] / plain.volume[changed],
+                       fit.volume[changed][0] / plain.volume[changed][0])
+    box = Box(lx=2 * MM, ly=2 * MM, lz=2 * MM)
+    assert np.array_equal(FCC(elements_across=4, fit_volume=True).build(box).volume,
+                          FCC(elements_across=4).build(box).volume)

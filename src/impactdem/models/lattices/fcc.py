@@ -99,6 +99,11 @@ class FCC(Model):
         None, units="m", doc="element radius R (link length 2R, grid step h = sqrt(2) R); "
         "overrides elements_across", validator=_positive_or_none)
 
+    fit_volume: bool = param(False, doc="scale the cells of the curved surface layer (elements "
+                             "with fewer than 12 links off the planar faces) so that the volumes "
+                             "sum to the body's; off: the centre rule alone (a surface-layer "
+                             "error first order in h, -3 % for a cylinder at 8 steps across)")
+
     def validate(self, scene) -> None:
         _need_3d(scene.shape)
 
@@ -151,6 +156,8 @@ class FCC(Model):
         same = np.abs(X[links[:, 0]] - X[links[:, 1]]) <= tol
         in_plane = halved[links[:, 0]] & halved[links[:, 1]] & same
         weight = 0.5 ** in_plane.sum(axis=1)
+        if self.fit_volume and hasattr(shape, "volume"):
+            _fit_volume(volume, links, halved, n, float(shape.volume))
         offsets = np.where(halved, 0.0, h)
         R = h / math.sqrt(2.0)
         faces = _faces(shape, X, links, n, tol)
@@ -159,6 +166,15 @@ class FCC(Model):
                              surface_offset=offsets[:, 2].copy(), thickness=1.0,
                              axis_names=AXES, link_weight=weight, surface_offsets=offsets,
                              spacing=h)
+
+
+def _fit_volume(volume, links, halved, n: int, target: float) -> None:
+    """Scale (in place) the cells of the curved surface layer, the elements with fewer than
+    12 links whose cell no planar face cuts, so that the volumes sum to ``target`` [m^3]."""
+    layer = (np.bincount(links.ravel(), minlength=n) < 12) & ~halved.any(axis=1)
+    held = float(volume[layer].sum())
+    if held > 0.0:
+        volume[layer] *= 1.0 + (target - float(volume.sum())) / held
 
 
 def _links(grid: np.ndarray, index: np.ndarray, counts) -> np.ndarray:

@@ -60,3 +60,11 @@ def test_strain_measures_of_a_3d_F():
     # Hencky of a stretch is the log of the stretches
     h = strain3_from_F(np.diag([1.2, 0.9, 1.0])[None], "hencky")[0]
     assert np.allclose(h[:3], np.log([1.2, 0.9, 1.0]))
+
+
+def test_quarter_bar_example_checks(tmp_path):
+    """The shipped 3D Taylor scene validates and sets up (`impactdem check`)."""
+    example = Path(__file__).resolve().parents[1] / "examples" / "quarter_bar_3d.toml"
+    r = CliRunner().invoke(main, ["check", str(example)])
+    assert r.exit_code == 0, r.output
+    assert "mls-stress-3d" in r.output

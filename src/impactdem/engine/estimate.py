@@ -190,8 +190,9 @@ def _small_copy(scene, elements: int):
     n, _, R = counts(scene)
     if n <= elements:
         return scene, 1.0
-    R_small = R * math.sqrt(n / elements)
-    across, _ = scene.shape.extent
+    extent = scene.shape.extent  # (across, along) in 2D, (x, y, z) in 3D: n ~ R^-dim
+    R_small = R * (n / elements) ** (1.0 / len(extent))
+    across = extent[0]
     R_small = min(R_small, across / (2.0 * math.sqrt(3.0)))
     lat = scene.lattice
     try:

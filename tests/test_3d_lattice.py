@@ -194,6 +194,8 @@ def test_three_d_models_refuse_two_d_bodies_and_vice_versa():
     data = _box_scene(0.2)
     with pytest.raises(SceneError, match="fcc lattice fills 3D shapes"):
         scenes.make(data, body={"shape": "rectangle", "width": 1e-3, "height": 1e-3})
+    with pytest.raises(SceneError, match="a 3D body needs a 3D lattice"):
+        scenes.make(data, lattice={"model": "hexagonal", "elements_across": 4})
     with pytest.raises(SceneError, match="for 3D lattices"):
         scenes.make(scenes.patch("paper-3d", 0.2))
     with pytest.raises(SceneError, match="not a plane normal to x"):

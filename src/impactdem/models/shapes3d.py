@@ -101,6 +101,14 @@ class _Region3D:
             lo[AXES.index(a)] = self.centre[AXES.index(a)]
         return tuple(lo), tuple(h - low for h, low in zip(hi, lo, strict=True))
 
+    def build_lattice(self, lattice):
+        """The lattice of this body (Simulation calls it instead of ``lattice.build``): only a
+        3D lattice (``space_3d = True``, e.g. fcc) can fill a 3D body."""
+        if not getattr(lattice, "space_3d", False):
+            raise SceneError("lattice.model", "a 3D body needs a 3D lattice",
+                             value=getattr(lattice, "name", None), allowed=["fcc"])
+        return lattice.build(self)
+
     def initial_velocity(self, lattice, velocity) -> np.ndarray:
         """(n, 3) initial velocity [m/s]: ``velocity`` of the body (the scene's two-component
         ``initial.velocity`` must be zero for a 3D body)."""

@@ -91,6 +91,8 @@ class FCC(Model):
 
     kind = "lattice"
     name = "fcc"
+    #: fills 3D bodies (shapes3d.build_lattice asks)
+    space_3d = True
 
     elements_across: int | None = param(
         None, units="1", doc="grid steps h across the shape's `across` length (the radius of a "

@@ -50,6 +50,8 @@ from ...params import param
 OFFSETS = np.array([(1, 1, 0), (1, -1, 0), (1, 0, 1), (1, 0, -1), (0, 1, 1), (0, 1, -1)],
                    dtype=np.int64)
 AXES = ("x", "y", "z")
+#: Bounding-grid size up to which estimate_counts counts exactly (about 100 MB of index arrays).
+EXACT_COUNT_POINTS = 4_000_000
 
 
 @attrs.define
@@ -122,36 +124,24 @@ class FCC(Model):
         return self.spacing_for(shape) / math.sqrt(2.0)
 
     def estimate_counts(self, shape) -> tuple[int, int]:
-        """(elements, links) without building: exact for a box, volume / cell volume
-        otherwise (each element has at most 12 links, 6 per element in the bulk)."""
+        """(elements, links) without building the cells: exact (the grid points and links
+        counted) while the bounding grid has at most ``EXACT_COUNT_POINTS`` points, else
+        volume / cell volume and 6 links per element (the bulk value)."""
+        _need_3d(shape)
         h = self.spacing_for(shape)
-        if getattr(shape, "fills_box", False):
-            c = [max(1, int(round(e / h))) + 1 for e in shape.extent]
-            n = (c[0] * c[1] * c[2] + 1) // 2
-        else:
-            n = max(1, int(round(shape.volume / (2.0 * h ** 3))))
+        c = [max(1, int(round(e / h))) + 1 for e in shape.extent]
+        if c[0] * c[1] * c[2] <= EXACT_COUNT_POINTS:
+            grid, _, index, counts = _points(shape, h)
+            return int(grid.shape[0]), int(_links(grid, index, counts).shape[0])
+        n = max(1, int(round(shape.volume / (2.0 * h ** 3))))
         return n, 6 * n
 
     def build(self, shape) -> LatticeData3D:
         _need_3d(shape)
         h = self.spacing_for(shape)
-        lo = np.asarray(shape.origin, float)
-        counts = [max(1, int(round(e / h))) for e in shape.extent]
-        grid = np.stack(np.meshgrid(*(np.arange(c + 1) for c in counts), indexing="ij"),
-                        axis=-1).reshape(-1, 3)
-        grid = grid[grid.sum(axis=1) % 2 == 0]
-        X = lo + grid * h
         tol = 1e-9 * h
-        if not getattr(shape, "fills_box", False):
-            keep = shape.contains(X, tol=tol)
-            if not keep.any():
-                raise SceneError("lattice", "no element centre lies inside the body; use a "
-                                 "finer lattice (smaller section_radius or more "
-                                 "elements_across)")
-            grid, X = grid[keep], X[keep]
+        grid, X, index, counts = _points(shape, h)
         n = X.shape[0]
-        index = -np.ones([c + 1 for c in counts], dtype=np.int64)
-        index[grid[:, 0], grid[:, 1], grid[:, 2]] = np.arange(n)
         links = _links(grid, index, counts)
         halved = _halved(shape, X, h, tol)
         volume = 2.0 * h ** 3 * 0.5 ** halved.sum(axis=1)
@@ -168,6 +158,27 @@ class FCC(Model):
                              surface_offset=offsets[:, 2].copy(), thickness=1.0,
                              axis_names=AXES, link_weight=weight, surface_offsets=offsets,
                              spacing=h)
+
+
+def _points(shape, h: float):
+    """(grid (n, 3) int, X (n, 3) [m], index grid, counts): the FCC points of the bounding
+    box kept by the shape (centres inside within 1e-9 h)."""
+    lo = np.asarray(shape.origin, float)
+    counts = [max(1, int(round(e / h))) for e in shape.extent]
+    grid = np.stack(np.meshgrid(*(np.arange(c + 1) for c in counts), indexing="ij"),
+                    axis=-1).reshape(-1, 3)
+    grid = grid[grid.sum(axis=1) % 2 == 0]
+    X = lo + grid * h
+    if not getattr(shape, "fills_box", False):
+        keep = shape.contains(X, tol=1e-9 * h)
+        if not keep.any():
+            raise SceneError("lattice", "no element centre lies inside the body; use a "
+                             "finer lattice (smaller section_radius or more "
+                             "elements_across)")
+        grid, X = grid[keep], X[keep]
+    index = -np.ones([c + 1 for c in counts], dtype=np.int64)
+    index[grid[:, 0], grid[:, 1], grid[:, 2]] = np.arange(X.shape[0])
+    return grid, X, index, counts
 
 
 def _fit_volume(volume, links, halved, n: int, target: float) -> None:

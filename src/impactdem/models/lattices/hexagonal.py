@@ -70,6 +70,7 @@ class Hexagonal(Model):
                              "link laws slightly anisotropic")
 
     def section_radius_for(self, shape) -> float:
+        _refuse_3d(shape)
         across, _ = shape.extent
         if self.section_radius is not None:
             return float(self.section_radius)
@@ -143,6 +144,13 @@ class Hexagonal(Model):
                            cell_area=cell_area, links=links, faces=faces,
                            surface_offset=surface_offset, thickness=thickness,
                            axis_names=("r", "z") if axisym else ("x", "y"))
+
+
+def _refuse_3d(shape) -> None:
+    if getattr(shape, "space", None) == "3d":
+        raise SceneError("lattice.model", "the hexagonal lattice fills plane-strain and "
+                         "axisymmetric bodies; a 3D body needs a 3D lattice",
+                         value="hexagonal", allowed=["fcc"])
 
 
 def _halve_on_boundary(shape, X, end, cell_area, surface_offset, R, stretch) -> None:

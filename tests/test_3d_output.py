@@ -2,9 +2,11 @@
 (FCC box, mls-stress-3d, rigid wall), the netCDF run file (3 axis components, 6 strain
 components) and the ParaView export with the 3D positions as they are."""
 
+import math
 from pathlib import Path
 
 import numpy as np
+import pytest
 from click.testing import CliRunner
 
 from impactdem.cli import main
@@ -68,3 +70,31 @@ def test_quarter_bar_example_checks(tmp_path):
     r = CliRunner().invoke(main, ["check", str(example)])
     assert r.exit_code == 0, r.output
     assert "mls-stress-3d" in r.output
+
+
+def test_compression_ratio3_sees_compression_along_z():
+    """The 2D measure misses a z compression of a 3D lattice; compression_ratio3 does not
+    (links and F alike), and a rigid rotation leaves it at 1."""
+    from impactdem.analysis import scenes, three_d
+    from impactdem.engine.compression3d import compression_ratio3
+    from impactdem.engine.timestep import compression_ratio
+
+    sim = scenes.make(three_d.box_scene("mls-stress-3d", 0.3, (1, 1, 1), 4))
+    a, lat = sim.arrays, sim.lattice
+    L0 = np.linalg.norm(a["X"][lat.links[:, 1]] - a["X"][lat.links[:, 0]], axis=1)
+    intact = np.ones(lat.n_links, dtype=np.uint8)
+    free = np.zeros(lat.n_elements, dtype=np.uint8)
+    s2_ref = compression_ratio(a["x"], a["links"], intact, L0, a["F"], True, free)
+    a["x"][:] = a["X"] * np.array([1.0, 1.0, 0.8])
+    sim.compute_forces()
+    s3 = compression_ratio3(a["x"], a["links"], intact, L0, a["F"], True, free)
+    s2 = compression_ratio(a["x"], a["links"], intact, L0, a["F"], True, free)
+    # F's smallest singular value 0.8 (the shortest link is |(h, 0, 0.8 h)| / (sqrt 2 h) = 0.91)
+    assert s3 == pytest.approx(0.8, rel=1e-12)
+    assert s2 == s2_ref  # the 2D measure does not see a z compression at all
+    t = 0.9
+    Q = np.array([[1, 0, 0], [0, math.cos(t), -math.sin(t)], [0, math.sin(t), math.cos(t)]])
+    a["x"][:] = a["X"] @ Q.T
+    sim.compute_forces()
+    assert compression_ratio3(a["x"], a["links"], intact, L0, a["F"], True, free) == \
+        pytest.approx(1.0, rel=1e-12)

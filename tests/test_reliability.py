@@ -272,8 +272,16 @@ def test_signal_during_the_first_numba_compile_exits_cleanly(tmp_path, name):
     nothing written or a file whose status says what happened."""
     sig, code, status = SIGNALS[name]
     out = tmp_path / "compile.nc"
-    proc = _start(out, env={"NUMBA_CACHE_DIR": str(tmp_path / "numba-cache")})
-    time.sleep(1.6)  # past the imports (~0.9 s), inside the compile (which ends at ~4.8 s)
+    cache = tmp_path / "numba-cache"
+    proc = _start(out, env={"NUMBA_CACHE_DIR": str(cache)})
+    # the first kernel written to the fresh cache: past the imports, inside the compile (which
+    # goes on for seconds); waiting for it rather than a fixed time keeps the test on a loaded
+    # machine, where the imports alone can take longer than 1.6 s
+    deadline = time.monotonic() + 60
+    while not any(cache.rglob("*.nbi")) and time.monotonic() < deadline:
+        assert proc.poll() is None, "the run ended before compiling"
+        time.sleep(0.02)
+    time.sleep(0.2)
     assert proc.poll() is None and _frames(out) <= 1
     _, stderr = _stop(proc, sig)
     assert proc.returncode == code, stderr

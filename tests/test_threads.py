@@ -205,7 +205,8 @@ def test_thread_count_errors_name_the_setting(monkeypatch):
 
 def test_cli_threads_option(tmp_path, monkeypatch):
     """``impactdem run --threads N``: N = 1 runs (the serial step); N beyond what numba may
-    start exits 2 naming --threads; a bad IMPACTDEM_THREADS exits 2 naming the variable."""
+    start exits 2 naming --threads; a bad IMPACTDEM_THREADS exits 2 naming the variable; the
+    scene key ``threads`` is checked the same way and overrides the variable, not the option."""
     import numba
     from click.testing import CliRunner
 
@@ -225,6 +226,18 @@ def test_cli_threads_option(tmp_path, monkeypatch):
         monkeypatch.setenv(threads.ENV, "many")
         r = CliRunner().invoke(main, ["run", str(scene), "-o", str(tmp_path / "c.nc")])
         assert r.exit_code == 2 and "IMPACTDEM_THREADS" in r.output
+        # the scene's top-level `threads` comes before the variable, --threads before both
+        r = CliRunner().invoke(main, ["run", str(scene), "-o", str(tmp_path / "d.nc"),
+                                      "--set", "threads=1", "--set", "time.end=2e-7"])
+        assert r.exit_code == 0, r.output
+        assert numba.get_num_threads() == 1
+        r = CliRunner().invoke(main, ["run", str(scene), "-o", str(tmp_path / "e.nc"),
+                                      "--set", "threads=0"])
+        assert r.exit_code == 2 and "threads" in r.output and "between 1 and" in r.output
+        r = CliRunner().invoke(main, ["run", str(scene), "-o", str(tmp_path / "f.nc"),
+                                      "--set", "threads=0", "--threads", "1",
+                                      "--set", "time.end=2e-7"])
+        assert r.exit_code == 0, r.output
     finally:
         numba.set_num_threads(before)
 

@@ -292,8 +292,9 @@ class _Progress:
               metavar="RUN.nc", help="continue RUN.nc from its last complete checkpoint "
               "(RUN.nc.ckpt.npz), with the same scene and --set overrides")
 @click.option("--threads", "n_threads", default=None, metavar="N",
-              help="threads of the compiled step (default: $IMPACTDEM_THREADS, else all cores "
-                   "numba may use); 1 runs the serial step (results agree to round-off for any N)")
+              help="threads of the compiled step (default: the scene's `threads`, else "
+                   "$IMPACTDEM_THREADS, else all cores numba may use); 1 runs the serial step "
+                   "(results agree to round-off for any N)")
 def run(scene_path, out, overrides, progress, overwrite, force, restart, n_threads):
     """Run SCENE and write the frames to a netCDF file.
 
@@ -333,8 +334,13 @@ def run(scene_path, out, overrides, progress, overwrite, force, restart, n_threa
         try:
             from .engine import threads as _threads
 
-            _threads.apply(n_threads)  # before the step is built: 1 thread = the serial module
             scene = _load(scene_path, overrides, notes)
+            # before the step is built (1 thread = the serial module): --threads, else the
+            # scene's top-level `threads`, else IMPACTDEM_THREADS, else all cores
+            if n_threads is not None:
+                _threads.apply(n_threads)
+            else:
+                _threads.apply(scene.threads, key="threads")
             if restart is not None:
                 st["path"] = path = Path(restart)
                 if not path.is_file():

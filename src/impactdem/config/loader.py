@@ -22,7 +22,8 @@ from .scene import Health, Initial, Output, Scene, Time
 MODEL_SECTIONS = {s.section: (s.kind, s.selector, s.default) for s in KIND_TABLE if not s.many}
 MANY_SECTIONS = {s.section: s.kind for s in KIND_TABLE if s.many}
 PLAIN_SECTIONS = {"initial": Initial, "time": Time, "output": Output, "health": Health}
-TOP_KEYS = {"name": str, "description": str, "plugins": tuple[str, ...], "allow_unstable": bool}
+TOP_KEYS = {"name": str, "description": str, "plugins": tuple[str, ...], "allow_unstable": bool,
+            "threads": int}
 ALL_KEYS = sorted([*MODEL_SECTIONS, *MANY_SECTIONS, *PLAIN_SECTIONS, *TOP_KEYS])
 
 

@@ -306,11 +306,20 @@ class RunWriter:
             self.ds.setncattr(k, v if not isinstance(v, dict) else json.dumps(v))
         self.ds.sync()
 
+    def frames_complete(self) -> int:
+        """Frames whose time is written (complete frames; :func:`open_run` reads just those).
+        ``frame`` can lag by one when a signal handler runs between the last write of a frame
+        and the counter's increment."""
+        if not self.ds.isopen():
+            return self.frame
+        return int(np.isfinite(np.ma.filled(self.ds["time"][:], np.nan)).sum())
+
     def finish(self, status: str, **kw) -> None:
         """Record the final ``status`` (and ``date_finished``) and close the file."""
         from .provenance import utc_now
 
         if self.ds.isopen():
+            self.frame = self.frames_complete()
             self.set_attrs(status=status, date_finished=utc_now(), frames=self.frame, **kw)
             self.close()
 

@@ -45,6 +45,9 @@ class Simulation:
             "links": lat.links.copy(), "energy": np.zeros(len(ENERGY_BUCKETS)),
         }
         self.notes: list[str] = []
+        if X.shape[1] == 3 and scene.health.inversion != "off":
+            self.notes.append("health.inversion: the lattice-inversion check is 2D only (off in "
+                              "this 3D scene)")
         #: arrays that change during a run (the rest are constants): what a restart must save
         self.state_names: set[str] = {"x", "v", "f", "energy"}
         strain = scene.strain_recovery
@@ -424,9 +427,12 @@ class Simulation:
         a = self.arrays
         has_F = "F" in a
         intact = a.get("intact", self._all_intact)
-        return timestep.compression_ratio(a["x"], a["links"], intact, self._L0,
-                                          a["F"] if has_F else np.zeros((1, 3, 3)), has_F,
-                                          a.get("free", self._no_free))
+        measure = timestep.compression_ratio
+        if a["x"].shape[1] == 3:  # link stretch in 3D and the 3x3 F's smallest singular value
+            from .compression3d import compression_ratio3 as measure
+        return measure(a["x"], a["links"], intact, self._L0,
+                       a["F"] if has_F else np.zeros((1, 3, 3)), has_F,
+                       a.get("free", self._no_free))
 
     def stable_dt(self, recalibrate: bool = False) -> float:
         """Current step. dt_crit is recalibrated by power iteration at every frame (and whenever
@@ -641,7 +647,9 @@ class HealthMonitor:
         self.inversion = inversion
         self.inverted = 0
         self.first_inversion = math.nan
-        if inversion != "off" and sim is not None:
+        if sim is not None and sim.arrays["X"].shape[1] == 3:
+            self.inversion = "off"  # triangles flip in 2D; tetrahedra are not built yet
+        if self.inversion != "off" and sim is not None:
             a = sim.arrays
             self._tri = lattice_triangles(sim.lattice.n_elements, a["links"])
             self._ref_sign = np.sign(signed_areas(a["X"], self._tri))

@@ -165,17 +165,18 @@ class RigidWall(Model):
 def constrain_velocity(t, v, mass, elements, params):
     """Set v[e, c] = ramp(t) * value_c for constrained components; return the constraint's work.
 
-    params: mask0, mask1, value0, value1, ramp_time. Work = sum m (v_c - v_free) . v_c (the
-    reaction impulse times the prescribed velocity).
+    params (d = v.shape[1], 2 or 3): d masks, d values [m/s], ramp_time [s]. Work = sum m
+    (v_c - v_free) . v_c (the reaction impulse times the prescribed velocity).
     """
-    ramp = params[4]
+    d = v.shape[1]
+    ramp = params[2 * d]
     s = 1.0 if ramp <= 0.0 else min(1.0, t / ramp)
     w = 0.0
     for k in range(elements.shape[0]):
         i = elements[k]
-        for c in range(2):
+        for c in range(d):
             if params[c] > 0.0:
-                vc = s * params[2 + c]
+                vc = s * params[d + c]
                 w += mass[i] * (vc - v[i, c]) * vc
                 v[i, c] = vc
     return w
@@ -232,16 +233,17 @@ class FixedFace(PrescribedVelocity):
 @njit(cache=True)
 def constrain_affine(t, v, X, mass, elements, params):
     """Set v[e, c] = ramp(t) * rate_c * (X[e, c] - origin_c) for constrained components; return
-    the constraint's work (as constrain_velocity). params: mask0, mask1, rate0, rate1, origin0,
-    origin1, ramp_time."""
-    ramp = params[6]
+    the constraint's work (as constrain_velocity). params (d = v.shape[1]): d masks, d rates
+    [1/s], d origin coordinates [m], ramp_time [s]."""
+    d = v.shape[1]
+    ramp = params[3 * d]
     s = 1.0 if ramp <= 0.0 else min(1.0, t / ramp)
     w = 0.0
     for k in range(elements.shape[0]):
         i = elements[k]
-        for c in range(2):
+        for c in range(d):
             if params[c] > 0.0:
-                vc = s * params[2 + c] * (X[i, c] - params[4 + c])
+                vc = s * params[d + c] * (X[i, c] - params[2 * d + c])
                 w += mass[i] * (vc - v[i, c]) * vc
                 v[i, c] = vc
     return w

@@ -11,11 +11,11 @@ from __future__ import annotations
 
 import attrs
 import numpy as np
-from numba import njit
 
 from ..errors import SceneError
 from ..interfaces import Kernel, Model, Setup, SetupContext
 from ..params import finite, non_negative, param, positive
+from .boundaries import constrain_velocity, wall_forces  # both dimension-generic
 
 AXES = ("x", "y", "z")
 
@@ -39,24 +39,6 @@ def _axis(axis: str, key: str) -> int:
     if axis not in AXES:
         raise SceneError(f"{key}.axis", "unknown axis", value=axis, allowed=AXES)
     return AXES.index(axis)
-
-
-@njit(cache=True)
-def constrain_velocity3(t, v, mass, elements, params):
-    """v[e, c] = ramp(t) * value_c for the constrained components c (3D); returns the work of
-    the constraint, sum m (v_c - v_free) v_c [J]. params: mask x, y, z, value x, y, z [m/s],
-    ramp time [s]."""
-    ramp = params[6]
-    s = 1.0 if ramp <= 0.0 else min(1.0, t / ramp)
-    w = 0.0
-    for k in range(elements.shape[0]):
-        i = elements[k]
-        for c in range(3):
-            if params[c] > 0.0:
-                vc = s * params[3 + c]
-                w += mass[i] * (vc - v[i, c]) * vc
-                v[i, c] = vc
-    return w
 
 
 def _mask(components, key) -> list[float]:
@@ -95,7 +77,7 @@ class PrescribedVelocity3D(Model):
         elements = _face(ctx, self.face, ctx.key)
         params = np.array(_mask(self.components, ctx.key) + list(self.velocity)
                           + [self.ramp_time], dtype=float)
-        kernel = Kernel("constrain", constrain_velocity3,
+        kernel = Kernel("constrain", constrain_velocity,
                         ("t", "v", "mass", "self.elements", "self.params"),
                         energy="boundary_work")
         return Setup(arrays={"elements": elements, "params": params}, kernels=[kernel],
@@ -139,34 +121,13 @@ class SymmetryPlane(Model):
         mask = [0.0, 0.0, 0.0]
         mask[a] = 1.0
         params = np.array(mask + [0.0, 0.0, 0.0, 0.0])
-        kernel = Kernel("constrain", constrain_velocity3,
+        kernel = Kernel("constrain", constrain_velocity,
                         ("t", "v", "mass", "self.elements", "self.params"),
                         energy="boundary_work")
         return Setup(arrays={"elements": elements, "params": params}, kernels=[kernel],
                      state=(), derived={"elements on the plane": int(elements.size),
                                         "plane position [m]": float(coord[0])
                                         if coord.size else float("nan")})
-
-
-@njit(cache=True)
-def wall_forces3(x, f, offset, stiffness, params):
-    """Frictionless penalty wall normal to axis params[0] at params[1], on the side params[2]
-    (+1 below, -1 above): f = k max(0, gap deficit); params[3] gets the total normal force
-    [N]. Returns the penalty energy [J]."""
-    axis = int(params[0])
-    pos = params[1]
-    sign = params[2]
-    e = 0.0
-    total = 0.0
-    for i in range(x.shape[0]):
-        pen = sign * (pos - x[i, axis]) + offset[i]
-        if pen > 0.0:
-            fi = stiffness[i] * pen
-            f[i, axis] += sign * fi
-            total += fi
-            e += 0.5 * stiffness[i] * pen * pen
-    params[3] = total
-    return e
 
 
 @attrs.frozen
@@ -200,7 +161,7 @@ class RigidWall3D(Model):
         offset = offsets[:, a].copy() if offsets is not None else \
             np.full(lat.n_elements, lat.section_radius)
         params = np.array([a, self.position, 1.0 if self.side == "below" else -1.0, 0.0])
-        kernel = Kernel("boundary", wall_forces3,
+        kernel = Kernel("boundary", wall_forces,
                         ("x", "f", "self.offset", "self.stiffness", "self.params"),
                         energy="boundary_potential")
         omega2 = float(np.max(stiffness / ctx.arrays["mass"]))

@@ -32,7 +32,7 @@ suggestion).
 | `description` | free text |
 | `plugins` | list of local plugin files (paths relative to the scene file) to load |
 | `allow_unstable` | run a model combination that its own checks refuse (default `false`) |
-| `threads` | threads of the compiled step for `impactdem run` (`--threads` wins; default: `$IMPACTDEM_THREADS`, else all cores); speed only, results agree to round-off |
+| `threads` | threads of the compiled step for `impactdem run` (`--threads` wins; default: `$IMPACTDEM_THREADS`, else all cores for lattices of 200,000 elements or more, one below); speed only, results agree to round-off |
 | `[body]` | `shape = "cylinder"` (axisymmetric rings) or `"rectangle"` (plane strain) + its keys |
 | `[lattice]` | `model = "hexagonal"` (default) + resolution |
 | `[material]` | `model = ...` + material constants (required) |

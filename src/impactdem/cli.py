@@ -293,8 +293,9 @@ class _Progress:
               "(RUN.nc.ckpt.npz), with the same scene and --set overrides")
 @click.option("--threads", "n_threads", default=None, metavar="N",
               help="threads of the compiled step (default: the scene's `threads`, else "
-                   "$IMPACTDEM_THREADS, else all cores numba may use); 1 runs the serial step "
-                   "(results agree to round-off for any N)")
+                   "$IMPACTDEM_THREADS, else all cores for lattices of 200,000 elements or "
+                   "more and one below); 1 runs the serial step (results agree to round-off "
+                   "for any N)")
 def run(scene_path, out, overrides, progress, overwrite, force, restart, n_threads):
     """Run SCENE and write the frames to a netCDF file.
 

@@ -103,7 +103,8 @@ def _scene_fields() -> dict:
         "health": attrs.field(default=Health(), type=Health),
         "allow_unstable": attrs.field(default=False, type=bool),
         # threads of the compiled step for `impactdem run` (--threads wins; None: the
-        # IMPACTDEM_THREADS variable, else all cores); changes speed, results only at round-off
+        # IMPACTDEM_THREADS variable, else by lattice size, engine/threads.py); changes speed,
+        # results only at round-off
         "threads": attrs.field(default=None, type=Any),
         "plugins": attrs.field(default=(), type=tuple),
         "description": attrs.field(default="", type=str),

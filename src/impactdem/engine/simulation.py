@@ -11,7 +11,7 @@ import numpy as np
 from ..errors import HealthError, ModelError
 from ..interfaces import ENERGY_BUCKETS, PHASES, POTENTIAL_BUCKETS, SetupContext, resolve
 from ..models.strain.operator import FLAG_NONE
-from . import codegen, timestep
+from . import codegen, threads, timestep
 
 #: Intact links an element needs to keep its strain fit (and so its stress) once links have
 #: broken, unless the link law says otherwise (``min_intact_links(space)``). With fewer, one-sided
@@ -105,7 +105,8 @@ class Simulation:
         self.state_names.update(k for k in ("F", "P", "sigma", "link_f", "link_e") if k in a)
         self.arg_names = sorted(names)
         self.kernels = kernels
-        self.module = codegen.build(kernels, self.arg_names, dim=X.shape[1])
+        self.module = codegen.build(kernels, self.arg_names, dim=X.shape[1],
+                                    parallel=threads.parallel_for(lat.n_elements))
         self.time = 0.0
         self._setup_time_step(omega2_extra)
 

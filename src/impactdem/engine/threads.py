@@ -3,8 +3,10 @@
 ``impactdem run`` applies ``--threads`` (else the variable, else all cores) before it builds the
 step; through the Python API numba's own setting counts (``numba.set_num_threads``, or
 ``IMPACTDEM_THREADS``, applied at the first step build). Default: every thread numba may start
-(``NUMBA_NUM_THREADS``, by default the number of cores). With one thread the engine renders the
-serial step module (no ``prange`` overhead, a faster cold compile); with more, the parallel one.
+(``NUMBA_NUM_THREADS``, by default the number of cores), but with no count asked for, only
+lattices of ``AUTO_MIN_ELEMENTS`` or more get the parallel step: below that the parallel regions
+are too short to pay (measured). With one thread the engine renders the serial step module (no
+``prange`` overhead, a faster cold compile); with more, the parallel one.
 Both add the forces in the same order (docs/performance.md, "Threads and step cost"): the choice
 changes the speed, and the results only at round-off.
 """
@@ -51,11 +53,34 @@ def requested(value=None, key: str = "--threads") -> int:
     return n
 
 
+#: With no thread count asked for, a lattice of at least this many elements gets the parallel
+#: step and a smaller one the serial step. Measured on 2 cores (docs/performance.md, "Threads
+#: and step cost"): the default Taylor bar (2,248 elements) ran 2.4x slower on 2 threads
+#: (43.7 s against 18.4 s; parallel regions of 20-100 us, woken from the passive wait), K = 24
+#: (about 5,000 elements) 1.25x slower, a 33,000-element elastic block 1.04x faster; a
+#: 1e6-link block 1.88x faster.
+AUTO_MIN_ELEMENTS = 200_000
+
+_ASKED = False
+
+
 def apply(value=None, key: str = "--threads") -> int:
-    """Set numba's thread count for the following runs; returns it."""
+    """Set numba's thread count for the following runs; returns it. A count given here (CLI,
+    scene) or in IMPACTDEM_THREADS is what the step uses; with neither, all cores, and the step
+    is parallel only for lattices of AUTO_MIN_ELEMENTS or more (:func:`parallel_for`)."""
+    global _ASKED
+    if value is not None or os.environ.get(ENV, "").strip():
+        _ASKED = True
     n = requested(value, key)
     numba.set_num_threads(n)
     return n
+
+
+def parallel_for(n_elements: int) -> bool:
+    """Whether the step of a lattice of ``n_elements`` is rendered parallel: when more than one
+    thread will run and either a count was asked for or the lattice is large enough."""
+    apply_env_once()
+    return current() > 1 and (_ASKED or n_elements >= AUTO_MIN_ELEMENTS)
 
 
 _ENV_APPLIED = False

@@ -285,3 +285,18 @@ def test_cache_key_and_source_carry_the_parallel_setting():
     assert "prange(" in p and "parallel=True" in p and "PARALLEL = True" in p
     assert "apply_gradient_parallel" in p and "j2_hencky_stress_parallel" in p
     assert "apply_gradient as k0" in s and "_parallel" not in s
+
+
+def test_default_step_kind_follows_the_lattice_size(monkeypatch):
+    """With no thread count asked for, only lattices of AUTO_MIN_ELEMENTS or more get the
+    parallel step (small ones measured slower on 2 threads); a count asked for always wins, and
+    one thread is always serial."""
+    monkeypatch.delenv(threads.ENV, raising=False)
+    monkeypatch.setattr(threads, "_ASKED", False)
+    monkeypatch.setattr(threads, "current", lambda: 2)
+    big = threads.AUTO_MIN_ELEMENTS
+    assert not threads.parallel_for(2248) and threads.parallel_for(big)
+    monkeypatch.setattr(threads, "_ASKED", True)
+    assert threads.parallel_for(2248)
+    monkeypatch.setattr(threads, "current", lambda: 1)
+    assert not threads.parallel_for(big)

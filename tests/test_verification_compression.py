@@ -18,8 +18,9 @@ import numpy as np
 import pytest
 
 from impactdem.analysis import scenes
+from test_failure import SIGMA_T, tension
 
-SIGMA_C = 100e6  # Pa
+SIGMA_C = SIGMA_T  # Pa: the strengths of test_failure's bar, 100 MPa
 E, RHO, NU = 200e9, 8000.0, 0.2
 W = 2e-3  # m
 H = 4 * W
@@ -28,25 +29,12 @@ H = 4 * W
 def compression(law: str, space: str = "plane-strain", across: int = 6) -> dict:
     """Bar shortened quasi-statically (ramp over 16, then constant speed, 80 axial wave
     transits) to twice the failure strain: bottom face held axially, top face driven axially,
-    sides free. sigma_t = sigma_c so that only the compressive criterion can fire."""
-    c0 = (E / RHO) ** 0.5
-    T = 80 * H / c0
-    v = 2 * SIGMA_C / E * H / T
-    ax = "z" if space == "axisymmetric" else "y"
-    body = {"shape": "cylinder", "radius": W, "length": H} if space == "axisymmetric" else \
-        {"shape": "rectangle", "width": W, "height": H}
-    data = {"name": "compression", "body": body, "lattice": {"elements_across": across},
-            "material": {"model": "elastic", "density": RHO, "youngs_modulus": E,
-                         "poisson_ratio": NU},
-            "link_law": {"model": law},
-            "failure": {"model": "max-stress", "tensile_strength": SIGMA_C,
-                        "compressive_strength": SIGMA_C},
-            "boundary": [{"model": "fixed", "face": "bottom", "components": [ax]},
-                         {"model": "velocity", "face": "top", "velocity": [0.0, -v],
-                          "components": [ax], "ramp_time": 0.2 * T}],
-            "time": {"end": T}, "output": {"frames": 20}}
-    if space == "axisymmetric" and law != "mls-stress":
-        data["strain_recovery"] = {"model": "least-squares"}
+    sides free. sigma_t = sigma_c so that only the compressive criterion can fire. The bar of
+    ``test_failure.tension`` driven the other way."""
+    data = tension(law, space, across, compressive_strength=SIGMA_C)
+    data["name"] = "compression"
+    drive = data["boundary"][1]
+    drive["velocity"] = [0.0, -drive["velocity"][1]]
     return data
 
 

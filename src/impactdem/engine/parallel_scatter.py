@@ -15,6 +15,7 @@ from __future__ import annotations
 
 from numba import njit, prange
 
+from ..models.links.scatter import scatter_row
 from .schedule import rows_schedule
 
 
@@ -28,22 +29,7 @@ def scatter_dEdF_scheduled(f, T, ptr, idx, grad, sign, start, order, cptr):  # n
         for q in prange(cptr[col], cptr[col + 1]):
             c = order[q]
             for i in range(start[c], start[c + 1]):
-                t00 = T[i, 0, 0]
-                t01 = T[i, 0, 1]
-                t10 = T[i, 1, 0]
-                t11 = T[i, 1, 1]
-                sx = 0.0
-                sy = 0.0
-                for k in range(ptr[i], ptr[i + 1]):
-                    j = idx[k]
-                    gx = t00 * grad[k, 0] + t01 * grad[k, 1]
-                    gy = t10 * grad[k, 0] + t11 * grad[k, 1]
-                    f[j, 0] -= sign[k] * gx
-                    f[j, 1] -= gy
-                    sx += gx
-                    sy += gy
-                f[i, 0] += sx
-                f[i, 1] += sy
+                scatter_row(f, T, ptr, idx, grad, sign, i)
 
 
 @njit

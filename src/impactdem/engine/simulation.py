@@ -21,6 +21,11 @@ from . import codegen, threads, timestep
 MIN_INTACT_LINKS = 6
 
 
+def _pair_keys(pairs: np.ndarray, n: int) -> np.ndarray:
+    """One int64 key per unordered element pair (rows of ``pairs``), for sorted lookups."""
+    return np.minimum(pairs[:, 0], pairs[:, 1]) * n + np.maximum(pairs[:, 0], pairs[:, 1])
+
+
 class Simulation:
     """A scene ready to run. ``arrays`` holds the whole state as structure-of-arrays."""
 
@@ -232,7 +237,7 @@ class Simulation:
         self.contact_rebuilds = 0
         self._exclusions = exclusion_csr(self.lattice.n_elements, a["links"])
         links, X = a["links"], a["X"]
-        keys = np.minimum(links[:, 0], links[:, 1]) * len(X) + np.maximum(links[:, 0], links[:, 1])
+        keys = _pair_keys(links, len(X))
         order = np.argsort(keys)
         self._link_keys = keys[order]
         self._link_rest = np.linalg.norm(X[links[order, 1]] - X[links[order, 0]], axis=1)
@@ -271,7 +276,7 @@ class Simulation:
         if not len(pairs):
             return rng
         i, j = pairs[:, 0], pairs[:, 1]
-        keys = np.minimum(i, j) * len(a["x"]) + np.maximum(i, j)
+        keys = _pair_keys(pairs, len(a["x"]))
         pos = np.minimum(np.searchsorted(self._link_keys, keys), len(self._link_keys) - 1)
         linked = self._link_keys[pos] == keys if len(self._link_keys) else \
             np.zeros(len(pairs), dtype=bool)

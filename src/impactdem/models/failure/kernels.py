@@ -221,6 +221,18 @@ def _rescale_link_force(f, links, link_f, l, s_old, s_new):
 
 
 @njit(cache=True)
+def _soften(l, s_new, e, f, links, link_f, link_scale, onset):
+    """Move link l from its scale to s_new (forces of this step included); return the energy
+    released, (old scale - s_new) x e (e the unscaled link energy [J]), also recorded in
+    onset[l, 4]."""
+    released = (link_scale[l] - s_new) * e
+    onset[l, 4] += released
+    _rescale_link_force(f, links, link_f, l, link_scale[l], s_new)
+    link_scale[l] = s_new
+    return released
+
+
+@njit(cache=True)
 def cohesive_check(t, x, X, f, links, intact, break_time, break_mode, sigma, free, eptr, elid,
                    strength, link_f, link_e, link_scale, onset, energy, params):
     """Linear-softening links (link-force laws; docs/theory.md §9.5). Compression as in
@@ -247,10 +259,7 @@ def cohesive_check(t, x, X, f, links, intact, break_time, break_mode, sigma, fre
             for k in range(eptr[i], eptr[i + 1]):
                 l = elid[k]
                 if intact[l]:
-                    dissipated += link_scale[l] * link_e[l]
-                    onset[l, 4] += link_scale[l] * link_e[l]
-                    _rescale_link_force(f, links, link_f, l, link_scale[l], 0.0)
-                    link_scale[l] = 0.0
+                    dissipated += _soften(l, 0.0, link_e[l], f, links, link_f, link_scale, onset)
                     _break(l, t, COMPRESSION, intact, break_time, break_mode)
                     nb += 1
     for l in range(links.shape[0]):
@@ -275,10 +284,7 @@ def cohesive_check(t, x, X, f, links, intact, break_time, break_mode, sigma, fre
         rho = math.sqrt(e / onset[l, 0])
         rho_c = onset[l, 2]
         if rho >= rho_c:
-            dissipated += link_scale[l] * e
-            onset[l, 4] += link_scale[l] * e
-            _rescale_link_force(f, links, link_f, l, link_scale[l], 0.0)
-            link_scale[l] = 0.0
+            dissipated += _soften(l, 0.0, e, f, links, link_f, link_scale, onset)
             _break(l, t, TENSION, intact, break_time, break_mode)
             nb += 1
             continue
@@ -286,9 +292,6 @@ def cohesive_check(t, x, X, f, links, intact, break_time, break_mode, sigma, fre
             continue
         s_new = (rho_c - rho) / (rho * (rho_c - 1.0))
         if s_new < link_scale[l]:
-            dissipated += (link_scale[l] - s_new) * e
-            onset[l, 4] += (link_scale[l] - s_new) * e
-            _rescale_link_force(f, links, link_f, l, link_scale[l], s_new)
-            link_scale[l] = s_new
+            dissipated += _soften(l, s_new, e, f, links, link_f, link_scale, onset)
     energy[6] += dissipated
     return nb

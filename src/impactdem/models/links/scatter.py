@@ -3,6 +3,28 @@
 from numba import njit
 
 
+@njit(inline="always")
+def scatter_row(f, T, ptr, idx, grad, sign, i):
+    """Row i of :func:`scatter_dEdF` (shared with the race-free parallel scatter,
+    engine/parallel_scatter.py, so both add the same terms in the same order)."""
+    t00 = T[i, 0, 0]
+    t01 = T[i, 0, 1]
+    t10 = T[i, 1, 0]
+    t11 = T[i, 1, 1]
+    sx = 0.0
+    sy = 0.0
+    for k in range(ptr[i], ptr[i + 1]):
+        j = idx[k]
+        gx = t00 * grad[k, 0] + t01 * grad[k, 1]
+        gy = t10 * grad[k, 0] + t11 * grad[k, 1]
+        f[j, 0] -= sign[k] * gx
+        f[j, 1] -= gy
+        sx += gx
+        sy += gy
+    f[i, 0] += sx
+    f[i, 1] += sy
+
+
 # fastmath without nnan/ninf: NaN and Inf still reach the health check (7 % faster, measured)
 @njit(cache=True, fastmath={"nsz", "arcp", "contract", "reassoc"})
 def scatter_dEdF(f, T, ptr, idx, grad, sign):
@@ -11,19 +33,4 @@ def scatter_dEdF(f, T, ptr, idx, grad, sign):
     With grad u_i = sum_k (S_k u_j - u_i) (x) g_k: f_j -= S_k T_i g_k, f_i += sum_k T_i g_k.
     """
     for i in range(f.shape[0]):
-        t00 = T[i, 0, 0]
-        t01 = T[i, 0, 1]
-        t10 = T[i, 1, 0]
-        t11 = T[i, 1, 1]
-        sx = 0.0
-        sy = 0.0
-        for k in range(ptr[i], ptr[i + 1]):
-            j = idx[k]
-            gx = t00 * grad[k, 0] + t01 * grad[k, 1]
-            gy = t10 * grad[k, 0] + t11 * grad[k, 1]
-            f[j, 0] -= sign[k] * gx
-            f[j, 1] -= gy
-            sx += gx
-            sy += gy
-        f[i, 0] += sx
-        f[i, 1] += sy
+        scatter_row(f, T, ptr, idx, grad, sign, i)

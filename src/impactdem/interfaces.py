@@ -117,6 +117,9 @@ class Kernel:
     fastmath: bool = False
     """(``link`` phase) compile the loop with fastmath (nsz, arcp, contract, reassoc; never
     nnan/ninf, so NaN still reaches the health check)"""
+    scope: str = ""
+    """Body group the kernel acts on (set by the engine when bodies have their own models,
+    engine/bodies.py; models leave it empty)"""
 
     @property
     def module(self) -> str:
@@ -161,6 +164,12 @@ class LatticeData:
     axis_names: tuple[str, str] = ("r", "z")
     body: np.ndarray | None = None  # (n,) int64 body index of every element (None: one body)
     body_names: tuple[str, ...] = ()
+    #: (n,) section radius of every element [m] when the bodies have their own resolution
+    #: (``section_radius`` is then the smallest); None: every element has ``section_radius``
+    element_radius: np.ndarray | None = None
+    #: the bodies' own lattices (local element and link indices), in order, when the scene
+    #: joined several (``shape = "bodies"``); their elements and links are contiguous here
+    parts: tuple = ()
 
     @property
     def n_elements(self) -> int:
@@ -173,6 +182,12 @@ class LatticeData:
     @property
     def axisymmetric(self) -> bool:
         return self.space == "axisymmetric"
+
+    def radii(self) -> np.ndarray:
+        """(n,) section radius of every element [m]."""
+        if self.element_radius is not None:
+            return self.element_radius
+        return np.full(self.n_elements, self.section_radius)
 
     def link_ring_factor(self) -> np.ndarray:
         """Per-link out-of-plane measure [m]: 2 pi r_mid in axisymmetry, thickness in plane

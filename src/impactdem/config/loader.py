@@ -123,18 +123,45 @@ def structure(cls, data, key: str, *, skip=()):
                          allowed=e.allowed) from None
 
 
-def _model(registry, section: str, data, default):
+def _model(registry, section: str, data, default, key: str | None = None):
+    """The model of a section table; ``key``: the dotted key errors name (default the
+    section)."""
     kind, selector, _ = MODEL_SECTIONS[section]
+    key = key or section
     if data is None:
         data = {}
     if not isinstance(data, dict):
-        raise SceneError(section, "must be a table", value=data)
+        raise SceneError(key, "must be a table", value=data)
     name = data.get(selector, default)
     if name is None:
-        raise SceneError(f"{section}.{selector}", "required key is missing",
+        raise SceneError(f"{key}.{selector}", "required key is missing",
                          allowed=registry.names(kind))
-    entry = registry.get(kind, name, f"{section}.{selector}")
-    return structure(entry.cls, data, section, skip=(selector,))
+    entry = registry.get(kind, name, f"{key}.{selector}")
+    return structure(entry.cls, data, key, skip=(selector,))
+
+
+def resolve_body_models(registry, data: dict, shape):
+    """The own models of every part of a ``bodies`` shape: each part's table laid over the
+    scene's section of the same name (its keys win), or alone when it names another model;
+    ``model = "none"`` switches an optional kind (failure, strain_recovery) off for the body."""
+    per_part = []
+    for k in range(len(shape.parts)):
+        models = {}
+        for section, table in shape.own_sections(k).items():
+            _, selector, default = MODEL_SECTIONS[section]
+            if default == "" and table.get(selector) == "none":  # an optional kind switched off
+                if len(table) > 1:
+                    raise SceneError(f"body.parts.{k}.{section}", f"{selector} = \"none\" "
+                                     "takes no other keys", value=sorted(table))
+                models[MODEL_SECTIONS[section][0]] = None
+                continue
+            base = data.get(section) or {}
+            switched = selector in table and table[selector] != base.get(selector, default)
+            merged = dict(table) if switched or not isinstance(base, dict) else {**base, **table}
+            models[MODEL_SECTIONS[section][0]] = _model(
+                registry, section, merged, default, key=f"body.parts.{k}.{section}")
+        per_part.append(models)
+    return shape.with_body_models(per_part)
 
 
 def set_dotted(data: dict, dotted: str, value) -> None:
@@ -201,6 +228,8 @@ def _scene_from_dict(data, registry, source, base_dir):
             models[section] = None
             continue
         models[section] = _model(registry, section, data.get(section), default)
+    if getattr(models["body"], "heterogeneous", False):
+        models["body"] = resolve_body_models(registry, data, models["body"])
     many = {kind: _model_list(registry, section, kind, data.get(section, []))
             for section, kind in MANY_SECTIONS.items()}
     plain = {k: structure(cls, data[k], k) for k, cls in PLAIN_SECTIONS.items() if k in data}

@@ -38,7 +38,13 @@ def cache_dir() -> Path:
 
 
 def ident(name: str) -> str:
-    return name.replace(".", "__").replace("-", "_")
+    return name.replace(".", "__").replace("-", "_").replace("@", "__at__")
+
+
+def scoped(name: str, scope: str) -> str:
+    """Array name of ``name`` within body group ``scope`` (``x@g1``: the elements of body 1;
+    engine/bodies.py); unchanged without a scope."""
+    return f"{name}@{scope}" if scope else name
 
 
 def _arglist(prefix: str, kernel: Kernel) -> str:
@@ -55,11 +61,22 @@ def _call(k: int, prefix: str, kernel: Kernel) -> str:
 LINK_LOOP_ARRAYS = ("intact", "link_f", "link_scale", "link_e")
 
 
+def _loop_core(kern: Kernel, arg_names) -> list[str]:
+    """The loop's own arrays in local names: x, f, links and the link-loop arrays present."""
+    return ["x", "f", "links"] + [a for a in LINK_LOOP_ARRAYS
+                                  if scoped(a, kern.scope) in arg_names]
+
+
 def link_loop_params(prefix: str, kern: Kernel, arg_names) -> list[str]:
-    """Array names (``arrays`` keys) of the generated loop around a ``link`` body, in order."""
-    sig = ["x", "f", "links"] + [a for a in LINK_LOOP_ARRAYS if a in arg_names]
+    """Array names (``arrays`` keys) of the generated loop around a ``link`` body, in order
+    (the loop's x, f, links, ... of the kernel's body group first)."""
+    sig = [scoped(a, kern.scope) for a in _loop_core(kern, arg_names)]
     own = [resolve(prefix, s) for s in kern.args if s not in SCALARS]
     return sig + [a for a in own if a not in sig] + [s for s in kern.args if s in SCALARS]
+
+
+def _sched(scope: str) -> str:
+    return f"lsched_{scope}" if scope else "lsched"
 
 
 def _link_loop(k: int, prefix: str, kern: Kernel, dim: int, present: set, parallel: bool):
@@ -76,7 +93,11 @@ def _link_loop(k: int, prefix: str, kern: Kernel, dim: int, present: set, parall
     any thread count, and the same in the serial module. Two functions: ``link_loop{k}(...)``
     (the arrays only; computes the schedule) and ``_link_loop{k}(..., lsched)``.
     """
-    params = [ident(a) for a in link_loop_params(prefix, kern, present)]
+    names = link_loop_params(prefix, kern, present)
+    core = _loop_core(kern, present)
+    call_params = [ident(a) for a in names]
+    params = core + call_params[len(core):]  # the loop's own arrays under local names
+    present = set(core)
     ax = AXES[:dim]
     comps = [f"d{a}" for a in ax]
     fm = f", fastmath={FASTMATH}" if kern.fastmath else ""
@@ -128,7 +149,7 @@ def _link_loop(k: int, prefix: str, kern: Kernel, dim: int, present: set, parall
     lines += ["@njit(cache=True)", f"def link_loop{k}({', '.join(params)}):",
               '    """The link loop alone (benchmarks, tests): computes the schedule."""',
               f"    return _link_loop{k}({', '.join(params)}, link_schedule(links))", "", ""]
-    call = f"_link_loop{k}({', '.join(params)}, lsched)"
+    call = f"_link_loop{k}({', '.join(call_params)}, {_sched(kern.scope)})"
     return lines, call
 
 
@@ -170,7 +191,7 @@ def render(kernels: list[tuple[str, Kernel]], arg_names: list[str], dim: int = 2
     module add the forces in the same order (bit-identical forces)."""
     imports, loops, force_lines, internal_lines, constrain_lines, failure_lines = \
         [], [], [], [], [], []
-    present = {a for a in LINK_LOOP_ARRAYS if a in arg_names}
+    present = set(arg_names)
     for k, (prefix, kern) in enumerate(kernels):
         imports.append(f"from {kern.module} import {_variant(kern, parallel)} as k{k}")
         if kern.phase == "link":
@@ -214,11 +235,16 @@ def render(kernels: list[tuple[str, Kernel]], arg_names: list[str], dim: int = 2
                      for b in POTENTIAL_BUCKETS)
     ax = range(dim)
 
-    has_links = any(kern.phase == "link" for _, kern in kernels)
-    # the link schedule: computed once per call of run (up to a chunk of steps), or per call of
-    # forces / internal_forces from Python
-    sched = "lsched, " if has_links else ""
-    make_sched = ["    lsched = link_schedule(links)"] if has_links else []
+    # the per-link force and energy records are rebuilt by every force evaluation (the
+    # global arrays or, for body groups, their views)
+    zero_records = [f"    {ident(n)}[{':, :' if n.split('@')[0] == 'link_f' else ':'}] = 0.0"
+                    for n in arg_names if n.split("@")[0] in ("link_f", "link_e")]
+    scopes = sorted({kern.scope for _, kern in kernels if kern.phase == "link"})
+    # the link schedule (one per body group with link kernels): computed once per call of run
+    # (up to a chunk of steps), or per call of forces / internal_forces from Python
+    sched = "".join(f"{_sched(sc)}, " for sc in scopes)
+    make_sched = [f"    {_sched(sc)} = link_schedule({ident(scoped('links', sc))})"
+                  for sc in scopes]
     par = ", parallel=True" if parallel else ""
     rng = "prange" if parallel else "range"
 
@@ -248,8 +274,7 @@ def render(kernels: list[tuple[str, Kernel]], arg_names: list[str], dim: int = 2
         "@njit(cache=True)",  # calls only (the parallel loops are in the callees)
         f"def _forces(t, dt, {sched}{args}):",
         '    """All forces; f must be zero on entry (run zeroes it in the drift loop)."""',
-        *(["    link_f[:, :] = 0.0"] if "link_f" in present else []),
-        *(["    link_e[:] = 0.0"] if "link_e" in arg_names else []),
+        *zero_records,
         zero,
         *force_lines,
         "",
@@ -257,8 +282,7 @@ def render(kernels: list[tuple[str, Kernel]], arg_names: list[str], dim: int = 2
         *wrapper("forces", "All forces at the current state."),
         "@njit(cache=True)",
         f"def _internal_forces(t, dt, {sched}{args}):",
-        *(["    link_f[:, :] = 0.0"] if "link_f" in present else []),
-        *(["    link_e[:] = 0.0"] if "link_e" in arg_names else []),
+        *zero_records,
         *(internal_lines or ["    pass"]),
         "",
         "",

@@ -11,7 +11,7 @@ import numpy as np
 from ..errors import HealthError, ModelError
 from ..interfaces import ENERGY_BUCKETS, PHASES, POTENTIAL_BUCKETS, SetupContext, resolve
 from ..models.strain.operator import FLAG_NONE
-from . import codegen, threads, timestep
+from . import bodies, codegen, threads, timestep
 
 #: Intact links an element needs to keep its strain fit (and so its stress) once links have
 #: broken, unless the link law says otherwise (``min_intact_links(space)``). With fewer, one-sided
@@ -37,7 +37,9 @@ class Simulation:
         shape = scene.shape
         self.lattice = lat = shape.build_lattice(scene.lattice) \
             if hasattr(shape, "build_lattice") else scene.lattice.build(shape)
-        mat = scene.material
+        #: one group of step models per body when the bodies have their own (engine/bodies.py)
+        self.groups = groups = bodies.body_groups(scene, lat)
+        mat = bodies.MaterialField(groups, lat.n_elements) if groups else scene.material
         X = lat.positions
         if hasattr(shape, "initial_velocity"):
             v = shape.initial_velocity(lat, scene.initial.velocity)
@@ -55,37 +57,34 @@ class Simulation:
                               "this 3D scene)")
         #: arrays that change during a run (the rest are constants): what a restart must save
         self.state_names: set[str] = {"x", "v", "f", "energy"}
-        strain = scene.strain_recovery
-        needs = getattr(scene.link_law, "needs_strain_recovery", lambda space: False)
-        if strain is None and needs(lat.space):
-            strain = self.plugins.registry.get("strain_recovery", "least-squares").cls()
-            self.notes.append(f"link law {scene.link_law.name!r} needs a strain recovery in "
-                              f"{lat.space}; using 'least-squares'")
-        self.strain_model = strain
-        self.models = _step_models(scene, strain)
-        models_by_kind = {p: m for p, _, m in self.models}
-        kernels, self.derived, omega2_extra = [], {}, 0.0
+        self.kernels, self.derived, self._omega2_extra = [], {}, 0.0
         self.outputs: dict[str, tuple] = {}
+        #: output name -> [(group, array name, column)] when bodies have their own models
+        self._group_outputs: dict[str, list] = {}
+        self._group_arrays, self._group_strain = [], []
+        self.strain_model = None
+        self._has_failure = scene.failure is not None or any(g.scene.failure is not None
+                                                             for g in groups)
+        if groups:
+            self._setup_groups()
+            self.models = _step_models(scene, None, skip=bodies.GROUP_KINDS)
+        else:
+            self.strain_model = self._strain_for(scene, lat)
+            self.models = _step_models(scene, self.strain_model)
+        models_by_kind = {p: m for p, _, m in self.models}
         for _, _, model in self.models:  # every refusal before any set-up or compilation
             model.validate(scene)
         for prefix, key, model in self.models:
             ctx = SetupContext(scene=scene, lattice=lat, material=mat, arrays=a,
                                models=models_by_kind, key=key)
-            setup = model.setup(ctx)
-            a.update(setup.shared)
-            for name, arr in setup.arrays.items():
-                a[f"{prefix}.{name}"] = arr
-            own = setup.arrays if setup.state is None else setup.state
-            self.state_names.update(f"{prefix}.{name}" for name in own)
-            kernels += [(prefix, k) for k in setup.kernels]
-            for k, val in setup.derived.items():
-                self.derived[f"{key} ({model.name}): {k}"] = val
-            omega2_extra += setup.omega2_bound
-            for name, (arr, col, units, long_name) in setup.outputs.items():
-                self.outputs[name] = (resolve(prefix, arr), col, units, long_name)
-        if scene.failure is not None:
+            self._add_setup(prefix, key, model, model.setup(ctx))
+        kernels = self.kernels
+        omega2_extra = self._omega2_extra
+        if self._has_failure:
             self._refuse_unmasked(kernels)
             self._add_failure_arrays()
+        if groups:
+            self._add_group_views()
         if scene.contact is not None:
             self._add_contact_arrays(SetupContext(scene=scene, lattice=lat, material=mat,
                                                   arrays=a, models=models_by_kind,
@@ -97,6 +96,10 @@ class Simulation:
         if scene.contact is not None:
             names.update(("pair_xref", "pair_skin"))
         for prefix, k in kernels:
+            if k.phase == "link":  # the engine-written loop's own arrays (of the body group)
+                names.update(codegen.scoped(n, k.scope) for n in ("x", "f", "links"))
+                names.update(codegen.scoped(n, k.scope) for n in codegen.LINK_LOOP_ARRAYS
+                             if codegen.scoped(n, k.scope) in a)
             for s in k.args:
                 if s in codegen.SCALARS:
                     continue
@@ -115,9 +118,131 @@ class Simulation:
         self.time = 0.0
         self._setup_time_step(omega2_extra)
 
+    # -- set-up -------------------------------------------------------------------------------
+    def _strain_for(self, scene, lattice):
+        """The scene's strain recovery, or least squares when the link law needs one."""
+        strain = scene.strain_recovery
+        needs = getattr(scene.link_law, "needs_strain_recovery", lambda space: False)
+        if strain is None and needs(lattice.space):
+            strain = self.plugins.registry.get("strain_recovery", "least-squares").cls()
+            self.notes.append(f"link law {scene.link_law.name!r} needs a strain recovery in "
+                              f"{lattice.space}; using 'least-squares'")
+        return strain
+
+    def _add_setup(self, prefix, key, model, setup, arrays=None, rename=None, scope="",
+                   label="") -> None:
+        """Book one model's set-up: its arrays (as ``prefix.name``), kernels, derived values,
+        time-step bound and outputs. ``arrays``/``rename``/``scope``: those of a body group
+        (the group's own array dict, the kernel-argument renaming, the group's scope)."""
+        a = self.arrays
+        local = a if arrays is None else arrays
+        local.update(setup.shared)
+        if arrays is None:
+            a.update(setup.shared)
+        for name, arr in setup.arrays.items():
+            local[f"{prefix}.{name}"] = arr
+            if arrays is not None:
+                a[f"{scope}_{prefix}.{name}"] = arr
+        own = setup.arrays if setup.state is None else setup.state
+        full = f"{scope}_{prefix}" if scope else prefix
+        self.state_names.update(f"{full}.{name}" for name in own)
+        for k in setup.kernels:
+            if rename is not None:
+                k = attrs.evolve(k, args=tuple(rename(s) for s in k.args),
+                                 zero=tuple(rename(z) for z in k.zero), scope=scope)
+            self.kernels.append((full, k))
+        for k, val in setup.derived.items():
+            self.derived[f"{label}{key} ({model.name}): {k}"] = val
+        self._omega2_extra += setup.omega2_bound
+        for name, (arr, col, units, long_name) in setup.outputs.items():
+            if rename is None:
+                self.outputs[name] = (resolve(prefix, arr), col, units, long_name)
+            else:
+                target = f"{full}.{arr[5:]}" if arr.startswith("self.") else rename(arr)
+                self._group_outputs.setdefault(name, []).append((scope, target, col))
+                self.outputs.setdefault(name, (target, col, units, long_name))
+
+    def _setup_groups(self) -> None:
+        """Set up every body group's own models on its own lattice, with views of the global
+        arrays (engine/bodies.py); merge the per-element shared arrays into global ones."""
+        a, lat = self.arrays, self.lattice
+        shared = []
+        for g in self.groups:
+            strain = self._strain_for(g.scene, g.lattice)
+            models = _step_models(g.scene, strain, only=bodies.GROUP_KINDS)
+            by_kind = {p: m for p, _, m in models}
+            for _, _, model in models:
+                model.validate(g.scene)
+            ga = {name: g.view(name, a[name]) for name in bodies.CORE}
+            ga["links"] = np.ascontiguousarray(g.lattice.links)
+            ga["energy"] = a["energy"]
+            before = set(ga)
+            own = {f"{p}.{n}" for p, _, _ in models for n in ()}  # filled as models set up
+
+            def rename(name, g=g, own=own):
+                if name in codegen.SCALARS or name in bodies.UNSLICED or \
+                        name.startswith("self."):
+                    return name
+                return f"{g.scope}_{name}" if name in own else codegen.scoped(name, g.scope)
+
+            for prefix, key, model in models:
+                ctx = SetupContext(scene=g.scene, lattice=g.lattice, material=g.scene.material,
+                                   arrays=ga, models=by_kind, key=g.keys.get(key, key))
+                setup = model.setup(ctx)
+                own.update(f"{prefix}.{n}" for n in setup.arrays)
+                self._add_setup(prefix, g.keys.get(key, key), model, setup, arrays=ga,
+                                rename=rename, scope=g.scope, label=f"{g.name}: ")
+            shared.append({k: v for k, v in ga.items() if k not in before and k not in own})
+            self._group_arrays.append(ga)
+            self._group_strain.append(strain)
+        merged = bodies.global_shared(self.groups, shared, lat.n_elements, lat.n_links)
+        a.update(merged)
+        for g, ga, sh in zip(self.groups, self._group_arrays, shared, strict=True):
+            for name, arr in sh.items():
+                ga[name] = g.view(name, merged[name]) if name in merged else arr
+                a[codegen.scoped(name, g.scope)] = ga[name]
+
+    def _add_group_views(self) -> None:
+        """The views the body groups' kernels ask for (``x@g1``: body 1's rows of x), made now
+        that the failure arrays exist; the engine-written link loops also get the group's x, f,
+        links (local indices) and link-loop arrays."""
+        a = self.arrays
+        ga_of = {g.scope: (g, ga) for g, ga in zip(self.groups, self._group_arrays, strict=True)}
+        for _, k in self.kernels:
+            if not k.scope:
+                continue
+            g, ga = ga_of[k.scope]
+            wanted = [s for s in k.args if s.endswith(f"@{k.scope}")]
+            if k.phase == "link":
+                wanted += [codegen.scoped(n, k.scope) for n in ("x", "f", "links")]
+                wanted += [codegen.scoped(n, k.scope) for n in codegen.LINK_LOOP_ARRAYS
+                           if n in a]
+            for name in wanted:
+                base = name[:-len(k.scope) - 1]
+                if name in a:
+                    continue
+                if base == "links":
+                    a[name] = ga["links"]
+                elif base in a:
+                    a[name] = g.view(base, a[base])
+
     # -- state access -------------------------------------------------------------------------
     def args(self) -> list[np.ndarray]:
         return [self.arrays[k] for k in self.arg_names]
+
+    def set_state(self, name: str, value: np.ndarray) -> None:
+        """Restore one state array (a restart): in place where the shape is unchanged (other
+        arrays may be views of it: body groups), else replaced (variable-size state)."""
+        a = self.arrays
+        old = a.get(name)
+        if old is not None and old.shape == value.shape and old.dtype == value.dtype:
+            old[...] = value
+            return
+        a[name] = np.array(value, copy=True)
+        for g, ga in zip(self.groups, self._group_arrays, strict=True):
+            suffix = f"@{g.scope}"
+            if name.endswith(suffix):
+                ga[name[:-len(suffix)]] = a[name]
 
     def advance(self, n_steps: int, dt: float) -> float:
         """Take ``n_steps`` steps of ``dt`` [s] (no output, no dt adaptation), handling link
@@ -149,10 +274,19 @@ class Simulation:
         return self.arrays["f"]
 
     def output_field(self, name: str) -> np.ndarray:
-        """Current values of a model-declared output field (see ``Setup.outputs``)."""
+        """Current values of a model-declared output field (see ``Setup.outputs``); with body
+        groups, each body's own (NaN on the bodies whose models do not declare it)."""
         arr, col, _, _ = self.outputs[name]
         a = self.arrays[arr]
-        return a if col is None else a[:, col]
+        if name not in self._group_outputs:
+            return a if col is None else a[:, col]
+        out = np.full((self.lattice.n_elements,) + (a.shape[1:] if col is None else ()),
+                      np.nan)
+        scopes = {g.scope: g for g in self.groups}
+        for scope, arr, col in self._group_outputs[name]:
+            g, values = scopes[scope], self.arrays[arr]
+            out[g.e0:g.e1] = values if col is None else values[:, col]
+        return out
 
     def energies(self) -> dict[str, float]:
         e = self.arrays["energy"]
@@ -186,9 +320,14 @@ class Simulation:
         self._intact_seen = np.ones(m, dtype=bool)
         self.state_names.update(("intact", "break_time", "break_mode", "free", "damage",
                                  "fragment"))
-        self.state_names.update(k for k in ("strain.ptr", "strain.idx", "strain.grad",
-                                            "strain.sign", "strain.flag") if k in a)
-        modes = getattr(self.scene.failure, "modes", {})
+        strain_names = ("strain.ptr", "strain.idx", "strain.grad", "strain.sign", "strain.flag")
+        scopes = [g.scope for g in self.groups] or [""]
+        self.state_names.update(codegen.scoped(k, sc) for k in strain_names for sc in scopes
+                                if codegen.scoped(k, sc) in a)
+        failures = [self.scene.failure] + [g.scene.failure for g in self.groups]
+        modes = {}
+        for model in failures:
+            modes.update(getattr(model, "modes", {}))
         self.link_outputs = {
             "break_time": ("s", "time the link broke (NaN: intact)"),
             "break_mode": ("1", "how the link broke: 0 intact, "
@@ -227,6 +366,13 @@ class Simulation:
         model, a = self.scene.contact, self.arrays
         width = int(model.history_width)
         self._contact_range = float(model.cutoff(ctx))
+        # bodies at their own resolution: a pair's range scales with R_i + R_j (the model's
+        # range is given for two elements of the lattice's R, the smallest)
+        radii = self.lattice.radii()
+        self._range_scale = self._contact_range / (2.0 * self.lattice.section_radius) \
+            if self.lattice.element_radius is not None else None
+        if self._range_scale is not None:
+            self._contact_range = self._range_scale * 2.0 * float(radii.max())
         skin = model.skin * self.lattice.section_radius
         a["pairs"] = np.zeros((0, 2), dtype=np.int64)
         a["pair_state"] = np.zeros((0, width))
@@ -276,6 +422,9 @@ class Simulation:
         if not len(pairs):
             return rng
         i, j = pairs[:, 0], pairs[:, 1]
+        if self._range_scale is not None:
+            radii = self.lattice.element_radius
+            rng = self._range_scale * (radii[i] + radii[j])
         keys = _pair_keys(pairs, len(a["x"]))
         pos = np.minimum(np.searchsorted(self._link_keys, keys), len(self._link_keys) - 1)
         linked = self._link_keys[pos] == keys if len(self._link_keys) else \
@@ -295,16 +444,20 @@ class Simulation:
         """With failure, every loop over the links must skip broken ones: only link bodies
         (phase ``link``, loop written by the engine) and failure kernels may read ``links``."""
         for prefix, k in kernels:
-            if "links" in k.args and k.phase not in ("link", "failure"):
+            if codegen.scoped("links", k.scope) in k.args and k.phase not in ("link", "failure"):
                 raise ModelError(f"{prefix}", f"kernel {k.module}.{k.name} loops over the links "
                                  f"itself, so it cannot skip broken ones; a model used with a "
                                  f"failure criterion must give a per-link body (phase 'link', "
                                  f"docs/plugins.md)")
-        strain = self.strain_model
-        if strain is not None and not callable(getattr(strain, "rebuild", None)):
-            raise ModelError("strain_recovery.model", f"strain recovery {strain.name!r} cannot "
-                             f"follow broken links (it has no rebuild method)",
-                             value=strain.name)
+        strains = [(self.strain_model, "strain_recovery")] + [
+            (st, g.keys["strain_recovery"]) for g, st in zip(self.groups, self._group_strain,
+                                                           strict=True)
+            if g.scene.failure is not None]
+        for strain, key in strains:
+            if strain is not None and not callable(getattr(strain, "rebuild", None)):
+                raise ModelError(f"{key}.model", f"strain recovery {strain.name!r} cannot "
+                                 f"follow broken links (it has no rebuild method)",
+                                 value=strain.name)
 
     def link_output(self, name: str) -> np.ndarray:
         """Current values of a per-link output field (``link_outputs``)."""
@@ -347,25 +500,53 @@ class Simulation:
         self._update_topology_outputs()  # fragment ids first: the contact list reads them
         if "pairs" in a:  # a broken link's pair may be in contact at once: after "before"
             self._rebuild_contacts()
-        if self.strain_model is not None and "strain.ptr" in a:
-            shared = self.strain_model.rebuild(self.lattice, a, intact, a["links"][new])
-            a.update(shared)
-            # too few intact links for a stable fit (the law says how many): no strain there
-            need = self.scene.link_law.min_intact_links(self.lattice.space) \
-                if hasattr(self.scene.link_law, "min_intact_links") else MIN_INTACT_LINKS
-            count = np.bincount(a["links"][intact].ravel(), minlength=self.lattice.n_elements)
-            weak = np.flatnonzero((count < need) & (a["strain.flag"] < FLAG_NONE))
-            if weak.size:
-                flag = a["strain.flag"].copy()
-                flag[weak] = FLAG_NONE
-                owner = np.repeat(np.arange(flag.size), np.diff(a["strain.ptr"]))
-                grad = a["strain.grad"].copy()
-                grad[np.isin(owner, weak)] = 0.0
-                a["strain.flag"], a["strain.grad"] = flag, grad
+        if self.groups:
+            for g, ga, strain in zip(self.groups, self._group_arrays, self._group_strain,
+                                     strict=True):
+                mine = new[(new >= g.l0) & (new < g.l1)] - g.l0
+                if strain is not None and mine.size and "strain.ptr" in ga:
+                    self._rebuild_strain(strain, g.lattice, ga, intact[g.l0:g.l1],
+                                         ga["links"][mine], g.scene.link_law,
+                                         self._group_put(g, ga))
+        elif self.strain_model is not None and "strain.ptr" in a:
+            self._rebuild_strain(self.strain_model, self.lattice, a, intact, a["links"][new],
+                                 self.scene.link_law, a.__setitem__)
+        if "strain.flag" in a:
             a["free"][:] = a["strain.flag"] >= FLAG_NONE
         self.compute_forces()
         after = float(e[held].sum())
         e[ENERGY_BUCKETS.index("fracture")] += before - after
+
+    @staticmethod
+    def _rebuild_strain(strain, lattice, arrays, intact, new_links, link_law, put) -> None:
+        """Strain operator over the intact links after ``new_links`` broke; an element left
+        with too few intact links for a stable fit (the link law says how many) gets no
+        strain. ``put(name, array)`` stores a result."""
+        for name, arr in strain.rebuild(lattice, arrays, intact, new_links).items():
+            put(name, arr)
+        need = link_law.min_intact_links(lattice.space) \
+            if hasattr(link_law, "min_intact_links") else MIN_INTACT_LINKS
+        count = np.bincount(arrays["links"][intact].ravel(), minlength=lattice.n_elements)
+        weak = np.flatnonzero((count < need) & (arrays["strain.flag"] < FLAG_NONE))
+        if weak.size:
+            flag = arrays["strain.flag"].copy()
+            flag[weak] = FLAG_NONE
+            owner = np.repeat(np.arange(flag.size), np.diff(arrays["strain.ptr"]))
+            grad = arrays["strain.grad"].copy()
+            grad[np.isin(owner, weak)] = 0.0
+            put("strain.flag", flag)
+            put("strain.grad", grad)
+
+    def _group_put(self, g, ga):
+        """Store a rebuilt array of body group ``g``: into the global array's rows where it is
+        one (a view), else as the group's own."""
+        def put(name, arr):
+            if name in self.arrays and not name.startswith("strain.") or name == "strain.flag":
+                ga[name][...] = arr
+            else:
+                ga[name] = arr
+                self.arrays[codegen.scoped(name, g.scope)] = arr
+        return put
 
     # -- time step ----------------------------------------------------------------------------
     def _apply_k(self, u: np.ndarray) -> np.ndarray:
@@ -399,11 +580,12 @@ class Simulation:
         return 2.0 / w if w > 0 else math.inf
 
     def _setup_time_step(self, omega2_extra: float) -> None:
-        mat = self.scene.material
         self._omega2_extra = omega2_extra
         self.dt_crit = self.calibrate_time_step()
-        self.dt_crit_lattice = timestep.lattice_estimate(self.lattice.section_radius,
-                                                         mat.p_wave_speed)
+        scenes = [(g.lattice, g.scene) for g in self.groups] or [(self.lattice, self.scene)]
+        self.dt_crit_lattice = min(timestep.lattice_estimate(lat.section_radius,
+                                                             sc.material.p_wave_speed)
+                                   for lat, sc in scenes)
         X, links = self.arrays["X"], self.arrays["links"]
         self._L0 = np.linalg.norm(X[links[:, 1]] - X[links[:, 0]], axis=1)
         self._all_intact = np.ones(links.shape[0], dtype=np.uint8)
@@ -573,32 +755,39 @@ class Simulation:
         off = lat.surface_offset * (F[:, 1, 1] if F is not None else 1.0)
         out = {"length_m": float(np.max(x[:, 1] + off) - np.min(x[:, 1] - off)),
                "strain_fallback_elements": int(np.count_nonzero(self.arrays.get("strain.flag", 0)))}
-        if lat.axisymmetric:
+        if lat.axisymmetric and "outer" in lat.faces:
             outer = lat.faces["outer"]
             r0 = lat.positions[outer, 0]
-            edge = r0 + 0.5 * math.sqrt(3.0) * lat.section_radius
-            out["max_radius_m"] = float(np.max(x[:, 0]) + lat.section_radius)
+            if lat.element_radius is None:
+                edge = r0 + 0.5 * math.sqrt(3.0) * lat.section_radius
+                out["max_radius_m"] = float(np.max(x[:, 0]) + lat.section_radius)
+            else:  # bodies at their own resolution
+                edge = r0 + 0.5 * math.sqrt(3.0) * lat.element_radius[outer]
+                out["max_radius_m"] = float(np.max(x[:, 0] + lat.element_radius))
             out["max_radius_surface_m"] = float(np.max(
                 x[outer, 0] + F[outer, 0, 0] * (edge - r0) if F is not None
                 else x[outer, 0] * edge / r0))
         return out
 
 
-def _step_models(scene, strain) -> list[tuple[str, str, object]]:
+def _step_models(scene, strain, only=None, skip=()) -> list[tuple[str, str, object]]:
     """(array prefix, scene key, model) of the models that contribute to the step, in the order
     of the kinds table; the material joins (after the strain recovery) only when the link law
-    asks for its stress update. Shapes and lattices only build the geometry."""
+    asks for its stress update. Shapes and lattices only build the geometry. ``only`` /
+    ``skip``: the kinds to keep / leave out (body groups, engine/bodies.py)."""
+    def keep(kind):
+        return (only is None or kind in only) and kind not in skip
+
     models = []
     for spec, key, model in scene.models():
-        if spec.kind in ("shape", "lattice", "material"):
-            continue
-        if spec.kind == "strain_recovery":
+        if spec.kind in ("shape", "lattice", "material", "strain_recovery") or \
+                not keep(spec.kind):
             continue
         prefix = key.replace(".", "") if spec.many else spec.kind
         models.append((prefix, key, model))
-    if getattr(scene.link_law, "needs_stress", False):
+    if getattr(scene.link_law, "needs_stress", False) and keep("material"):
         models.insert(0, ("material", "material", _StressOf(scene.material)))
-    if strain is not None:
+    if strain is not None and keep("strain_recovery"):
         models.insert(0, ("strain_recovery", "strain_recovery", strain))
     return models
 

@@ -69,7 +69,7 @@ def load(sim, run_path) -> tuple[dict, dict]:
         driver = {}
         for key in z.files:
             if key.startswith("state/"):
-                sim.arrays[key[6:]] = z[key].copy()
+                sim.set_state(key[6:], z[key])
             elif key.startswith("driver/"):
                 driver[key[7:]] = z[key].copy()
     return meta, driver

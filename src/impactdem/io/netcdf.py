@@ -155,7 +155,7 @@ class RunWriter:
         self._var("reference_position", "f8", ("element", "axis"), "m",
                   "element centre in the reference configuration", node=True)[:] = a["X"]
         self._var("section_radius", "f8", ("element",), "m",
-                  "element section radius R", node=True)[:] = lat.section_radius
+                  "element section radius R", node=True)[:] = lat.radii()
         self._var("volume", "f8", ("element",), "m3", "element (cell) volume",
                   node=True)[:] = a["volume"]
         self._var("mass", "f8", ("element",), "kg", "element mass", node=True)[:] = a["mass"]

@@ -122,17 +122,18 @@ class RigidWall(Model):
         key = ctx.key
         lat, mat = ctx.lattice, ctx.material
         axis = _axis_index(ctx, self.axis, key)
-        R = lat.section_radius
-        area = np.full(lat.n_elements, 2.0 * math.sqrt(3.0) * R * R)
+        R = lat.radii()  # per element: bodies may have their own R and material
+        area = 2.0 * math.sqrt(3.0) * R * R
         kappa = half_link_stiffness(mat.youngs_modulus, mat.poisson_ratio, area, R)
         measure = 2.0 * math.pi * lat.positions[:, 0] if lat.axisymmetric else lat.thickness
         # an element on a face carries the face area of half a hexagon side per cell
         stiffness = self.stiffness_factor * kappa * measure
-        offset = lat.surface_offset if axis == 1 else np.full(lat.n_elements, R)
+        offset = lat.surface_offset if axis == 1 else R.copy()
         sign = 1.0 if self.side == "below" else -1.0
-        nu = mat.poisson_ratio
+        nu = np.asarray(mat.poisson_ratio)
+        # Mindlin's ratio; with several materials the largest (the stable-step bound holds)
         kt = self.tangential_ratio if self.tangential_ratio is not None else \
-            2.0 * (1.0 - nu) / (2.0 - nu)
+            float(np.max(2.0 * (1.0 - nu) / (2.0 - nu)))
         params = np.array([axis, self.position, sign, 0.0, self.friction, kt])
         arrays = {"offset": offset.astype(float), "stiffness": stiffness, "params": params}
         omega2 = float(np.max(stiffness / (ctx.arrays["mass"])))
@@ -156,9 +157,14 @@ class RigidWall(Model):
             kernel = Kernel("boundary", wall_forces,
                             ("x", "f", "self.offset", "self.stiffness", "self.params"),
                             energy="boundary_potential")
+        derived = {"wall penalty stiffness (max) [N/m]": float(stiffness.max()),
+                   "end offset": "deformed (c F_nn)" if deformed else "reference (rigid c)"}
+        if self.end_offset == "deformed" and not deformed:
+            derived["end offset"] += (": friction > 0" if self.friction > 0.0 else
+                                      ": no strain recovery over the whole scene (one per body "
+                                      "when bodies have their own models)")
         return Setup(arrays=arrays, kernels=[kernel], omega2_bound=omega2,
-                     state=("slip",) if self.friction > 0.0 else (),
-                     derived={"wall penalty stiffness (max) [N/m]": float(stiffness.max())})
+                     state=("slip",) if self.friction > 0.0 else (), derived=derived)
 
 
 @njit(cache=True)

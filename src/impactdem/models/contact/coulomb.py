@@ -103,13 +103,16 @@ class CoulombContact(Model):
 
     def setup(self, ctx: SetupContext) -> Setup:
         lat, mat = ctx.lattice, ctx.material
-        R = lat.section_radius
-        area = np.full(lat.n_elements, 2.0 * math.sqrt(3.0) * R * R)
+        # per element (bodies may have their own material and R: ctx.material then gives
+        # per-element arrays, engine/bodies.MaterialField)
+        R = lat.radii()
+        area = 2.0 * math.sqrt(3.0) * R * R
         kappa = self.stiffness_factor * half_link_stiffness(mat.youngs_modulus,
                                                             mat.poisson_ratio, area, R)
-        nu = mat.poisson_ratio
+        nu = np.asarray(mat.poisson_ratio)
+        # Mindlin's ratio; with several materials the largest (the stable-step bound holds)
         kt = self.tangential_ratio if self.tangential_ratio is not None else \
-            2.0 * (1.0 - nu) / (2.0 - nu)
+            float(np.max(2.0 * (1.0 - nu) / (2.0 - nu)))
         params = np.array([1.0 if lat.axisymmetric else 0.0, self.cutoff(ctx),
                            damping_ratio(self.restitution), self.friction, kt, lat.thickness,
                            1.0 if self.normal == "hertz" else 0.0])

@@ -8,8 +8,14 @@ from __future__ import annotations
 
 import argparse
 
-from impactdem.analysis.impedance import (body_momenta, kinetic_fraction, mismatch_plates,
-                                          run_with_contact_times, superposition, wave_speed)
+from impactdem.analysis.impedance import (
+    body_momenta,
+    kinetic_fraction,
+    mismatch_plates,
+    run_with_contact_times,
+    superposition,
+    wave_speed,
+)
 from impactdem.analysis.scenes import make
 
 SPEED = 10.0

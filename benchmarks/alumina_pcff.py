@@ -40,6 +40,19 @@ TABLES = {
     "friction": [("mu = 0.3", {}), ("mu = 0", {"friction": 0.0})],
     "load_axis": [("plane strain, load along x", {}),
                   ("plane strain, load along y", {"load_axis": "y"})],
+    # smeared hoop cracking (meridian cracks) needs the stress-based law; it runs since rings
+    # have self-contact at the axis (models/contact/coulomb.py)
+    "axisym_law": [("axisymmetric, elastic links", {"space": "axisymmetric"}),
+                   ("axisymmetric, mls-stress", {"space": "axisymmetric",
+                                                 "link_law": "mls-stress"})],
+    "axisym_resolution": [("mls-stress, R = 180 um", {"space": "axisymmetric",
+                                                      "link_law": "mls-stress"}),
+                          ("mls-stress, R = 120 um", {"space": "axisymmetric",
+                                                      "link_law": "mls-stress",
+                                                      "section_radius": 0.12e-3}),
+                          ("mls-stress, R = 80 um", {"space": "axisymmetric",
+                                                     "link_law": "mls-stress",
+                                                     "section_radius": 0.08e-3})],
     "crushing": [("σ_t = σ_c, m = 0, v = 1 m/s", {"tensile_strength": 2.5e9,
                                                   "weibull_modulus": 0.0}),
                  ("σ_t = σ_c, m = 0, v = 1/3 m/s", {"tensile_strength": 2.5e9,
@@ -47,7 +60,7 @@ TABLES = {
                                                     "speed": 1.0 / 3.0})],
 }
 #: tables whose rows share the lattice and the link strengths seed by seed (paired comparison)
-PAIRED = {"speed", "friction"}
+PAIRED = {"speed", "friction", "axisym_law"}
 #: tables without strength scatter: every seed gives the same run, so one is run
 DETERMINISTIC = {"crushing"}
 
@@ -64,6 +77,8 @@ EXAMPLES = {
 def run_file(out: Path, cfg: PCFFConfig) -> Path:
     tag = (f"{cfg.space}_D{cfg.diameter * 1e3:g}_R{cfg.section_radius * 1e6:.0f}"
            f"_v{cfg.speed:.3g}_mu{cfg.friction:g}_{cfg.load_axis}_s{cfg.seed}")
+    if cfg.link_law != "elastic":
+        tag += f"_{cfg.link_law}"
     if cfg.tensile_strength != PCFFConfig().tensile_strength or cfg.weibull_modulus != 10.0:
         tag += f"_st{cfg.tensile_strength / 1e6:.0f}_m{cfg.weibull_modulus:g}"
     return out / f"{tag}.nc"

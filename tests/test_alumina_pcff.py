@@ -140,3 +140,33 @@ def test_plot_writes_the_fragmentation_figure(crushing_path, tmp_path):
         assert _is_pcff(ds)
     out = plot_run(crushing_path, tmp_path / "pcff.png")
     assert out.stat().st_size > 10_000
+
+
+@pytest.fixture(scope="module")
+def axisymmetric_burst(tmp_path_factory):
+    """The study's strengths on the axisymmetric cylinder with the stress-based law (the only
+    one with smeared hoop cracking: the meridian cracks of axial splitting)."""
+    path = tmp_path_factory.mktemp("pcff") / "axisym_mls.nc"
+    run_to_file(pcff_scene(PCFFConfig(space="axisymmetric", link_law="mls-stress", **COARSE)),
+                path)
+    ds = xr.open_dataset(path)
+    yield ds, pcff.summary(ds)
+    ds.close()
+
+
+def test_axisymmetric_cylinder_bursts_with_hoop_cracking(axisymmetric_burst):
+    """Until rings had self-contact at the axis, this run stopped with non-finite positions
+    1.2 us after the first break: a free ring (no links, no stress) crossed r = 0. Now it runs
+    through the burst: no ring centre comes closer to the axis than half R (the self-contact
+    holds it at min(R, r0), the axis column at sqrt(3)/2 R; measured 0.85 R), the stored energy
+    is released (measured 99.9 %), rings crack along meridians (hoop crack strain > 0), the
+    cylinder is in pieces and the balance closes within 1 % (measured -0.33 %)."""
+    ds, s = axisymmetric_burst
+    R = COARSE["section_radius"]
+    assert float(ds["position"].values[:, :, 0].min()) > 0.5 * R
+    assert s["burst"]["drop_fraction"] > 0.9
+    assert float(ds["hoop_crack"].isel(time=-1).max()) > 0.0
+    assert s["fragments"]["count"] >= 10
+    assert abs(s["run_balance_error"]) < 0.01
+    assert abs(s["energy"]["balance_error"]) < 0.01
+    assert s["peak"]["ke_over_elastic_intact"] < 1e-3

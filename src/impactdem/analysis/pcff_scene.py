@@ -50,6 +50,9 @@ class PCFFConfig:
 
     space: str = param("plane-strain", doc="plane-strain or axisymmetric",
                        choices=("plane-strain", "axisymmetric"))
+    link_law: str = param("elastic", doc="elastic (the paper's springs) or mls-stress (the "
+                          "stress-based default: smeared hoop cracking, i.e. meridian cracks, "
+                          "in axisymmetry)", choices=("elastic", "mls-stress"))
     diameter: float = param(5e-3, units="m", doc="specimen diameter D (height 2D)")
     section_radius: float = param(0.18e-3, units="m", doc="element radius R")
     speed: float = param(1.0, units="m/s", doc="upper platen speed after the ramp")
@@ -133,7 +136,7 @@ def pcff_scene(cfg: PCFFConfig = PCFFConfig(), name: str = "alumina_pcff") -> di
         "lattice": {"model": "hexagonal", "section_radius": cfg.section_radius,
                     "perturbation": cfg.perturbation, "seed": cfg.seed},
         "material": dict(ALUMINA),
-        "link_law": {"model": "elastic"},
+        "link_law": {"model": cfg.link_law},
         "failure": {"model": "max-stress", "tensile_strength": cfg.tensile_strength,
                     "compressive_strength": cfg.compressive_strength,
                     "weibull_modulus": cfg.weibull_modulus, "seed": cfg.seed,

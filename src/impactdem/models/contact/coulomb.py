@@ -10,6 +10,12 @@ circumference), optionally Hertzian, with a dashpot set by the coefficient of re
 tangential force is an incremental, objective spring capped at mu f_n (Cundall & Strack 1979).
 The engine keeps the candidate pairs (cell lists with a skin, engine/neighbours.py) and their
 tangential history (docs/theory.md §10).
+
+In axisymmetry a ring also touches itself: a torus of section radius R whose centre comes within
+R of the axis overlaps itself through the axis. That self-contact is a frictionless penalty at
+r = 0 with the element's own half-link stiffness, acting when r < min(R, r0) (r0 the reference
+radius: the axis column lies at sqrt(3) R / 2). Without it a free ring (no links, no stress)
+pushed towards the axis crossed r = 0 and the run blew up (docs/theory.md §10.1).
 """
 
 from __future__ import annotations
@@ -21,6 +27,7 @@ import numpy as np
 
 from ...interfaces import Kernel, Model, Setup, SetupContext
 from ...params import in_range, non_negative, param, positive
+from ..boundaries import wall_forces
 from ..links.elastic import half_link_stiffness
 from .kernels import spring_dashpot_coulomb
 
@@ -130,7 +137,16 @@ class CoulombContact(Model):
         kernel = Kernel("contact", spring_dashpot_coulomb,
                         ("x", "v", "f", "mass", "pairs", "pair_range", "pair_state", "self.kappa",
                          "energy", "self.params", "dt"), energy="contact_potential")
-        return Setup(arrays={"kappa": kappa, "params": params}, kernels=[kernel],
+        arrays = {"kappa": kappa, "params": params}
+        kernels = [kernel]
+        if lat.axisymmetric:  # ring self-contact at the axis (module docstring)
+            arrays["axis_offset"] = np.minimum(R, lat.positions[:, 0])
+            arrays["axis_stiffness"] = kappa * measure
+            arrays["axis_params"] = np.array([0.0, 0.0, 1.0, 0.0])
+            kernels.append(Kernel("contact", wall_forces,
+                                  ("x", "f", "self.axis_offset", "self.axis_stiffness",
+                                   "self.axis_params"), energy="contact_potential"))
+        return Setup(arrays=arrays, kernels=kernels,
                      omega2_bound=omega2, state=(),
                      derived={"contact range (centre distance) [m]": self.cutoff(ctx),
                               "damping ratio": float(params[2]),

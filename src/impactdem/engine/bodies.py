@@ -112,13 +112,19 @@ class MaterialField:
         return out
 
 
+def group_local(name: str) -> bool:
+    """Whether a shared array stays the group's own: the strain operator's CSR arrays (their
+    length is the body's stencil count, not its element count), and the unsliced ones."""
+    return name in UNSLICED or (name.startswith("strain.") and name != "strain.flag")
+
+
 def global_shared(groups: list[BodyGroup], shared: list[dict], n: int, m: int) -> dict:
     """Merge the groups' shared arrays: per-element (and per-link) ones into one global array
     each; returns {name: global array}. The CSR arrays of a strain operator stay per group."""
     out = {}
     names = dict.fromkeys(k for s in shared for k in s)
     for name in names:
-        if name in UNSLICED or (name.startswith("strain.") and name != "strain.flag"):
+        if group_local(name):
             continue
         per_link = name in PER_LINK
         first = next(s[name] for s in shared if name in s)

@@ -177,7 +177,7 @@ class Simulation:
             ga["links"] = np.ascontiguousarray(g.lattice.links)
             ga["energy"] = a["energy"]
             before = set(ga)
-            own = {f"{p}.{n}" for p, _, _ in models for n in ()}  # filled as models set up
+            own: set[str] = set()  # the group's model arrays, filled as the models set up
 
             def rename(name, g=g, own=own):
                 if name in codegen.SCALARS or name in bodies.UNSLICED or \
@@ -368,11 +368,10 @@ class Simulation:
         self._contact_range = float(model.cutoff(ctx))
         # bodies at their own resolution: a pair's range scales with R_i + R_j (the model's
         # range is given for two elements of the lattice's R, the smallest)
-        radii = self.lattice.radii()
-        self._range_scale = self._contact_range / (2.0 * self.lattice.section_radius) \
-            if self.lattice.element_radius is not None else None
-        if self._range_scale is not None:
-            self._contact_range = self._range_scale * 2.0 * float(radii.max())
+        self._range_scale = None
+        if self.lattice.element_radius is not None:
+            self._range_scale = self._contact_range / (2.0 * self.lattice.section_radius)
+            self._contact_range = self._range_scale * 2.0 * float(self.lattice.radii().max())
         skin = model.skin * self.lattice.section_radius
         a["pairs"] = np.zeros((0, 2), dtype=np.int64)
         a["pair_state"] = np.zeros((0, width))
@@ -541,7 +540,7 @@ class Simulation:
         """Store a rebuilt array of body group ``g``: into the global array's rows where it is
         one (a view), else as the group's own."""
         def put(name, arr):
-            if name in self.arrays and not name.startswith("strain.") or name == "strain.flag":
+            if name in self.arrays and not bodies.group_local(name):
                 ga[name][...] = arr
             else:
                 ga[name] = arr

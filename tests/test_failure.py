@@ -230,9 +230,10 @@ def test_smeared_hoop_cracking_of_an_expanding_cylinder():
     """Mode H, axisymmetric alumina-like disc expanding radially at 20 m/s at the rim (hoop
     stress rho c v ~ 0.8 GPa > sigma_t = 300 MPa, links made unbreakable): every ring cracks
     along its meridians, the hoop stress then stays at or below sigma_t (up to the one-step
-    overshoot at the onset), the cracks release energy and the balance closes within 1 %. The
-    balance error is first order in dt (3.6 %, 1.7 %, 0.7 % at safety factors 0.5, 0.25, 0.1
-    with K = 8; docs/validation.md), so the test runs at 0.1."""
+    overshoot at the onset), the cracks release energy and the balance closes within 1 % at the
+    default step (measured 0.32 %; the onset is a topology event between steps, booked at fixed
+    positions: docs/validation.md §9.3; it was first order in dt, 3.6 % here, when the onset
+    happened inside the force evaluation)."""
     st = 300e6
     data = {"name": "ring", "body": {"shape": "cylinder", "radius": 2e-3, "length": 1e-3},
             "lattice": {"elements_across": 8},
@@ -241,7 +242,7 @@ def test_smeared_hoop_cracking_of_an_expanding_cylinder():
             "link_law": {"model": "mls-stress"},
             "failure": {"model": "max-stress", "tensile_strength": st,
                         "compressive_strength": 10 * st},
-            "time": {"end": 2e-6, "safety_factor": 0.1}, "output": {"frames": 20}}
+            "time": {"end": 2e-6}, "output": {"frames": 20}}
     sim = scenes.make(data)
     a = sim.arrays
     a["failure.strength"][:] = 1e20

@@ -314,6 +314,7 @@ class Simulation:
         if lat.axisymmetric:
             a["hoop_crack"] = np.zeros(n)
             a["hoop_time"] = np.full(n, np.nan)
+            self._hoop_seen = np.zeros(n, dtype=bool)  # rings whose onset has been booked
             self.state_names.update(("hoop_crack", "hoop_time"))
             self.outputs["hoop_crack"] = ("hoop_crack", None, "1", "smeared hoop crack strain "
                                           "(rings cracked along meridians)")
@@ -476,29 +477,39 @@ class Simulation:
         a["fragment"][:] = fragment_labels(n, links, intact)
 
     def _links_broken(self) -> None:
-        """Links broke in the last step: rebuild the strain operator rows they affect, mark
-        elements left without a fit as free, recompute the forces, and book the potential energy
-        released by the topology change as fracture energy (docs/theory.md §9)."""
+        """Links broke (or rings cracked along their meridians) in the last step: rebuild the
+        strain operator rows they affect, mark elements left without a fit as free, recompute
+        the forces, and book the potential energy released by the topology change as fracture
+        energy (docs/theory.md §9)."""
         a = self.arrays
         intact = a["intact"].astype(bool)
         new = np.flatnonzero(self._intact_seen & ~intact)
-        if new.size == 0:
+        cracked = np.isfinite(a["hoop_time"]) if "hoop_time" in a else None
+        rings = np.flatnonzero(cracked & ~self._hoop_seen) if cracked is not None else new[:0]
+        if new.size == 0 and rings.size == 0:
             return
         for l in new:
             self.events.append((float(a["break_time"][l]), int(l), int(a["break_mode"][l])))
         e = a["energy"]
         held = [ENERGY_BUCKETS.index(b) for b in POTENTIAL_BUCKETS]
-        # potential energy with the old topology at the current state (the failure pass may
-        # have changed other state, e.g. hoop crack strains, which book their own energy)
+        # potential energy with the old topology (links intact, new rings not hoop-cracked) at
+        # the current state
         mask = a["intact"].copy()
         a["intact"][:] = self._intact_seen
+        onset = a["hoop_time"][rings].copy() if rings.size else None
+        if rings.size:
+            a["hoop_time"][rings] = np.nan
         self.compute_forces()
         before = float(e[held].sum())
         a["intact"][:] = mask
+        if rings.size:
+            a["hoop_time"][rings] = onset
+            self._hoop_seen = cracked
         self._intact_seen = intact.copy()
         self._update_topology_outputs()  # fragment ids first: the contact list reads them
         if "pairs" in a:  # a broken link's pair may be in contact at once: after "before"
             self._rebuild_contacts()
+        rebuilt = False
         if self.groups:
             for g, ga, strain in zip(self.groups, self._group_arrays, self._group_strain,
                                      strict=True):
@@ -507,10 +518,12 @@ class Simulation:
                     self._rebuild_strain(strain, g.lattice, ga, intact[g.l0:g.l1],
                                          ga["links"][mine], g.scene.link_law,
                                          self._group_put(g, ga))
-        elif self.strain_model is not None and "strain.ptr" in a:
+                    rebuilt = True
+        elif self.strain_model is not None and "strain.ptr" in a and new.size:
             self._rebuild_strain(self.strain_model, self.lattice, a, intact, a["links"][new],
                                  self.scene.link_law, a.__setitem__)
-        if "strain.flag" in a:
+            rebuilt = True
+        if rebuilt:
             a["free"][:] = a["strain.flag"] >= FLAG_NONE
         self.compute_forces()
         after = float(e[held].sum())
@@ -718,6 +731,8 @@ class Simulation:
              "contact_rebuilds": getattr(self, "contact_rebuilds", 0)}
         if getattr(self, "_mode", None) is not None:
             d["mode"] = self._mode
+        if hasattr(self, "_hoop_seen"):
+            d["hoop_seen"] = self._hoop_seen
         if hasattr(self, "_intact_seen"):
             d["intact_seen"] = self._intact_seen
             d["events"] = np.asarray(self.events, dtype=float).reshape(-1, 3)
@@ -734,6 +749,8 @@ class Simulation:
             self.contact_rebuilds = int(meta["contact_rebuilds"])
         if "mode" in driver:
             self._mode = driver["mode"]
+        if "hoop_seen" in driver:
+            self._hoop_seen = driver["hoop_seen"].astype(bool)
         if "intact_seen" in driver:
             self._intact_seen = driver["intact_seen"].astype(bool)
             self.events = [(float(t), int(l), int(m)) for t, l, m in driver["events"]]

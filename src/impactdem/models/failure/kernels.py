@@ -70,45 +70,34 @@ def virial_stress(x, X, links, intact, link_f, volume, F, sigma, params):
 
 
 @njit(cache=True)
-def hoop_crack_check(t, sigma, free, F, P, volume, hoop_crack, hoop_time, energy, params):
+def hoop_crack_check(sigma, free, F, P, volume, hoop_crack, hoop_time, params):
     """Smeared hoop cracking of ring elements (phase ``stress``, right after the material's
     stress update; axisymmetric stress-based laws). A ring cracks along its meridians when its
-    hoop stress exceeds sigma_t (params[0]): it cannot open in theta, so the crack is smeared as
-    a hoop crack strain c that takes the hoop stretch, F_tt -> F_tt / (1 + c) (the engine divides
-    F before the stress update). At every force evaluation c moves to zero hoop stress,
+    hoop stress exceeds sigma_t (the onset, :func:`hoop_crack_onset`, sets hoop_time): it
+    cannot open in theta, so the crack is smeared as a hoop crack strain c that takes the hoop
+    stretch, F_tt -> F_tt / (1 + c) (the engine divides F before the stress update). At every
+    force evaluation of a cracked ring c moves to zero hoop stress,
     c += P_tt,eff (1 + c) / (M F_tt,eff) with M = lambda + 2 mu (params[1]; lambda params[2]),
     never below 0 (a closed crack carries compression); P_tt and the in-plane normal stresses
-    (coupling lambda) are corrected to the new c (linearised, so the forces of this step already
-    see it) and the stored energy is that of the corrected state,
-    W - V0 (P_tt,eff dF - ½ M dF^2) with dF the drop of F_tt,eff. At the onset the ring's hoop
-    energy at sigma_t is released: fracture energy (energy[6]). Later updates follow the
-    opening at zero hoop stress, which dissipates nothing: the trial energy they remove was
-    never paid for by work (the forces of the step already had no hoop tension). Returns the
-    correction of the elastic bucket [J] (docs/theory.md §9)."""
-    st = params[0]
+    (coupling lambda) are corrected to the new c (linearised, so the forces of this evaluation
+    already see it) and the stored energy is that of the corrected state,
+    W - V0 (P_tt,eff dF - ½ M dF^2) with dF the drop of F_tt,eff. The energy the onset releases
+    is booked as fracture by the engine (the potential before and after, as for a broken link);
+    later updates follow the opening at zero hoop stress, which dissipates nothing: the trial
+    energy they remove was never paid for by work. Returns the correction of the elastic
+    bucket [J] (docs/theory.md §9)."""
     M = params[1]
     lam = params[2]
     released = 0.0
-    dissipated = 0.0
     for i in range(sigma.shape[0]):
-        if free[i]:
+        if free[i] or hoop_time[i] != hoop_time[i]:  # free, or not cracked (NaN)
             continue
         c = hoop_crack[i]
         p_eff = P[i, 2, 2]  # dW/dF_tt,eff; the force needs dW/dF_tt = p_eff / (1 + c)
-        onset = False
-        if hoop_time[i] != hoop_time[i]:  # NaN: not cracked yet
-            if sigma[i, 3] > st:
-                hoop_time[i] = t
-                onset = True
-            else:
-                continue
         fe = F[i, 2, 2]
         c_new = max(0.0, c + p_eff * (1.0 + c) / (M * fe))
         dfe = fe * (c_new - c) / (1.0 + c)
-        w = volume[i] * (p_eff * dfe - 0.5 * M * dfe * dfe)
-        released += w
-        if onset:
-            dissipated += w
+        released += volume[i] * (p_eff * dfe - 0.5 * M * dfe * dfe)
         p_new = p_eff - M * dfe
         if p_eff != 0.0:
             sigma[i, 3] *= p_new / p_eff
@@ -119,8 +108,23 @@ def hoop_crack_check(t, sigma, free, F, P, volume, hoop_crack, hoop_time, energy
         sigma[i, 0] -= lam * dfe
         sigma[i, 1] -= lam * dfe
         hoop_crack[i] = c_new
-    energy[6] += dissipated
     return -released  # added to the elastic bucket by the step (never write energy[1] here)
+
+
+@njit(cache=True)
+def hoop_crack_onset(t, sigma, free, hoop_time, params):
+    """Phase ``failure``, after the step: rings whose hoop stress exceeds sigma_t (params[0])
+    crack along their meridians (hoop_time = t). Returns how many did: the chunk then ends and
+    the engine books the energy the crack releases as a topology event, at fixed positions, as
+    it does for broken links (so the step that crosses sigma_t runs with the uncracked forces
+    throughout, and the release is exact, not first order in dt: docs/theory.md §9)."""
+    st = params[0]
+    count = 0
+    for i in range(sigma.shape[0]):
+        if not free[i] and hoop_time[i] != hoop_time[i] and sigma[i, 3] > st:
+            hoop_time[i] = t
+            count += 1
+    return count
 
 
 @njit(cache=True)

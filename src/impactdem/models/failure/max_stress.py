@@ -27,7 +27,8 @@ from ...errors import ModelError
 from ...interfaces import Kernel, Model, Setup, SetupContext
 from ...params import non_negative, param, positive
 from ..strain.operator import neighbour_csr_links
-from .kernels import COMPRESSION, TENSION, element_stress_check, hoop_crack_check, virial_stress
+from .kernels import (COMPRESSION, TENSION, element_stress_check, hoop_crack_check,
+                      hoop_crack_onset, virial_stress)
 
 
 def link_area(lattice) -> np.ndarray:
@@ -136,8 +137,10 @@ class MaxStress(Model):
                                        mat.lame_lambda + 2.0 * mat.shear_modulus,
                                        mat.lame_lambda])
             kernels.append(Kernel("stress", hoop_crack_check,
-                                  ("t", "sigma", "free", "F", "P", "volume", "hoop_crack",
-                                   "hoop_time", "energy", "self.hoop")))
+                                  ("sigma", "free", "F", "P", "volume", "hoop_crack",
+                                   "hoop_time", "self.hoop")))
+            kernels.append(Kernel("failure", hoop_crack_onset,
+                                  ("t", "sigma", "free", "hoop_time", "self.hoop")))
         kernels.append(Kernel("failure", element_stress_check,
                               ("t", "x", "X", "links", "intact", "break_time", "break_mode", sigma,
                                "free", "self.eptr", "self.elid", "self.strength",

@@ -36,7 +36,9 @@ def centre_stress(law: str, until: float = 260e-6):
     data["failure"]["compressive_strength"] = 1e13
     sim = scenes.make(data)
     a, lat = sim.arrays, sim.lattice
-    key = "sigma" if "sigma" in a else "failure.sigma"
+    # the stress the criterion reads: the elements' (stress-based law) or the links' virial,
+    # the disc's own failure model's array (the disc is body 0, so its rows come first)
+    key = "sigma" if "sigma" in a else "g0_failure.sigma"
     held = lat.faces["lower.bottom"]
     X = a["X"]
     centre = (lat.body == 0) & (np.abs(X[:, 0]) < 0.4e-3) & (np.abs(X[:, 1]) < 0.4e-3)
@@ -46,8 +48,8 @@ def centre_stress(law: str, until: float = 260e-6):
     while sim.time < until:
         sim.advance(50, sim.dt)
         P.append(-float(a["f"][held, 1].sum()))
-        sxx.append(float(a[key][centre, 0].mean()))
-        syy.append(float(a[key][centre, 1].mean()))
+        sxx.append(float(a[key][centre[:len(a[key])], 0].mean()))
+        syy.append(float(a[key][centre[:len(a[key])], 1].mean()))
     s = 2 * np.mean(P) / (math.pi * 2 * RADIUS * lat.thickness)
     e = sim.energies()
     return np.mean(sxx) / s, np.mean(syy) / s, e["kinetic"] / e["elastic"], s
@@ -65,17 +67,16 @@ def test_mls_stress_centre_is_hondros_for_the_flat_contact():
 
 
 def test_disc_loaded_along_x_splits_at_sigma_t_along_the_loaded_diameter():
-    """mls-stress, 25 elements across, platen links unbreakable. Measured: 2P/(pi D t) = 1.012
-    sigma_t (mean of the 10 samples, 200 steps, before the first break), kinetic energy below
-    3.1 % of the elastic over the 50 samples before it, first break at (1.41, -0.2) mm; 20
+    """mls-stress, 25 elements across, platens without a failure criterion. Measured: 2P/(pi D t) =
+    1.012 sigma_t (mean of the 10 samples, 200 steps, before the first break), kinetic energy
+    below 3.1 % of the elastic over the 50 samples before it, first break at (1.41, -0.2) mm; 20
     steps later 150 disc links are broken, 71 % within 0.1 D of the loaded diameter and spanning
     it end to end (-4.8 to 4.9 mm). Tolerances: 10 % on the splitting stress (the issue's band),
     kinetic / elastic < 5 % (quasi-static), first break within 0.1 D of the diameter, more than
     half of the early breaks on it, spanning at least 80 % of D."""
     data = brazilian_x()
     sim = scenes.make(data)
-    a, lat = sim.arrays, sim.lattice
-    a["failure.strength"][np.any(lat.body[lat.links] != 0, axis=1)] = 1e20
+    lat = sim.lattice
     r = split_record(sim, RADIUS, held="held.left", axis=0, after=1)
     i = r["first"]
     split = 2 * r["P"] / (math.pi * 2 * RADIUS * lat.thickness)
@@ -131,8 +132,7 @@ def test_disc_loaded_along_y_splits_with_the_principal_criterion():
     next to a platen). Tolerances: 10 % (the issue's band), first break within 0.1 D of the
     loaded diameter (x = 0) and within D/4 of the centre."""
     sim = scenes.make(brazilian(law="mls-stress"))
-    a, lat = sim.arrays, sim.lattice
-    a["failure.strength"][np.any(lat.body[lat.links] != 0, axis=1)] = 1e20
+    lat = sim.lattice
     r = split_record(sim, RADIUS, after=1)
     i = r["first"]
     split = 2 * r["P"] / (math.pi * 2 * RADIUS * lat.thickness)

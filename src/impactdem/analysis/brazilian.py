@@ -5,10 +5,10 @@ scene's contact law joins them): the lower platen is held, the upper one driven 
 constant speed after a ramp. The platens are placed so that their nearest element centres
 are 2.001 R from the disc's (R the section radius; contact at 2R), so they touch after a short
 approach. The load P [N] is the reaction on the held platen's bottom face; the splitting
-stress is 2P / (pi D t), t the thickness. The tests make the platen links unbreakable (their
-contact stresses are ~40x the
-disc's centre stress: one element carries the load); the example leaves them breakable with a
-high compressive strength.
+stress is 2P / (pi D t), t the thickness. The builders give the platens no failure criterion
+(``failure = {model = "none"}`` on their parts: their contact stresses are ~40x the disc's
+centre stress, one element carries the load); examples/brazilian_disc.toml leaves them
+breakable with a high compressive strength.
 """
 
 from __future__ import annotations
@@ -68,8 +68,9 @@ def brazilian(radius: float = 5e-3, section_radius: float = 0.2e-3, *, law: str 
     bottom = _centres(dict(plate, y0=-clear - h), R)
     up = clear - _touching_offset(centres, top, 2.001 * R, -1.0)
     down = -clear - h + _touching_offset(centres, bottom, 2.001 * R, 1.0)
-    parts = [dict(disc, name="disc"), dict(plate, name="lower", y0=down),
-             dict(plate, name="upper", y0=up)]
+    rigid = {"failure": {"model": "none"}}  # the platens do not break
+    parts = [dict(disc, name="disc"), dict(plate, name="lower", y0=down, **rigid),
+             dict(plate, name="upper", y0=up, **rigid)]
     return {"name": "brazilian", "body": {"shape": "bodies", "parts": parts},
             "lattice": {"section_radius": R},
             "material": {"model": "elastic", "density": rho, "youngs_modulus": E,
@@ -108,8 +109,9 @@ def brazilian_x(radius: float = 5e-3, section_radius: float = 0.2e-3, *,
     left = _centres(dict(plate, x0=-clear - w), R)
     x_right = clear - _touching_offset(centres, right, 2.001 * R, -1.0, axis=0)
     x_left = -clear - w + _touching_offset(centres, left, 2.001 * R, 1.0, axis=0)
-    parts = [dict(disc, name="disc"), dict(plate, name="held", x0=x_left),
-             dict(plate, name="driven", x0=x_right)]
+    rigid = {"failure": {"model": "none"}}  # the platens do not break
+    parts = [dict(disc, name="disc"), dict(plate, name="held", x0=x_left, **rigid),
+             dict(plate, name="driven", x0=x_right, **rigid)]
     data = brazilian(radius, R, law=law, E=E, nu=nu, rho=rho,
                      tensile_strength=tensile_strength, speed=speed, end=end, ramp=ramp,
                      friction=friction, frames=frames)

@@ -27,8 +27,14 @@ from ...errors import ModelError
 from ...interfaces import Kernel, Model, Setup, SetupContext
 from ...params import non_negative, param, positive
 from ..strain.operator import neighbour_csr_links
-from .kernels import (COMPRESSION, TENSION, element_stress_check, hoop_crack_check,
-                      hoop_crack_onset, virial_stress)
+from .kernels import (
+    COMPRESSION,
+    TENSION,
+    element_stress_check,
+    hoop_crack_check,
+    hoop_crack_onset,
+    virial_stress,
+)
 
 
 def link_area(lattice) -> np.ndarray:

@@ -51,6 +51,31 @@ def test_bodies_with_their_own_copy_of_the_scene_models_run_as_one_scene(law):
     assert np.abs(sim_a.arrays["x"] - sim_b.arrays["x"]).max() <= 1e-12 * R
 
 
+def test_a_wall_sees_the_bodies_strain_operators_as_one():
+    """A block on a rigid wall (end offset carried by the recovered F, which needs the strain
+    operator) beside a second body: with the bodies' own copy of the scene's models (two
+    groups, one operator each, joined for the wall) the run is the one-scene run."""
+    d = {"name": "wall", "body": {"shape": "bodies", "parts": [
+            {"name": "block", "shape": "rectangle", "width": 2e-3, "height": 4e-3,
+             "velocity": [0.0, -20.0]},
+            {"name": "other", "shape": "rectangle", "width": 1e-3, "height": 1e-3,
+             "x0": 4e-3, "y0": 1e-3}]},
+         "lattice": {"elements_across": 6}, "link_law": {"model": "mls-stress"},
+         "material": {"model": "elastic", "density": 8000.0, "youngs_modulus": 200e9,
+                      "poisson_ratio": 0.3},
+         "boundary": [{"model": "rigid-wall", "axis": "y", "position": -1e-5}],
+         "time": {"end": 1.5e-6}, "output": {"frames": 5}}
+    own = {**d, "body": {"shape": "bodies", "parts": [dict(p) for p in d["body"]["parts"]]}}
+    own["body"]["parts"][1]["material"] = {"density": 8000.0}
+    sims = [Simulation(scene_from_dict(x, REG)) for x in (d, own)]
+    assert "deformed" in sims[1].derived["boundary.0 (rigid-wall): end offset"]
+    for s in sims:
+        s.run()
+    R = sims[0].lattice.section_radius
+    assert np.abs(sims[0].arrays["x"] - sims[1].arrays["x"]).max() <= 1e-12 * R
+    assert sims[0].arrays["x"][:, 1].min() < 0.5 * R  # it did hit the wall
+
+
 @pytest.mark.parametrize("refine", [1, 2])
 def test_impedance_mismatch_splits_the_momentum_as_wave_superposition(refine):
     """Target 4x denser and stiffer than the flyer (same c), optionally at half the flyer's R.

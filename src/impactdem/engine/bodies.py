@@ -146,3 +146,27 @@ def global_shared(groups: list[BodyGroup], shared: list[dict], n: int, m: int) -
             g.view(name, full)[...] = arr
         out[name] = full
     return out
+
+
+#: the strain operator's CSR arrays (per body; joined for the scene-level models)
+OPERATOR = ("strain.ptr", "strain.idx", "strain.grad", "strain.sign")
+
+
+def joined_operator(groups: list[BodyGroup], group_arrays: list[dict], n: int) -> dict:
+    """One strain operator over the whole scene from the bodies' own (global indices; a body
+    without one has empty rows), for scene-level models that read it (a wall's end offset
+    carried by F); {} when no body has one."""
+    if not any("strain.ptr" in ga for ga in group_arrays):
+        return {}
+    counts = np.zeros(n, dtype=np.int64)
+    idx, grad, sign = [], [], []
+    for g, ga in zip(groups, group_arrays, strict=True):
+        if "strain.ptr" not in ga:
+            continue
+        counts[g.e0:g.e1] = np.diff(ga["strain.ptr"])
+        idx.append(ga["strain.idx"] + g.e0)
+        grad.append(ga["strain.grad"])
+        sign.append(ga["strain.sign"])
+    ptr = np.concatenate([[0], np.cumsum(counts)]).astype(np.int64)
+    return {"strain.ptr": ptr, "strain.idx": np.concatenate(idx).astype(np.int64),
+            "strain.grad": np.concatenate(grad), "strain.sign": np.concatenate(sign)}

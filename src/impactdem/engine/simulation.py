@@ -201,6 +201,8 @@ class Simulation:
             for name, arr in sh.items():
                 ga[name] = g.view(name, merged[name]) if name in merged else arr
                 a[codegen.scoped(name, g.scope)] = ga[name]
+        # the scene-level models (a wall's deformed end offset) read one operator
+        a.update(bodies.joined_operator(self.groups, self._group_arrays, lat.n_elements))
 
     def _add_group_views(self) -> None:
         """The views the body groups' kernels ask for (``x@g1``: body 1's rows of x), made now
@@ -322,7 +324,7 @@ class Simulation:
         self.state_names.update(("intact", "break_time", "break_mode", "free", "damage",
                                  "fragment"))
         strain_names = ("strain.ptr", "strain.idx", "strain.grad", "strain.sign", "strain.flag")
-        scopes = [g.scope for g in self.groups] or [""]
+        scopes = [""] + [g.scope for g in self.groups]  # the joined operator and the bodies' own
         self.state_names.update(codegen.scoped(k, sc) for k in strain_names for sc in scopes
                                 if codegen.scoped(k, sc) in a)
         failures = [self.scene.failure] + [g.scene.failure for g in self.groups]
@@ -519,6 +521,9 @@ class Simulation:
                                          ga["links"][mine], g.scene.link_law,
                                          self._group_put(g, ga))
                     rebuilt = True
+            if rebuilt:
+                a.update(bodies.joined_operator(self.groups, self._group_arrays,
+                                                self.lattice.n_elements))
         elif self.strain_model is not None and "strain.ptr" in a and new.size:
             self._rebuild_strain(self.strain_model, self.lattice, a, intact, a["links"][new],
                                  self.scene.link_law, a.__setitem__)

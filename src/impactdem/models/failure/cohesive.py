@@ -25,8 +25,6 @@ from ..strain.operator import neighbour_csr_links
 from .kernels import cohesive_check
 from .max_stress import MaxStress, link_area
 
-ONSET_RULES = ("any", "local-max", "local-max-series")
-
 
 @attrs.frozen
 class Cohesive(MaxStress):
@@ -39,7 +37,6 @@ class Cohesive(MaxStress):
                          "degrees: in the single-notch bar of docs/validation.md §9.2 no link "
                          "had broken by the end of the run at K = 12 and 24, 73 and 373 links "
                          "softened)", choices=("principal", "normal"))
-    onset: str = param("any", doc="onset rule", choices=ONSET_RULES)
     fracture_energy: float = param(units="J/m^2", doc="G_c: work of separation per unit crack "
                                    "area (K_IC^2 (1 - nu^2) / E in plane strain)",
                                    validator=positive, kw_only=True)
@@ -66,18 +63,15 @@ class Cohesive(MaxStress):
         onset = np.zeros((lat.n_links, 5))
         onset[:, 3] = 0.5 * link_area(lat)
         arrays = {"strength": strength, "eptr": eptr, "elid": elid, "onset": onset,
-                  "ratio": np.zeros(lat.n_links),
                   "params": np.array([self.compressive_strength, self.fracture_energy,
-                                      1.0 if self.tension == "principal" else 0.0,
-                                      float(ONSET_RULES.index(self.onset))])}
+                                      1.0 if self.tension == "principal" else 0.0])}
         shared = {"link_scale": np.ones(lat.n_links), "link_e": np.zeros(lat.n_links)}
         kernels = [
             self.virial_kernel(ctx, arrays),
             Kernel("failure", cohesive_check,
                    ("t", "x", "X", "f", "links", "intact", "break_time", "break_mode",
                     "self.sigma", "free", "self.eptr", "self.elid", "self.strength", "link_f",
-                    "link_e", "link_scale", "self.onset", "self.ratio", "energy",
-                    "self.params")),
+                    "link_e", "link_scale", "self.onset", "energy", "self.params")),
         ]
         limit = 2.0 * mat.youngs_modulus * self.fracture_energy / self.tensile_strength ** 2
         derived = {"link strength (min/median/max) [Pa]": self.strength_summary(strength),

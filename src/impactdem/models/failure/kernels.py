@@ -233,49 +233,8 @@ def _soften(l, s_new, e, f, links, link_f, link_scale, onset):
 
 
 @njit(cache=True)
-def _onset_ratios(x, X, links, intact, sigma, strength, ratio, principal):
-    """ratio[l] = tensile stress across link l / its strength for intact stretched links, else
-    -inf (the onset demand the localising rule compares)."""
-    for l in range(links.shape[0]):
-        ratio[l] = -math.inf
-        if intact[l] == 0:
-            continue
-        i = links[l, 0]
-        j = links[l, 1]
-        dx = x[j, 0] - x[i, 0]
-        dy = x[j, 1] - x[i, 1]
-        d2 = dx * dx + dy * dy
-        if d2 <= (X[j, 0] - X[i, 0]) ** 2 + (X[j, 1] - X[i, 1]) ** 2:
-            continue
-        ratio[l] = link_tension(sigma, i, j, dx, dy, principal) / strength[l]
-
-
-@njit(cache=True)
-def _may_start(l, i, j, dx, dy, d, x, links, eptr, elid, ratio, onset, intact, rule):
-    """Localising onset: link l may start softening only if no other link of its two elements
-    has a larger onset ratio; rule 2 also refuses it while a link of its elements that lies
-    within 30 degrees of its direction (in series with it) is softening."""
-    for e in (i, j):
-        for k in range(eptr[e], eptr[e + 1]):
-            m = elid[k]
-            if m == l or intact[m] == 0:
-                continue
-            if ratio[m] > ratio[l]:
-                return False
-            if rule >= 2 and onset[m, 0] > 0.0:
-                a = links[m, 0]
-                b = links[m, 1]
-                ex = x[b, 0] - x[a, 0]
-                ey = x[b, 1] - x[a, 1]
-                c = (ex * dx + ey * dy) ** 2 / ((ex * ex + ey * ey) * d * d)
-                if c >= 0.75 - 1e-9:
-                    return False
-    return True
-
-
-@njit(cache=True)
 def cohesive_check(t, x, X, f, links, intact, break_time, break_mode, sigma, free, eptr, elid,
-                   strength, link_f, link_e, link_scale, onset, ratio, energy, params):
+                   strength, link_f, link_e, link_scale, onset, energy, params):
     """Linear-softening links (link-force laws; docs/theory.md §9.5). Compression as in
     :func:`element_stress_check` (brittle). A link whose normal stress n . sigma_bar . n reaches
     strength[l] while stretched starts to soften: its energy at that moment (normal and
@@ -291,7 +250,6 @@ def cohesive_check(t, x, X, f, links, intact, break_time, break_mode, sigma, fre
     in onset[l, 4] [J]). At
     rho >= rho_c the link breaks (mode 1). Returns the number of links broken."""
     sc = params[0]
-    rule = int(params[3])
     nb = 0
     dissipated = 0.0
     for i in range(sigma.shape[0]):
@@ -304,8 +262,6 @@ def cohesive_check(t, x, X, f, links, intact, break_time, break_mode, sigma, fre
                     dissipated += _soften(l, 0.0, link_e[l], f, links, link_f, link_scale, onset)
                     _break(l, t, COMPRESSION, intact, break_time, break_mode)
                     nb += 1
-    if rule > 0:
-        _onset_ratios(x, X, links, intact, sigma, strength, ratio, params[2] > 0.0)
     for l in range(links.shape[0]):
         if intact[l] == 0:
             continue
@@ -321,9 +277,6 @@ def cohesive_check(t, x, X, f, links, intact, break_time, break_mode, sigma, fre
         e = link_e[l]
         if onset[l, 0] <= 0.0:  # not softening yet
             if e <= 0.0 or link_tension(sigma, i, j, dx, dy, params[2] > 0.0) < strength[l]:
-                continue
-            if rule > 0 and not _may_start(l, i, j, dx, dy, d, x, links, eptr, elid, ratio,
-                                           onset, intact, rule):
                 continue
             onset[l, 0] = e
             onset[l, 1] = u

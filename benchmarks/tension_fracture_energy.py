@@ -1,15 +1,18 @@
 """Dissipated fracture energy in uniaxial tension against element size (issue 7, check 1).
 
 A notched plane-strain bar of elastic links is pulled to failure with ``max-stress`` (brittle)
-and with ``cohesive`` (G_c), at three resolutions. Specimens: ``double`` (8 mm tall, two
-V-notches at mid-height, 20 % of the width deep each) and ``single`` (2 mm tall, one V-notch 30 %
-deep: its stored elastic energy at the peak is below G_c x ligament, so the crack grows stably).
-Printed: the fracture energy against G_c x ligament area; for ``cohesive`` also the crack area
-the broken links made (sum of their shares a_l) over the ligament, the energy the broken links
-dissipated over G_c x their shares (the law's own check), and the energy of the links that only
-softened (the diffuse zone); the energy balance.
+and with ``cohesive`` (G_c), at three resolutions. Specimens (tests/test_failure.py
+``notched_bar``): ``double`` (8 mm tall, two V-notches at mid-height, 20 % of the width deep
+each) and ``single`` (2 mm tall, one V-notch 30 % deep: its stored elastic energy at the peak is
+below G_c x ligament, so the crack grows stably), both pulled along y (the crack runs normal to
+a link family); ``single-x``, the single-notch bar pulled along x with a 90-degree V-notch (the
+crack runs along a link family). Printed: the fracture energy against G_c x the projected
+ligament area A and against G_c x the crack area the broken links made (the sum of their
+shares a_l), that crack area over A, the energy the broken links dissipated over G_c x their
+shares (the law's own check), and the energy of the links that only softened (the diffuse
+zone); the energy balance.
 
-    python benchmarks/tension_fracture_energy.py [--specimen double|single] [--gc 100]
+    python benchmarks/tension_fracture_energy.py [--specimen single-x|single|double] [--gc 100]
         [--safety 0.5] [--across 6 12 24]
 """
 
@@ -31,10 +34,10 @@ def main(gc: float, safety: float, specimen: str, across: list[int]) -> None:
     lig = ligament(specimen)
     print(f"{specimen}-notch bar; G_c = {gc} J/m^2, ligament {lig * 1e3:.2f} mm x 1 m: "
           f"G_c A = {gc * lig:.4g} J; safety factor {safety}")
-    print("| model | K | R [um] | fracture / (G_c A) | crack area / A | broken links: "
-          "dissipated / (G_c a) | softened only: dissipated / (G_c A) | links broken | "
-          "softened only | balance | wall [s] |")
-    print("|---|---|---|---|---|---|---|---|---|---|---|")
+    print("| model | K | R [um] | fracture / (G_c A) | fracture / (G_c Σa) | crack area Σa / A | "
+          "broken links: dissipated / (G_c Σa) | softened only: dissipated / (G_c A) | "
+          "links broken | softened only | balance | wall [s] |")
+    print("|---|---|---|---|---|---|---|---|---|---|---|---|")
     for model in ("max-stress", "cohesive"):
         for k in across:
             t0 = time.perf_counter()
@@ -49,11 +52,12 @@ def main(gc: float, safety: float, specimen: str, across: list[int]) -> None:
                 on = a["failure.onset"]
                 soft = (a["link_scale"] < 1) & ~broken
                 share = on[broken, 3].sum()
-                row += [f"{share / lig:.3f}", f"{on[broken, 4].sum() / (gc * share):.3f}",
+                row += [f"{frac / (gc * share):.3f}", f"{share / lig:.3f}",
+                        f"{on[broken, 4].sum() / (gc * share):.3f}",
                         f"{on[soft, 4].sum() / (gc * lig):.3f}", int(broken.sum()),
                         int(soft.sum())]
             else:
-                row += ["–", "–", "–", int(broken.sum()), "–"]
+                row += ["–", "–", "–", "–", int(broken.sum()), "–"]
             row += [f"{100 * s['energy_balance_error']:.2f} %",
                     f"{time.perf_counter() - t0:.1f}"]
             print("| " + " | ".join(str(c) for c in row) + " |", flush=True)
@@ -63,7 +67,8 @@ if __name__ == "__main__":
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--gc", type=float, default=100.0)
     ap.add_argument("--safety", type=float, default=0.5)
-    ap.add_argument("--specimen", choices=["double", "single"], default="double")
+    ap.add_argument("--specimen", choices=["single-x", "single", "double"],
+                    default="single-x")
     ap.add_argument("--across", type=int, nargs="+", default=[6, 12, 24])
     args = ap.parse_args()
     main(args.gc, args.safety, args.specimen, args.across)

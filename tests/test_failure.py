@@ -78,7 +78,12 @@ def notched_bar(model: str, across: int, fracture_energy: float = 100.0, safety:
     """Plane-strain bar of elastic links with a notch, pulled to failure: ``double`` is H tall
     with two V-notches 20 % of the width deep at mid-height; ``single`` is H/4 tall with one
     V-notch 30 % deep, so that its elastic energy at the peak is below G_c x ligament and the
-    crack grows stably."""
+    crack grows stably. Both are pulled along y, so their crack runs normal to a link family.
+    ``single-x`` is ``single`` turned by 90 degrees (pulled along x, W x W, a 90-degree V-notch
+    30 % deep from the bottom face at mid-width, wide enough for the lattice to resolve its tip
+    within R): its crack runs along a link family (docs/validation.md §9.2)."""
+    if specimen == "single-x":
+        return _notched_bar_x(model, across, fracture_energy, safety)
     if specimen == "double":
         h, dn, hw = H, 0.2 * W, 0.05 * W
         verts = [[0, 0], [W, 0], [W, h / 2 - hw], [W - dn, h / 2], [W, h / 2 + hw], [W, h],
@@ -98,6 +103,25 @@ def notched_bar(model: str, across: int, fracture_energy: float = 100.0, safety:
             "boundary": [{"model": "fixed", "face": "bottom", "components": ["y"]},
                          {"model": "velocity", "face": "top",
                           "velocity": [0.0, 2 * SIGMA_T / E * h / T], "components": ["y"],
+                          "ramp_time": 0.2 * T}],
+            "time": {"end": 1.5 * T, "safety_factor": safety}, "output": {"frames": 30}}
+
+
+def _notched_bar_x(model: str, across: int, fracture_energy: float, safety: float) -> dict:
+    dn = 0.3 * W  # notch depth = half-width at the mouth: a 90-degree V
+    verts = [[0, 0], [W / 2 - dn, 0], [W / 2, dn], [W / 2 + dn, 0], [W, 0], [W, W], [0, W]]
+    T = 80 * W / (E / RHO) ** 0.5
+    failure = {"model": model, "tensile_strength": SIGMA_T, "compressive_strength": 10 * SIGMA_T}
+    if model == "cohesive":
+        failure["fracture_energy"] = fracture_energy
+    return {"name": "notched-x", "body": {"shape": "polygon", "vertices": verts},
+            "lattice": {"elements_across": across},
+            "material": {"model": "elastic", "density": RHO, "youngs_modulus": E,
+                         "poisson_ratio": NU},
+            "link_law": {"model": "elastic"}, "failure": failure,
+            "boundary": [{"model": "fixed", "face": "left", "components": ["x"]},
+                         {"model": "velocity", "face": "right",
+                          "velocity": [2 * SIGMA_T / E * W / T, 0.0], "components": ["x"],
                           "ramp_time": 0.2 * T}],
             "time": {"end": 1.5 * T, "safety_factor": safety}, "output": {"frames": 30}}
 

@@ -37,6 +37,13 @@ class Cohesive(MaxStress):
                          "degrees: in the single-notch bar of docs/validation.md §9.2 no link "
                          "had broken by the end of the run at K = 12 and 24, 73 and 373 links "
                          "softened)", choices=("principal", "normal"))
+    crack_share: str = param("isotropic", doc="a_l, the link's share of the crack area: "
+                             "isotropic (default): (2/sqrt(3)) R w_l |n . e1|, e1 the largest "
+                             "principal direction at the link's onset, so that the links a "
+                             "straight crack cuts share exactly its area whatever its direction; "
+                             "uniform: (sqrt(3)/2) R w_l for every link, exact for a crack "
+                             "normal to a link family and 13 % short for one along a family",
+                             choices=("isotropic", "uniform"))
     fracture_energy: float = param(units="J/m^2", doc="G_c: work of separation per unit crack "
                                    "area (K_IC^2 (1 - nu^2) / E in plane strain)",
                                    validator=positive, kw_only=True)
@@ -64,7 +71,8 @@ class Cohesive(MaxStress):
         onset[:, 3] = 0.5 * link_area(lat)
         arrays = {"strength": strength, "eptr": eptr, "elid": elid, "onset": onset,
                   "params": np.array([self.compressive_strength, self.fracture_energy,
-                                      1.0 if self.tension == "principal" else 0.0])}
+                                      1.0 if self.tension == "principal" else 0.0,
+                                      1.0 if self.crack_share == "isotropic" else 0.0])}
         shared = {"link_scale": np.ones(lat.n_links), "link_e": np.zeros(lat.n_links)}
         kernels = [
             self.virial_kernel(ctx, arrays),

@@ -146,15 +146,22 @@ def link_tension(sigma, i, j, dx, dy, principal):
     d2 = dx * dx + dy * dy
     if not principal:
         return (s00 * dx * dx + 2.0 * s01 * dx * dy + s11 * dy * dy) / d2
-    mean = 0.5 * (s00 + s11)
-    rad = math.sqrt(0.25 * (s00 - s11) ** 2 + s01 * s01)
-    s1 = mean + rad
-    # principal direction e1 = (cos a, sin a), tan 2a = 2 s01 / (s00 - s11)
-    a = 0.5 * math.atan2(2.0 * s01, s00 - s11)
-    c = (dx * math.cos(a) + dy * math.sin(a)) ** 2 / d2
-    if c >= 0.75 - 1e-9:
+    s1 = 0.5 * (s00 + s11) + math.sqrt(0.25 * (s00 - s11) ** 2 + s01 * s01)
+    if principal_cos2(sigma, i, j, dx, dy) >= 0.75 - 1e-9:
         return s1
     return -math.inf
+
+
+@njit(cache=True)
+def principal_cos2(sigma, i, j, dx, dy):
+    """cos^2 of the angle between link direction (dx, dy) and the largest in-plane principal
+    direction e1 = (cos a, sin a) of sigma_bar = ½(sigma_i + sigma_j), tan 2a = 2 s01 /
+    (s00 - s11)."""
+    s00 = 0.5 * (sigma[i, 0] + sigma[j, 0])
+    s11 = 0.5 * (sigma[i, 1] + sigma[j, 1])
+    s01 = 0.5 * (sigma[i, 2] + sigma[j, 2])
+    a = 0.5 * math.atan2(2.0 * s01, s00 - s11)
+    return (dx * math.cos(a) + dy * math.sin(a)) ** 2 / (dx * dx + dy * dy)
 
 
 @njit(cache=True)
@@ -280,6 +287,8 @@ def cohesive_check(t, x, X, f, links, intact, break_time, break_mode, sigma, fre
                 continue
             onset[l, 0] = e
             onset[l, 1] = u
+            if params[3] > 0.0:  # isotropic share of the crack normal to e1 at the onset
+                onset[l, 3] *= 4.0 / 3.0 * math.sqrt(principal_cos2(sigma, i, j, dx, dy))
             onset[l, 2] = max(params[1] * onset[l, 3] / e, 1.0)  # rho_c; no snap-back
         rho = math.sqrt(e / onset[l, 0])
         rho_c = onset[l, 2]

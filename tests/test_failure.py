@@ -309,6 +309,9 @@ def test_cohesive_link_dissipates_its_fracture_energy():
     assert np.flatnonzero(a["intact"] == 0).tolist() == [weak]
     assert np.flatnonzero(a["link_scale"] < 1).tolist() == [weak]
     share = a["failure.onset"][weak, 3]
+    # isotropic share of a link along the load (e1): (2/sqrt(3)) R w = (2/3) A_l
+    from impactdem.models.failure.max_stress import link_area
+    assert share == pytest.approx(2.0 / 3.0 * link_area(sim.lattice)[weak], rel=1e-9)
     assert summary["energy"]["fracture"] == pytest.approx(Gc * share, rel=0.05)
     assert abs(summary["energy_balance_error"]) < 0.01
 

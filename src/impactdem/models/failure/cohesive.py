@@ -2,10 +2,14 @@
 energy G_c [J/m^2], so that the energy dissipated per unit crack area is G_c whatever the
 element size (Hillerborg's fictitious crack, on the links; docs/theory.md §9).
 
-Each link owns a share a_l of the area of a crack that crosses it: a crack normal to a lattice
-link direction is crossed by 2/(sqrt(3) R) links per unit length (the three link families
-together), so a_l = (sqrt(3)/2) R w_l (w_l the out-of-plane measure); for a crack along a link
-direction the share is R w_l, 15 % more (the lattice anisotropy of the dissipation). Softening
+Each link owns a share a_l of the area of a crack that cuts it, the crack taken normal to the
+largest principal direction e1 at the link's onset: a_l = (2/sqrt(3)) R w_l |n_l . e1| (w_l the
+out-of-plane measure), so that the links a straight crack cuts share exactly its area whatever
+its direction (``crack_share = "uniform"``: (sqrt(3)/2) R w_l, exact only for a crack normal to
+a link family). A crack normal to a link family is bridged by the links at 60 degrees to the
+load, which start softening late: links beside it soften too and the bar dissipates about
+1.8 G_c per unit crack area; along a link family it is G_c within 2 % (docs/validation.md
+§9.2). Softening
 works on the link forces, so it needs a link-force law (``elastic``, ``paper``, ``mls-shear``
 or a plugin link body); the stress-based ``mls-stress`` carries its stress in the elements and
 is refused. The element must be small enough for softening: 2R < 2 E G_c / sigma_t^2 (twice
@@ -65,8 +69,8 @@ class Cohesive(MaxStress):
         R = lat.section_radius
         strength = self.link_strengths(lat)
         eptr, _, elid = neighbour_csr_links(lat.n_elements, lat.links)
-        # per link: energy and normal stretch at the onset, rho_c, the crack-area share
-        # a_l = (sqrt(3)/2) R w_l, the energy it has dissipated [J]
+        # per link: energy and normal stretch at the onset, rho_c, the crack-area share a_l
+        # ((sqrt(3)/2) R w_l, made isotropic at the onset), the energy it has dissipated [J]
         onset = np.zeros((lat.n_links, 5))
         onset[:, 3] = 0.5 * link_area(lat)
         arrays = {"strength": strength, "eptr": eptr, "elid": elid, "onset": onset,

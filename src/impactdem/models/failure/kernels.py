@@ -242,14 +242,16 @@ def _soften(l, s_new, e, f, links, link_f, link_scale, onset):
 @njit(cache=True)
 def cohesive_check(t, x, X, f, links, intact, break_time, break_mode, sigma, free, eptr, elid,
                    strength, link_f, link_e, link_scale, onset, energy, params):
-    """Linear-softening links (link-force laws; docs/theory.md §9.5). Compression as in
+    """Linear-softening links (link-force laws; docs/theory.md §9.4). Compression as in
     :func:`element_stress_check` (brittle). A link whose normal stress n . sigma_bar . n reaches
     strength[l] while stretched starts to soften: its energy at that moment (normal and
     tangential springs), e_p = onset[l, 0], and normal stretch, onset[l, 1], are kept. Softening
     runs on the energy-equivalent opening rho = sqrt(e / e_p) (e the unscaled link energy, so
     rho = u / u_p on a normal path): the secant scale s = (rho_c - rho) / (rho (rho_c - 1)), never
     increasing, reaches zero at rho_c = G_c a_l / e_p (onset[l, 2]; a_l = onset[l, 3] the link's
-    crack-area share, params[1] = G_c [J/m^2]). The work of separation, e_p rho_c, is then
+    crack-area share, params[1] = G_c [J/m^2]; with params[3] > 0 the share is made isotropic at
+    the onset, a_l *= (4/3) |n . e1|, e1 the principal direction of sigma_bar, so that a_l =
+    (2/sqrt(3)) R w_l |n . e1|, docs/theory.md §9.4). The work of separation, e_p rho_c, is then
     G_c a_l whatever the element size and the mix of opening and sliding (with the normal stretch
     alone, the tangential springs' energy came on top: 1.4-1.7 G_c a_l per link in a notched
     bar, measured). A link that is not stretched (crack faces pressed together) does not damage.

@@ -97,3 +97,21 @@ def test_cohesive_fracture_energy_table_at_three_resolutions():
         check_cohesive(pull("cohesive", k))
         brittle.append(pull("max-stress", k)["fracture"])
     assert brittle[0] > brittle[1] > brittle[2]
+
+
+def test_the_example_is_the_validated_bar():
+    """examples/cohesive_fracture_energy.toml is ``single-x`` at K = 12: same lattice, and its
+    fracture energy is the table's 0.981 G_c A (to 1e-6: the same scene)."""
+    from pathlib import Path
+
+    from impactdem.config import load_scene
+    from impactdem.engine import Simulation
+
+    path = Path(__file__).resolve().parents[1] / "examples" / "cohesive_fracture_energy.toml"
+    sim = Simulation(load_scene(path))
+    ref = scenes.make(notched_bar("cohesive", 12, GC, specimen="single-x"))
+    np.testing.assert_allclose(sim.arrays["X"], ref.arrays["X"], rtol=0, atol=1e-15)
+    summary = sim.run()
+    fracture = summary["energy"]["fracture"] / (GC * notch_ligament("single-x"))
+    assert fracture == pytest.approx(pull("cohesive", 12)["fracture"], rel=1e-6)
+    assert abs(summary["energy_balance_error"]) < 0.01

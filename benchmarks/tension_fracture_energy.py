@@ -3,17 +3,18 @@
 A notched plane-strain bar of elastic links is pulled to failure with ``max-stress`` (brittle)
 and with ``cohesive`` (G_c), at three resolutions. Specimens (tests/test_failure.py
 ``notched_bar``): ``double`` (8 mm tall, two V-notches at mid-height, 20 % of the width deep
-each) and ``single`` (2 mm tall, one V-notch 30 % deep: its stored elastic energy at the peak is
-below G_c x ligament, so the crack grows stably), both pulled along y (the crack runs normal to
-a link family); ``single-x``, the single-notch bar pulled along x with a 90-degree V-notch (the
-crack runs along a link family). Printed: the fracture energy against G_c x the projected
-ligament area A and against G_c x the crack area the broken links made (the sum of their
-shares a_l), that crack area over A, the energy the broken links dissipated over G_c x their
-shares (the law's own check), and the energy of the links that only softened (the diffuse
-zone); the energy balance.
+each) and ``single`` (2 mm tall, one narrow V-notch 30 % deep: its stored elastic energy at the
+peak is below G_c x ligament, so the crack grows stably), both pulled along y (the crack runs
+normal to a link family); ``single-x``, a 2 x 2 mm bar pulled along x with a 90-degree V-notch
+(the crack runs along a link family), and ``single-y``, the same bar pulled along y.
+``--tension`` picks the cohesive onset rule (normal, principal, crack). Printed: the fracture
+energy against G_c x the projected ligament area A and against G_c x the crack area the broken
+links made (the sum of their shares a_l), that crack area over A, the energy the broken links
+dissipated over G_c x their shares (the law's own check), and the energy of the links that only
+softened (the diffuse zone); the energy balance.
 
-    python benchmarks/tension_fracture_energy.py [--specimen single-x|single|double] [--gc 100]
-        [--safety 0.5] [--across 6 12 24]
+    python benchmarks/tension_fracture_energy.py [--specimen single-x|single-y|single|double]
+        [--tension normal|principal|crack] [--gc 100] [--safety 0.5] [--across 6 12 24]
 """
 
 from __future__ import annotations
@@ -30,10 +31,10 @@ from test_failure import notch_ligament as ligament  # noqa: E402
 from test_failure import notched_bar  # noqa: E402
 
 
-def main(gc: float, safety: float, specimen: str, across: list[int]) -> None:
+def main(gc: float, safety: float, specimen: str, across: list[int], tension: str) -> None:
     lig = ligament(specimen)
     print(f"{specimen}-notch bar; G_c = {gc} J/m^2, ligament {lig * 1e3:.2f} mm x 1 m: "
-          f"G_c A = {gc * lig:.4g} J; safety factor {safety}")
+          f"G_c A = {gc * lig:.4g} J; safety factor {safety}; cohesive onset {tension}")
     print("| model | K | R [um] | fracture / (G_c A) | fracture / (G_c Σa) | crack area Σa / A | "
           "broken links: dissipated / (G_c Σa) | softened only: dissipated / (G_c A) | "
           "links broken | softened only | balance | wall [s] |")
@@ -41,7 +42,10 @@ def main(gc: float, safety: float, specimen: str, across: list[int]) -> None:
     for model in ("max-stress", "cohesive"):
         for k in across:
             t0 = time.perf_counter()
-            sim = scenes.make(notched_bar(model, k, gc, safety, specimen))
+            data = notched_bar(model, k, gc, safety, specimen)
+            if model == "cohesive":
+                data["failure"]["tension"] = tension
+            sim = scenes.make(data)
             s = sim.run()
             a = sim.arrays
             broken = a["intact"] == 0
@@ -67,8 +71,9 @@ if __name__ == "__main__":
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--gc", type=float, default=100.0)
     ap.add_argument("--safety", type=float, default=0.5)
-    ap.add_argument("--specimen", choices=["single-x", "single", "double"],
+    ap.add_argument("--specimen", choices=["single-x", "single-y", "single", "double"],
                     default="single-x")
     ap.add_argument("--across", type=int, nargs="+", default=[6, 12, 24])
+    ap.add_argument("--tension", choices=["normal", "principal", "crack"], default="normal")
     args = ap.parse_args()
-    main(args.gc, args.safety, args.specimen, args.across)
+    main(args.gc, args.safety, args.specimen, args.across, args.tension)

@@ -1,14 +1,13 @@
 """Issue 7, check 1 with ``cohesive``: the fracture energy of a notched bar is G_c x crack area
-within 5 % at three resolutions, where brittle ``max-stress`` dissipates less the finer the
-lattice (docs/validation.md §9.2).
+within 5 % at three resolutions, where brittle ``max-stress`` dissipates an amount that depends
+on the element size (docs/validation.md §9.2).
 
-Specimen ``single-x`` of ``test_failure.notched_bar``: plane strain, elastic links, nu 0.2,
-sigma_t 100 MPa, G_c 100 J/m^2 (Hillerborg length E G_c / sigma_t^2 = 2 mm), 2 x 2 mm pulled
-along x, 90-degree V-notch 30 % deep: ligament A = 1.4 mm x 1 m, stored energy at the peak below
-G_c A (the crack grows stably). Its crack runs along a link family, so every link it cuts lies
-30 degrees off the load and starts softening with its neighbours on the crack line; pulled along
-y (crack normal to a link family) the links at 60 degrees bridge the crack and a diffuse zone
-softens beside it (1.8 G_c A, validation §9.2): not asserted here, it is the open item.
+Specimens ``single-x`` and ``single-y`` of ``test_failure.notched_bar``: plane strain, elastic
+links, nu 0.2, sigma_t 100 MPa, G_c 100 J/m^2 (Hillerborg length E G_c / sigma_t^2 = 2 mm),
+2 x 2 mm, a 90-degree V-notch 30 % deep, ligament A = 1.4 mm x 1 m, stored energy at the peak
+below G_c A (the crack grows stably). Pulled along x the crack runs along a link family, along
+y normal to one. "Crack area" is measured two ways: the projected ligament A, and the crack
+surface the lattice made, sum(a_l) over the broken links.
 """
 
 import numpy as np
@@ -23,14 +22,18 @@ from test_failure import notch_ligament, notched_bar
 GC = 100.0  # J/m^2
 
 
-def pull(model: str, across: int) -> dict:
-    """Run ``single-x`` to the end; fracture energy over G_c A (projected ligament) and over
-    G_c sum(a_l) (the crack area the broken links made), the energy of the links that softened
-    without breaking over G_c A, the fragment count, the energy balance error."""
-    sim = scenes.make(notched_bar(model, across, GC, specimen="single-x"))
+def pull(model: str, across: int, specimen: str = "single-x", tension: str | None = None) -> dict:
+    """Run a notched bar to the end: fracture energy over G_c A (projected ligament) and over
+    G_c sum(a_l) (the crack area the broken links made), that area over A, the energy of the
+    links that softened without breaking over G_c A (and its part in links along y), the
+    fragment count, the energy balance error."""
+    data = notched_bar(model, across, GC, specimen=specimen)
+    if tension is not None:
+        data["failure"]["tension"] = tension
+    sim = scenes.make(data)
     summary = sim.run()
     a = sim.arrays
-    lig = notch_ligament("single-x")
+    lig = notch_ligament(specimen)
     broken = a["intact"] == 0
     links = a["links"][~broken]
     n = a["x"].shape[0]
@@ -42,36 +45,76 @@ def pull(model: str, across: int) -> dict:
         onset = a["failure.onset"]
         soft = (a["link_scale"] < 1) & ~broken
         share = onset[broken, 3].sum()
-        out.update(per_crack=summary["energy"]["fracture"] / (GC * share),
-                   diffuse=onset[soft, 4].sum() / (GC * lig), shares=onset[broken, 3],
-                   area=link_area(sim.lattice)[broken], R=sim.lattice.section_radius)
+        d = a["X"][a["links"][:, 1]] - a["X"][a["links"][:, 0]]
+        along_y = np.abs(d[:, 0]) < 1e-9 * np.abs(d).max()
+        out.update(per_crack=summary["energy"]["fracture"] / (GC * share), area=share / lig,
+                   diffuse=onset[soft, 4].sum() / (GC * lig),
+                   diffuse_along_y=onset[soft & along_y, 4].sum() / (GC * lig),
+                   shares=onset[broken, 3], link_area=link_area(sim.lattice)[broken],
+                   R=sim.lattice.section_radius)
     return out
 
 
-def check_cohesive(r: dict) -> None:
-    # 5 %: the issue's band. Measured (validation §9.2): against the ligament 0.991 / 0.981 /
-    # 1.016, against the crack area 1.018 / 1.010 / 1.013 at K = 6 / 12 / 24; the rest is the
-    # per-link dynamic overshoot (first order in the step) and the lattice's notch tip (within R)
+def check_cohesive(r: dict, ligament: bool = True) -> None:
+    """The check: one crack that separates the bar and dissipates G_c per unit of its area.
+    5 % is the issue's band; measured (validation §9.2, default onset) 1.000-1.025 against the
+    crack area at K = 9-24, the rest being the per-link dynamic overshoot (first order in the
+    step). Against the ligament when ``ligament``: the crack area converges to A as the lattice
+    resolves the notch tip and the path (single-x 0.97-1.02 A at K >= 9, single-y 1.06 / 1.03 /
+    1.01 / 1.00 at K = 9 / 12 / 18 / 24)."""
     assert r["fragments"] == 2, "the bar did not separate"
-    assert r["fracture"] == pytest.approx(1.0, abs=0.05)
     assert r["per_crack"] == pytest.approx(1.0, abs=0.05)
-    # no diffuse zone: measured 0.004-0.009 G_c A (the y-pulled bar: 0.4-0.65)
-    assert r["diffuse"] < 0.02
+    # one crack, not two (the K = 6 single-x bar cracks twice: 1.95 A)
+    assert 0.95 < r["area"] < 1.10
+    if ligament:
+        assert r["fracture"] == pytest.approx(1.0, abs=0.05)
+    # no diffuse zone: measured 0.002-0.026 G_c A (with the normal onset along y: 0.5-0.8)
+    assert r["diffuse"] < 0.04
     assert abs(r["balance"]) < 0.01
 
 
-def test_cohesive_fracture_energy_is_gc_times_crack_area_at_two_resolutions():
-    """K = 6 and 12: the total fracture energy is G_c A within 5 % against both the ligament and
-    the crack area the broken links made, with no diffuse zone; brittle max-stress dissipates
-    less than half of it, and less at K = 12 than at K = 6 (measured 0.277, 0.212)."""
-    brittle = []
+@pytest.mark.parametrize("specimen", ["single-x", "single-y"])
+def test_cohesive_fracture_energy_is_gc_times_crack_area(specimen):
+    """K = 9 and 12, default onset (``crack``): the total fracture energy is G_c x the crack
+    area within 5 % for a crack along a link family and for one normal to it (measured
+    1.024 / 1.005 and 1.019 / 1.025), against the ligament too along x (1.042 / 0.975)."""
+    for k in (9, 12):
+        check_cohesive(pull("cohesive", k, specimen), ligament=specimen == "single-x")
+
+
+def test_normal_onset_along_a_link_family_down_to_k6():
+    """With the normal-stress onset the crack along a link family (single-x) meets the band
+    against both measures already at K = 6 (measured 0.991 / 1.018; 0.981 / 1.010 at K = 12),
+    where the default onset cracks the coarse bar twice."""
     for k in (6, 12):
-        check_cohesive(pull("cohesive", k))
-        r = pull("max-stress", k)
-        assert r["fragments"] == 2
-        brittle.append(r["fracture"])
-    assert brittle[0] < 0.5
-    assert brittle[1] < brittle[0]
+        check_cohesive(pull("cohesive", k, "single-x", tension="normal"))
+
+
+def test_normal_onset_is_bridged_across_a_link_family():
+    """Why the default onset is ``crack``: pulled along y, the crack must cut the links at 60
+    degrees to the load, whose normal stress is about sigma_yy / 4; with the normal onset they
+    start only after the links along the load have softened and bridge the crack meanwhile, and
+    rows of links along the load beside the crack soften too. Measured at K = 12: 0.81 G_c A
+    softened without breaking, 99 % of it in links along the load, total 1.6 G_c x crack area;
+    with the crack onset 0.026 G_c A and 1.025."""
+    normal = pull("cohesive", 12, "single-y", tension="normal")
+    assert normal["diffuse"] > 0.4
+    assert normal["diffuse_along_y"] > 0.9 * normal["diffuse"]
+    assert normal["per_crack"] > 1.3
+    crack = pull("cohesive", 12, "single-y")
+    assert crack["diffuse"] < 0.1 * normal["diffuse"]
+
+
+def test_brittle_dissipation_depends_on_element_size():
+    """max-stress on the same bars: the energy released is the stored energy of the links that
+    break, which shrinks with the element size; measured single-x 0.277 -> 0.212, single-y
+    0.532 -> 0.455 G_c A from K = 6 to 12 (not monotone at every K: 0.416 / 0.651 at K = 9,
+    where the coarse crack path breaks more links). Both separate at K = 12; at K = 6 the
+    single-y crack arrests (one fragment at the end, 14 links broken)."""
+    for specimen in ("single-x", "single-y"):
+        coarse, fine = (pull("max-stress", k, specimen) for k in (6, 12))
+        assert fine["fragments"] == 2
+        assert fine["fracture"] < coarse["fracture"] < 0.6
 
 
 def test_isotropic_crack_share_of_links_along_a_crack_along_a_link_family():
@@ -79,10 +122,10 @@ def test_isotropic_crack_share_of_links_along_a_crack_along_a_link_family():
     at 30 degrees to the load, one per R of crack: the isotropic share gives each of them
     (2/sqrt(3)) R w |n.e1| = R w (e1 the load direction), against (sqrt(3)/2) R w for the
     uniform share, which leaves such a crack 13 % short (0.85 G_c A measured). At the notch tip
-    e1 turns towards the link (measured +6.9 % on the first link, within 1.6 % on the others),
-    never beyond the formula's bound (2/sqrt(3)) R w for a link along e1."""
+    e1 turns towards the link (measured up to +7 % on the first links, within 1.6 % on the
+    others), never beyond the formula's bound (2/sqrt(3)) R w for a link along e1."""
     r = pull("cohesive", 12)
-    w = r["area"] / (np.sqrt(3.0) * r["R"])  # the out-of-plane measure of each broken link
+    w = r["link_area"] / (np.sqrt(3.0) * r["R"])  # the out-of-plane measure of each broken link
     ratio = r["shares"] / (r["R"] * w)
     assert np.median(ratio) == pytest.approx(1.0, abs=0.01)
     assert np.all(ratio > 0.98) and np.all(ratio <= 2.0 / np.sqrt(3.0) + 1e-12)
@@ -90,18 +133,21 @@ def test_isotropic_crack_share_of_links_along_a_crack_along_a_link_family():
 
 @pytest.mark.slow
 def test_cohesive_fracture_energy_table_at_three_resolutions():
-    """The validation table: K = 6, 12, 24 within the 5 % band; max-stress falls with the
-    element size (0.277, 0.212, 0.172 G_c A measured)."""
-    brittle = []
-    for k in (6, 12, 24):
-        check_cohesive(pull("cohesive", k))
-        brittle.append(pull("max-stress", k)["fracture"])
-    assert brittle[0] > brittle[1] > brittle[2]
+    """The validation table, K = 12, 18, 24, default onset: within the 5 % band against the
+    crack area for both crack directions, against the ligament along x at every K and along y
+    from K = 18 (1.020, 0.997); max-stress at K = 24 dissipates under 0.7 x its K = 6 value
+    (0.172 / 0.277 single-x, 0.214 / 0.532 single-y)."""
+    for specimen in ("single-x", "single-y"):
+        for k in (12, 18, 24):
+            check_cohesive(pull("cohesive", k, specimen),
+                           ligament=specimen == "single-x" or k >= 18)
+        brittle = [pull("max-stress", k, specimen)["fracture"] for k in (6, 24)]
+        assert brittle[1] < 0.7 * brittle[0]
 
 
 def test_the_example_is_the_validated_bar():
     """examples/cohesive_fracture_energy.toml is ``single-x`` at K = 12: same lattice, and its
-    fracture energy is the table's 0.981 G_c A (to 1e-6: the same scene)."""
+    fracture energy is the table's 0.975 G_c A (to 1e-6: the same scene)."""
     from pathlib import Path
 
     from impactdem.config import load_scene

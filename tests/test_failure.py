@@ -79,11 +79,14 @@ def notched_bar(model: str, across: int, fracture_energy: float = 100.0, safety:
     with two V-notches 20 % of the width deep at mid-height; ``single`` is H/4 tall with one
     V-notch 30 % deep, so that its elastic energy at the peak is below G_c x ligament and the
     crack grows stably. Both are pulled along y, so their crack runs normal to a link family.
-    ``single-x`` is ``single`` turned by 90 degrees (pulled along x, W x W, a 90-degree V-notch
-    30 % deep from the bottom face at mid-width, wide enough for the lattice to resolve its tip
-    within R): its crack runs along a link family (docs/validation.md §9.2)."""
-    if specimen == "single-x":
-        return _notched_bar_x(model, across, fracture_energy, safety)
+    ``single-x`` is a W x W bar pulled along x with a 90-degree V-notch 30 % deep from the
+    bottom face at mid-width (wide enough for the lattice to resolve its tip within R): its
+    crack runs along a link family; ``single-y`` is the same bar turned to be pulled along y
+    (notch from the left face). The top (right) face moves at a constant speed after a ramp,
+    reaching twice the failure strain at T = 80 wave transits, until 1.5 T (max-stress) or 3 T
+    (cohesive; ``_end``) (docs/validation.md §9.2)."""
+    if specimen in ("single-x", "single-y"):
+        return _notched_bar_x(model, across, fracture_energy, safety, specimen == "single-y")
     if specimen == "double":
         h, dn, hw = H, 0.2 * W, 0.05 * W
         verts = [[0, 0], [W, 0], [W, h / 2 - hw], [W - dn, h / 2], [W, h / 2 + hw], [W, h],
@@ -104,26 +107,39 @@ def notched_bar(model: str, across: int, fracture_energy: float = 100.0, safety:
                          {"model": "velocity", "face": "top",
                           "velocity": [0.0, 2 * SIGMA_T / E * h / T], "components": ["y"],
                           "ramp_time": 0.2 * T}],
-            "time": {"end": 1.5 * T, "safety_factor": safety}, "output": {"frames": 30}}
+            "time": {"end": _end(model) * T, "safety_factor": safety}, "output": {"frames": 30}}
 
 
-def _notched_bar_x(model: str, across: int, fracture_energy: float, safety: float) -> dict:
+def _end(model: str) -> float:
+    """Run length of ``notched_bar`` in loading times T: a brittle bar has separated by 1.5 T
+    (after that its free halves ring and break links far from the crack: max-stress on
+    single-x, K = 12, 0.21 G_c A at 1.5 T, 0.43 at 3 T); a cohesive crack needs the opening of
+    its longest-softening links, up to 3 T with the ``crack`` onset."""
+    return 3.0 if model == "cohesive" else 1.5
+
+
+def _notched_bar_x(model: str, across: int, fracture_energy: float, safety: float,
+                   along_y: bool = False) -> dict:
     dn = 0.3 * W  # notch depth = half-width at the mouth: a 90-degree V
     verts = [[0, 0], [W / 2 - dn, 0], [W / 2, dn], [W / 2 + dn, 0], [W, 0], [W, W], [0, W]]
+    if along_y:  # the notch from the left face at mid-height, pulled along y
+        verts = [[y, x] for x, y in reversed(verts)]
     T = 80 * W / (E / RHO) ** 0.5
     failure = {"model": model, "tensile_strength": SIGMA_T, "compressive_strength": 10 * SIGMA_T}
     if model == "cohesive":
         failure["fracture_energy"] = fracture_energy
+    v = 2 * SIGMA_T / E * W / T
     return {"name": "notched-x", "body": {"shape": "polygon", "vertices": verts},
             "lattice": {"elements_across": across},
             "material": {"model": "elastic", "density": RHO, "youngs_modulus": E,
                          "poisson_ratio": NU},
             "link_law": {"model": "elastic"}, "failure": failure,
-            "boundary": [{"model": "fixed", "face": "left", "components": ["x"]},
-                         {"model": "velocity", "face": "right",
-                          "velocity": [2 * SIGMA_T / E * W / T, 0.0], "components": ["x"],
-                          "ramp_time": 0.2 * T}],
-            "time": {"end": 1.5 * T, "safety_factor": safety}, "output": {"frames": 30}}
+            "boundary": [{"model": "fixed", "face": "bottom" if along_y else "left",
+                          "components": ["y" if along_y else "x"]},
+                         {"model": "velocity", "face": "top" if along_y else "right",
+                          "velocity": [0.0, v] if along_y else [v, 0.0],
+                          "components": ["y" if along_y else "x"], "ramp_time": 0.2 * T}],
+            "time": {"end": _end(model) * T, "safety_factor": safety}, "output": {"frames": 30}}
 
 
 def notch_ligament(specimen: str) -> float:

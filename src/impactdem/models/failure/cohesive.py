@@ -2,14 +2,16 @@
 energy G_c [J/m^2], so that the energy dissipated per unit crack area is G_c whatever the
 element size (Hillerborg's fictitious crack, on the links; docs/theory.md §9).
 
-Each link owns a share a_l of the area of a crack that cuts it, the crack taken normal to the
-largest principal direction e1 at the link's onset: a_l = (2/sqrt(3)) R w_l |n_l . e1| (w_l the
-out-of-plane measure), so that the links a straight crack cuts share exactly its area whatever
-its direction (``crack_share = "uniform"``: (sqrt(3)/2) R w_l, exact only for a crack normal to
-a link family). A crack normal to a link family is bridged by the links at 60 degrees to the
-load, which start softening late: links beside it soften too and the bar dissipates about
-1.8 G_c per unit crack area; along a link family it is G_c within 2 % (docs/validation.md
-§9.2). Softening
+Onset (``tension = "crack"``, the default): a link starts softening when the largest principal
+stress of its two elements' mean stress reaches its strength and it lies within 60 degrees of
+that direction e1, so that all the links a crack plane cuts (but those nearly along it) start
+together; with the normal stress across the link (``"normal"``), the links at 60 degrees to the
+load reach the onset only after the others have softened and bridge a crack normal to a link
+family meanwhile, and rows beside the crack soften too (docs/validation.md §9.2). Each link owns
+a share a_l of the area of the crack that cuts it, normal to e1 at the link's onset:
+a_l = (2/sqrt(3)) R w_l |n_l . e1| (w_l the out-of-plane measure), so that the links a straight
+crack cuts share exactly its area whatever its direction (``crack_share = "uniform"``:
+(sqrt(3)/2) R w_l, exact only for a crack normal to a link family). Softening
 works on the link forces, so it needs a link-force law (``elastic``, ``paper``, ``mls-shear``
 or a plugin link body); the stress-based ``mls-stress`` carries its stress in the elements and
 is refused. The element must be small enough for softening: 2R < 2 E G_c / sigma_t^2 (twice
@@ -29,6 +31,9 @@ from ..strain.operator import neighbour_csr_links
 from .kernels import cohesive_check
 from .max_stress import MaxStress, link_area
 
+#: Onset rules of ``Cohesive.tension``; the index is the kernel's code (params[2]).
+TENSION_RULES = ("normal", "principal", "crack")
+
 
 @attrs.frozen
 class Cohesive(MaxStress):
@@ -36,11 +41,15 @@ class Cohesive(MaxStress):
 
     name = "cohesive"
 
-    tension: str = param("normal", doc="onset: normal (the normal stress across the link; "
-                         "default here) or principal (starts softening in every link within 30 "
-                         "degrees: in the single-notch bar of docs/validation.md §9.2 no link "
-                         "had broken by the end of the run at K = 12 and 24, 73 and 373 links "
-                         "softened)", choices=("principal", "normal"))
+    tension: str = param("crack", doc="onset: crack (default: the largest principal stress "
+                         "sigma_1 reaches the strength and the link lies within 60 degrees of its "
+                         "direction, i.e. every link the crack plane cuts but those nearly along "
+                         "it starts together), normal (the normal stress across the link: the "
+                         "links at 60 degrees to the load start late and bridge a crack normal "
+                         "to a link family, 1.5-1.6 G_c per unit crack area measured) or "
+                         "principal (sigma_1, links within 30 degrees: they never start; no "
+                         "break by the end of the run); docs/validation.md §9.2",
+                         choices=TENSION_RULES)
     crack_share: str = param("isotropic", doc="a_l, the link's share of the crack area: "
                              "isotropic (default): (2/sqrt(3)) R w_l |n . e1|, e1 the largest "
                              "principal direction at the link's onset, so that the links a "
@@ -75,7 +84,7 @@ class Cohesive(MaxStress):
         onset[:, 3] = 0.5 * link_area(lat)
         arrays = {"strength": strength, "eptr": eptr, "elid": elid, "onset": onset,
                   "params": np.array([self.compressive_strength, self.fracture_energy,
-                                      1.0 if self.tension == "principal" else 0.0,
+                                      float(TENSION_RULES.index(self.tension)),
                                       1.0 if self.crack_share == "isotropic" else 0.0])}
         shared = {"link_scale": np.ones(lat.n_links), "link_e": np.zeros(lat.n_links)}
         kernels = [

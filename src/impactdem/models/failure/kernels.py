@@ -11,6 +11,11 @@ from numba import njit
 #: (``hoop_time``), not a link break.
 TENSION, COMPRESSION = 1, 2
 
+#: A cohesive link softened to this scale breaks: it carries nothing, but one whose opening
+#: stalls short of rho_c (the crack opened beside it, or its faces rotated shut) would otherwise
+#: stay a link and keep the fragments joined; its last 0.1 % is released at once.
+RESIDUAL_SCALE = 1e-3
+
 
 @njit(cache=True)
 def _break(l, t, mode, intact, break_time, break_mode):
@@ -153,6 +158,20 @@ def link_tension(sigma, i, j, dx, dy, principal):
 
 
 @njit(cache=True)
+def crack_tension(sigma, i, j, dx, dy):
+    """The onset stress of the ``crack`` rule [Pa]: the largest in-plane principal stress s1
+    of sigma_bar = ½(sigma_i + sigma_j) when link (i, j) lies within 60 degrees of its direction
+    e1, i.e. when it crosses the crack plane normal to e1 at 30 degrees or more (every link a
+    crack cuts except those nearly along it), else -inf."""
+    s00 = 0.5 * (sigma[i, 0] + sigma[j, 0])
+    s11 = 0.5 * (sigma[i, 1] + sigma[j, 1])
+    s01 = 0.5 * (sigma[i, 2] + sigma[j, 2])
+    if principal_cos2(sigma, i, j, dx, dy) >= 0.25 - 1e-9:
+        return 0.5 * (s00 + s11) + math.sqrt(0.25 * (s00 - s11) ** 2 + s01 * s01)
+    return -math.inf
+
+
+@njit(cache=True)
 def principal_cos2(sigma, i, j, dx, dy):
     """cos^2 of the angle between link direction (dx, dy) and the largest in-plane principal
     direction e1 = (cos a, sin a) of sigma_bar = ½(sigma_i + sigma_j), tan 2a = 2 s01 /
@@ -243,8 +262,10 @@ def _soften(l, s_new, e, f, links, link_f, link_scale, onset):
 def cohesive_check(t, x, X, f, links, intact, break_time, break_mode, sigma, free, eptr, elid,
                    strength, link_f, link_e, link_scale, onset, energy, params):
     """Linear-softening links (link-force laws; docs/theory.md §9.4). Compression as in
-    :func:`element_stress_check` (brittle). A link whose normal stress n . sigma_bar . n reaches
-    strength[l] while stretched starts to soften: its energy at that moment (normal and
+    :func:`element_stress_check` (brittle). A link whose onset stress reaches strength[l] while
+    stretched starts to soften (params[2]: 0 the normal stress n . sigma_bar . n, 1 and 2 the
+    largest principal stress for links within 30 / 60 degrees of its direction,
+    :func:`link_tension`, :func:`crack_tension`): its energy at that moment (normal and
     tangential springs), e_p = onset[l, 0], and normal stretch, onset[l, 1], are kept. Softening
     runs on the energy-equivalent opening rho = sqrt(e / e_p) (e the unscaled link energy, so
     rho = u / u_p on a normal path): the secant scale s = (rho_c - rho) / (rho (rho_c - 1)), never
@@ -256,8 +277,8 @@ def cohesive_check(t, x, X, f, links, intact, break_time, break_mode, sigma, fre
     alone, the tangential springs' energy came on top: 1.4-1.7 G_c a_l per link in a notched
     bar, measured). A link that is not stretched (crack faces pressed together) does not damage.
     The released energy ds x (unscaled link energy) is fracture energy (energy[6]; per link
-    in onset[l, 4] [J]). At
-    rho >= rho_c the link breaks (mode 1). Returns the number of links broken."""
+    in onset[l, 4] [J]). At rho >= rho_c, or once softened to RESIDUAL_SCALE, the link breaks
+    (mode 1). Returns the number of links broken."""
     sc = params[0]
     nb = 0
     dissipated = 0.0
@@ -285,7 +306,13 @@ def cohesive_check(t, x, X, f, links, intact, break_time, break_mode, sigma, fre
             continue
         e = link_e[l]
         if onset[l, 0] <= 0.0:  # not softening yet
-            if e <= 0.0 or link_tension(sigma, i, j, dx, dy, params[2] > 0.0) < strength[l]:
+            if e <= 0.0:
+                continue
+            if params[2] > 1.5:
+                tension = crack_tension(sigma, i, j, dx, dy)
+            else:
+                tension = link_tension(sigma, i, j, dx, dy, params[2] > 0.5)
+            if tension < strength[l]:
                 continue
             onset[l, 0] = e
             onset[l, 1] = u
@@ -294,7 +321,7 @@ def cohesive_check(t, x, X, f, links, intact, break_time, break_mode, sigma, fre
             onset[l, 2] = max(params[1] * onset[l, 3] / e, 1.0)  # rho_c; no snap-back
         rho = math.sqrt(e / onset[l, 0])
         rho_c = onset[l, 2]
-        if rho >= rho_c:
+        if rho >= rho_c or link_scale[l] <= RESIDUAL_SCALE:
             dissipated += _soften(l, 0.0, e, f, links, link_f, link_scale, onset)
             _break(l, t, TENSION, intact, break_time, break_mode)
             nb += 1

@@ -95,7 +95,7 @@ def test_normal_onset_is_bridged_across_a_link_family():
     degrees to the load, whose normal stress is about sigma_yy / 4; with the normal onset they
     start only after the links along the load have softened and bridge the crack meanwhile, and
     rows of links along the load beside the crack soften too. Measured at K = 12: 0.81 G_c A
-    softened without breaking, 99 % of it in links along the load, total 1.6 G_c x crack area;
+    softened without breaking, 94 % of it in links along the load, total 1.6 G_c x crack area;
     with the crack onset 0.026 G_c A and 1.025."""
     normal = pull("cohesive", 12, "single-y", tension="normal")
     assert normal["diffuse"] > 0.4

@@ -46,7 +46,7 @@ class Cohesive(MaxStress):
                          "direction, i.e. every link the crack plane cuts but those nearly along "
                          "it starts together), normal (the normal stress across the link: the "
                          "links at 60 degrees to the load start late and bridge a crack normal "
-                         "to a link family, 1.5-1.6 G_c per unit crack area measured) or "
+                         "to a link family, 1.4-1.6 G_c per unit crack area measured) or "
                          "principal (sigma_1, links within 30 degrees: they never start; no "
                          "break by the end of the run); docs/validation.md §9.2",
                          choices=TENSION_RULES)

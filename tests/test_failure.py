@@ -334,9 +334,9 @@ def test_cohesive_link_dissipates_its_fracture_energy():
 
 def test_cohesive_links_that_break_dissipate_their_share_with_shear_springs():
     """Single-notch bar, K = 6, nu = 0.2 (tangential springs carry load): the links that break
-    dissipate G_c times their crack-area shares within 5 % (measured +1.9 %; softening on the
-    normal stretch alone gave +40 % to +70 %, the tangential springs' energy on top), and the
-    balance closes within 1 %."""
+    dissipate G_c times their crack-area shares within 5 % (measured +0.4 %, +2.8 % with the
+    normal onset; softening on the normal stretch alone gave +40 % to +70 %, the tangential
+    springs' energy on top), and the balance closes within 1 %."""
     sim = scenes.make(notched_bar("cohesive", 6))
     summary = sim.run()
     a = sim.arrays

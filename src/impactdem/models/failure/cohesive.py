@@ -47,8 +47,9 @@ class Cohesive(MaxStress):
                          "it starts together), normal (the normal stress across the link: the "
                          "links at 60 degrees to the load start late and bridge a crack normal "
                          "to a link family, 1.4-1.6 G_c per unit crack area measured) or "
-                         "principal (sigma_1, links within 30 degrees: they never start; no "
-                         "break by the end of the run); docs/validation.md §9.2",
+                         "principal (sigma_1, links within 30 degrees: the 60-degree links never "
+                         "start, and the links along the load soften out in a wide zone); "
+                         "docs/validation.md §9.2",
                          choices=TENSION_RULES)
     crack_share: str = param("isotropic", doc="a_l, the link's share of the crack area: "
                              "isotropic (default): (2/sqrt(3)) R w_l |n . e1|, e1 the largest "

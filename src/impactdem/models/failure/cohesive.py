@@ -97,7 +97,8 @@ class Cohesive(MaxStress):
         ]
         limit = 2.0 * mat.youngs_modulus * self.fracture_energy / self.tensile_strength ** 2
         derived = {"link strength (min/median/max) [Pa]": self.strength_summary(strength),
-                   "link length 2R / softening limit 2 E G_c / sigma_t^2": (2.0 * R, limit)}
+                   "link length 2R / softening limit 2 E G_c / sigma_t^2": (2.0 * R, limit),
+                   "onset / crack share": f"{self.tension} / {self.crack_share}"}
         if 2.0 * R >= limit:
             derived["warning"] = ("links longer than the softening limit snap back: they break "
                                   "brittle at the onset (refine the lattice)")

@@ -162,12 +162,22 @@ def crack_tension(sigma, i, j, dx, dy):
     """The onset stress of the ``crack`` rule [Pa]: the largest in-plane principal stress s1
     of sigma_bar = ½(sigma_i + sigma_j) when link (i, j) lies within 60 degrees of its direction
     e1, i.e. when it crosses the crack plane normal to e1 at 30 degrees or more (every link a
-    crack cuts except those nearly along it), else -inf."""
+    crack cuts except those nearly along it), else -inf. Without trigonometry (it runs for
+    every stretched link at every check): with h = ½(s00 - s11) and rad = sqrt(h^2 + s01^2),
+    cos 2(b - a) = ((dx^2 - dy^2) h + 2 dx dy s01) / (d^2 rad) for link angle b and principal
+    angle a, and cos^2(b - a) >= 1/4 is cos 2(b - a) >= -1/2; an isotropic sigma_bar (rad 0)
+    has every direction principal."""
     s00 = 0.5 * (sigma[i, 0] + sigma[j, 0])
     s11 = 0.5 * (sigma[i, 1] + sigma[j, 1])
     s01 = 0.5 * (sigma[i, 2] + sigma[j, 2])
-    if principal_cos2(sigma, i, j, dx, dy) >= 0.25 - 1e-9:
-        return 0.5 * (s00 + s11) + math.sqrt(0.25 * (s00 - s11) ** 2 + s01 * s01)
+    h = 0.5 * (s00 - s11)
+    rad = math.sqrt(h * h + s01 * s01)
+    s1 = 0.5 * (s00 + s11) + rad
+    if rad == 0.0:
+        return s1
+    cos2 = ((dx * dx - dy * dy) * h + 2.0 * dx * dy * s01) / ((dx * dx + dy * dy) * rad)
+    if cos2 >= -0.5 - 2e-9:
+        return s1
     return -math.inf
 
 

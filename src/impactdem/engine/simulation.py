@@ -320,6 +320,8 @@ class Simulation:
             self.state_names.update(("hoop_crack", "hoop_time"))
             self.outputs["hoop_crack"] = ("hoop_crack", None, "1", "smeared hoop crack strain "
                                           "(rings cracked along meridians)")
+            self.outputs["hoop_time"] = ("hoop_time", None, "s", "time the ring cracked along "
+                                         "its meridians (the hoop event; NaN: not cracked)")
         self._intact_seen = np.ones(m, dtype=bool)
         self.state_names.update(("intact", "break_time", "break_mode", "free", "damage",
                                  "fragment"))
@@ -347,7 +349,8 @@ class Simulation:
             "free": ("free", None, "1", "1: element with too few intact neighbours for a "
                                         "strain fit (a free ring / particle without stress)"),
         })
-        self.always_outputs = tuple(k for k in ("damage", "fragment", "free", "hoop_crack")
+        self.always_outputs = tuple(k for k in ("damage", "fragment", "free", "hoop_crack",
+                                                "hoop_time")
                                     if k in self.outputs)
         self.events: list[tuple[float, int, int]] = []
         self._update_topology_outputs()

@@ -158,9 +158,14 @@ def counts(scene) -> tuple[int, int, float]:
     if hasattr(lat, "estimate_counts"):
         n, nl = lat.estimate_counts(shape)
         return int(n), int(nl), R
-    if hasattr(shape, "shapes"):  # several bodies: the sum of their own counts at one R
-        parts = [_shape_counts(lat, part, R) for part in shape.shapes]
-        return sum(p[0] for p in parts), sum(p[1] for p in parts), R
+    if hasattr(shape, "shapes"):  # several bodies: the sum of their own counts
+        parts, radii = [], []
+        for k, part in enumerate(shape.shapes):  # at the first part's R, or the body's own
+            own = shape.body_models(k).get("lattice") if hasattr(shape, "body_models") else None
+            plat, pR = (own, float(own.section_radius_for(part))) if own is not None else (lat, R)
+            parts.append(_shape_counts(plat, part, pR))
+            radii.append(pR)
+        return sum(p[0] for p in parts), sum(p[1] for p in parts), min(radii)
     return (*_shape_counts(lat, shape, R), R)
 
 

@@ -35,8 +35,11 @@ _FM = {"nsz", "arcp", "contract", "reassoc"}
 def hencky_trial(F, state, i):
     """Trial elastic Hencky strain of element ``i`` in the principal frame of the in-plane part.
 
-    Returns (cs, sn, mean, d1, d2, d3): cos/sin of the principal angle, tr(e)/3 and the
-    deviatoric principal logarithmic strains (in-plane 1, 2 and out-of-plane 3) [1].
+    Returns (c2, s2, mean, d1, d2, d3): cos and sin of *twice* the principal angle (the frame
+    enters :func:`hencky_commit` only through cos^2, sin^2 and cos sin, so no atan2/cos/sin is
+    evaluated: 15 ns of the 67 ns per element, benchmarks/bench_fused.py), tr(e)/3 and the
+    deviatoric principal logarithmic strains (in-plane 1, 2 and out-of-plane 3) [1]. Callers
+    pass (c2, s2) on to :func:`hencky_commit` unchanged.
     """
     f00 = F[i, 0, 0]
     f01 = F[i, 0, 1]
@@ -58,19 +61,26 @@ def hencky_trial(F, state, i):
     btt = ftt * ftt * ctt
     # principal frame of the in-plane part
     m = 0.5 * (b00 + b11)
-    d = math.sqrt(0.25 * (b00 - b11) ** 2 + b01 * b01)
-    th = 0.5 * math.atan2(2.0 * b01, b00 - b11)
+    h = 0.5 * (b00 - b11)
+    d = math.sqrt(h * h + b01 * b01)
+    if d > 0.0:  # cos 2 theta, sin 2 theta of the principal frame
+        c2 = h / d
+        s2 = b01 / d
+    else:  # isotropic in-plane b_e: any frame (atan2(0, 0) = 0 before)
+        c2 = 1.0
+        s2 = 0.0
     e1 = 0.5 * math.log(m + d)
     e2 = 0.5 * math.log(m - d)
     e3 = 0.5 * math.log(btt)
     mean = (e1 + e2 + e3) / 3.0
-    return math.cos(th), math.sin(th), mean, e1 - mean, e2 - mean, e3 - mean
+    return c2, s2, mean, e1 - mean, e2 - mean, e3 - mean
 
 
 @njit(cache=True, fastmath=_FM, inline="always")
-def hencky_commit(F, P, sigma, state, i, K, mu, cs, sn, mean, d1, d2, d3, plastic):
+def hencky_commit(F, P, sigma, state, i, K, mu, c2, s2, mean, d1, d2, d3, plastic):
     """Write P and sigma of element ``i`` from the (returned) elastic strain; if ``plastic``,
-    also the new C_p^-1 = F^-1 b_e F^-T into state[i, :4]. Returns the stored energy density
+    also the new C_p^-1 = F^-1 b_e F^-T into state[i, :4]. (c2, s2): the principal frame as
+    :func:`hencky_trial` returns it. Returns the stored energy density
     mu |dev e|^2 + K/2 tr(e)^2 [J/m^3]."""
     f00 = F[i, 0, 0]
     f01 = F[i, 0, 1]
@@ -78,16 +88,21 @@ def hencky_commit(F, P, sigma, state, i, K, mu, cs, sn, mean, d1, d2, d3, plasti
     f11 = F[i, 1, 1]
     ftt = F[i, 2, 2]
     det = f00 * f11 - f01 * f10
+    idet = 1.0 / det
+    iftt = 1.0 / ftt
+    cc = 0.5 * (1.0 + c2)  # cos^2 theta
+    ss = 0.5 * (1.0 - c2)  # sin^2 theta
+    cs = 0.5 * s2  # cos theta sin theta
     if plastic:
         l1 = math.exp(2.0 * (mean + d1))
         l2 = math.exp(2.0 * (mean + d2))
-        n00 = l1 * cs * cs + l2 * sn * sn
-        n11 = l1 * sn * sn + l2 * cs * cs
-        n01 = (l1 - l2) * cs * sn
-        i00 = f11 / det
-        i01 = -f01 / det
-        i10 = -f10 / det
-        i11 = f00 / det
+        n00 = l1 * cc + l2 * ss
+        n11 = l1 * ss + l2 * cc
+        n01 = (l1 - l2) * cs
+        i00 = f11 * idet
+        i01 = -f01 * idet
+        i10 = -f10 * idet
+        i11 = f00 * idet
         g00 = i00 * n00 + i01 * n01
         g01 = i00 * n01 + i01 * n11
         g10 = i10 * n00 + i11 * n01
@@ -95,26 +110,26 @@ def hencky_commit(F, P, sigma, state, i, K, mu, cs, sn, mean, d1, d2, d3, plasti
         state[i, 0] = g00 * i00 + g01 * i01
         state[i, 1] = g10 * i10 + g11 * i11
         state[i, 2] = g00 * i10 + g01 * i11
-        state[i, 3] = math.exp(2.0 * (mean + d3)) / (ftt * ftt)
+        state[i, 3] = math.exp(2.0 * (mean + d3)) * (iftt * iftt)
     tr = 3.0 * mean
     p = K * tr
     t1 = p + 2.0 * mu * d1
     t2 = p + 2.0 * mu * d2
     t3 = p + 2.0 * mu * d3
-    t00 = t1 * cs * cs + t2 * sn * sn
-    t11 = t1 * sn * sn + t2 * cs * cs
-    t01 = (t1 - t2) * cs * sn
+    t00 = t1 * cc + t2 * ss
+    t11 = t1 * ss + t2 * cc
+    t01 = (t1 - t2) * cs
     # P = tau F^-T
-    P[i, 0, 0] = (t00 * f11 - t01 * f01) / det
-    P[i, 0, 1] = (-t00 * f10 + t01 * f00) / det
-    P[i, 1, 0] = (t01 * f11 - t11 * f01) / det
-    P[i, 1, 1] = (-t01 * f10 + t11 * f00) / det
-    P[i, 2, 2] = t3 / ftt
-    J = det * ftt
-    sigma[i, 0] = t00 / J
-    sigma[i, 1] = t11 / J
-    sigma[i, 2] = t01 / J
-    sigma[i, 3] = t3 / J
+    P[i, 0, 0] = (t00 * f11 - t01 * f01) * idet
+    P[i, 0, 1] = (-t00 * f10 + t01 * f00) * idet
+    P[i, 1, 0] = (t01 * f11 - t11 * f01) * idet
+    P[i, 1, 1] = (-t01 * f10 + t11 * f00) * idet
+    P[i, 2, 2] = t3 * iftt
+    iJ = idet * iftt  # 1 / J
+    sigma[i, 0] = t00 * iJ
+    sigma[i, 1] = t11 * iJ
+    sigma[i, 2] = t01 * iJ
+    sigma[i, 3] = t3 * iJ
     return mu * (d1 * d1 + d2 * d2 + d3 * d3) + 0.5 * K * tr * tr
 
 
@@ -133,7 +148,7 @@ def j2_hencky_stress(F, P, sigma, state, volume, energy, params):
     e_total = 0.0
     wp = 0.0
     for i in prange(F.shape[0]):
-        cs, sn, mean, d1, d2, d3 = hencky_trial(F, state, i)
+        c2, s2, mean, d1, d2, d3 = hencky_trial(F, state, i)
         q = 2.0 * mu * math.sqrt(1.5 * (d1 * d1 + d2 * d2 + d3 * d3))
         eps_p = state[i, 4]
         yld = y0 + H * eps_p
@@ -146,7 +161,7 @@ def j2_hencky_stress(F, P, sigma, state, volume, energy, params):
             d3 *= s
             wp += volume[i] * dg * (yld + 0.5 * H * dg)
             state[i, 4] = eps_p + dg
-        e_total += volume[i] * hencky_commit(F, P, sigma, state, i, K, mu, cs, sn, mean,
+        e_total += volume[i] * hencky_commit(F, P, sigma, state, i, K, mu, c2, s2, mean,
                                              d1, d2, d3, plastic)
     energy[4] += wp
     return e_total

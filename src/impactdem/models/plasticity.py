@@ -37,7 +37,7 @@ def hencky_trial(F, state, i):
 
     Returns (c2, s2, mean, d1, d2, d3): cos and sin of *twice* the principal angle (the frame
     enters :func:`hencky_commit` only through cos^2, sin^2 and cos sin, so no atan2/cos/sin is
-    evaluated: 15 ns of the 67 ns per element, benchmarks/bench_fused.py), tr(e)/3 and the
+    evaluated: 67 -> 50 ns per element, benchmarks/bench_step_cost.py --kernels), tr(e)/3 and the
     deviatoric principal logarithmic strains (in-plane 1, 2 and out-of-plane 3) [1]. Callers
     pass (c2, s2) on to :func:`hencky_commit` unchanged.
     """

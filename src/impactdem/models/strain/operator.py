@@ -194,35 +194,44 @@ def splice_rows(ptr, idx, grad, sign, rows, sub_ptr, sub_idx, sub_grad, sub_sign
     return new_ptr, out_idx, out_grad, out_sign
 
 
+@njit(cache=True)
+def gradient_row(x, X, F, ptr, idx, grad, sign, axisymmetric, i):
+    """Write F[i] (3, 3) from positions x: row i of :func:`apply_gradient`, shared with the fused
+    Mode H element pass (engine/element_pass.py). Deliberately a separate function without
+    fastmath and not ``inline="always"``: numba would compile an inlined copy with the caller's
+    fastmath flags, LLVM's inlining keeps these instructions' own flags, so every caller gets
+    bit-identical F."""
+    uix = x[i, 0] - X[i, 0]
+    uiy = x[i, 1] - X[i, 1]
+    g00 = 0.0
+    g01 = 0.0
+    g10 = 0.0
+    g11 = 0.0
+    for k in range(ptr[i], ptr[i + 1]):
+        j = idx[k]
+        dux = sign[k] * (x[j, 0] - X[j, 0]) - uix
+        duy = x[j, 1] - X[j, 1] - uiy
+        g00 += dux * grad[k, 0]
+        g01 += dux * grad[k, 1]
+        g10 += duy * grad[k, 0]
+        g11 += duy * grad[k, 1]
+    F[i, 0, 0] = 1.0 + g00
+    F[i, 0, 1] = g01
+    F[i, 1, 0] = g10
+    F[i, 1, 1] = 1.0 + g11
+    F[i, 0, 2] = 0.0
+    F[i, 1, 2] = 0.0
+    F[i, 2, 0] = 0.0
+    F[i, 2, 1] = 0.0
+    F[i, 2, 2] = x[i, 0] / X[i, 0] if axisymmetric else 1.0
+
+
 def apply_gradient(x, X, F, ptr, idx, grad, sign, params):
     """Write F (n, 3, 3) from positions x; params[0] > 0 in axisymmetry (phase ``strain``).
     A gather (each element reads its stencil, writes only its own F): element-parallel."""
     axisymmetric = params[0] > 0.0
-    n = x.shape[0]
-    for i in prange(n):
-        uix = x[i, 0] - X[i, 0]
-        uiy = x[i, 1] - X[i, 1]
-        g00 = 0.0
-        g01 = 0.0
-        g10 = 0.0
-        g11 = 0.0
-        for k in range(ptr[i], ptr[i + 1]):
-            j = idx[k]
-            dux = sign[k] * (x[j, 0] - X[j, 0]) - uix
-            duy = x[j, 1] - X[j, 1] - uiy
-            g00 += dux * grad[k, 0]
-            g01 += dux * grad[k, 1]
-            g10 += duy * grad[k, 0]
-            g11 += duy * grad[k, 1]
-        F[i, 0, 0] = 1.0 + g00
-        F[i, 0, 1] = g01
-        F[i, 1, 0] = g10
-        F[i, 1, 1] = 1.0 + g11
-        F[i, 0, 2] = 0.0
-        F[i, 1, 2] = 0.0
-        F[i, 2, 0] = 0.0
-        F[i, 2, 1] = 0.0
-        F[i, 2, 2] = x[i, 0] / X[i, 0] if axisymmetric else 1.0
+    for i in prange(x.shape[0]):
+        gradient_row(x, X, F, ptr, idx, grad, sign, axisymmetric, i)
     return 0.0
 
 

@@ -4,9 +4,12 @@ Each measurement runs in a fresh process. "cold": empty kernel cache (IMPACTDEM_
 empty numba cache (NUMBA_CACHE_DIR), so every kernel compiles; "warm": the same directories
 again, so the step module and every kernel load from the cache. Printed per phase: import of
 impactdem (engine, config, plugins), the Simulation set-up (lattice, models, step module load or
-compile, the first power iteration for dt), and the first compiled step.
+compile, the first power iteration for dt), and the first compiled step. The warm starts
+alternate with warm starts under ``IMPACTDEM_NO_BLAS_PRELOAD=1`` (numba imports scipy.linalg
+itself, engine/numba_start.py), so the saving is measured in the same run.
 
     python benchmarks/bench_startup.py [--scene examples/taylor_bar.toml] [--threads 1 2]
+        [--warm 5]
 """
 
 from __future__ import annotations
@@ -34,9 +37,12 @@ print(json.dumps({"import": t1 - t0, "setup": t2 - t1, "first_step": t3 - t2,
 """
 
 
-def measure(scene: str, threads: int, cache: Path) -> dict:
+def measure(scene: str, threads: int, cache: Path, preload: bool = True) -> dict:
     env = dict(os.environ, IMPACTDEM_CACHE_DIR=str(cache / "kernels"),
                NUMBA_CACHE_DIR=str(cache / "numba"), NUMBA_NUM_THREADS=str(threads))
+    env.pop("IMPACTDEM_NO_BLAS_PRELOAD", None)
+    if not preload:
+        env["IMPACTDEM_NO_BLAS_PRELOAD"] = "1"
     out = subprocess.run([sys.executable, "-c", CHILD, scene], env=env, check=True,
                          capture_output=True, text=True).stdout
     return json.loads(out.strip().splitlines()[-1])
@@ -53,15 +59,21 @@ def main() -> None:
     for threads in opt.threads:
         with tempfile.TemporaryDirectory() as tmp:
             cold = measure(opt.scene, threads, Path(tmp))
-            warm = [measure(opt.scene, threads, Path(tmp)) for _ in range(opt.warm)]
-        best = {k: min(w[k] for w in warm) for k in ("import", "setup", "first_step")}
+            warm, plain = [], []
+            for _ in range(opt.warm):
+                warm.append(measure(opt.scene, threads, Path(tmp)))
+                plain.append(measure(opt.scene, threads, Path(tmp), preload=False))
         mod = "parallel" if cold["parallel"] else "serial"
         print(f"{Path(opt.scene).name}, {cold['elements']} elements, NUMBA_NUM_THREADS="
               f"{threads} ({mod} step module)")
-        for name, r in (("cold", cold), (f"warm (best of {opt.warm})", best)):
+        rows = (("cold", [cold]), (f"warm (best of {opt.warm})", warm),
+                ("warm, no BLAS preload", plain))
+        for name, runs in rows:
+            r = min(runs, key=lambda w: w["import"] + w["setup"] + w["first_step"])
             total = r["import"] + r["setup"] + r["first_step"]
-            print(f"  {name:18s} import {r['import']:.2f} s + set-up {r['setup']:.2f} s + first "
+            print(f"  {name:22s} import {r['import']:.2f} s + set-up {r['setup']:.2f} s + first "
                   f"step {r['first_step']:.2f} s = {total:.2f} s")
+    print(f"load average after: {os.getloadavg()}")
 
 
 if __name__ == "__main__":

@@ -18,6 +18,7 @@ import os
 import numba
 
 from ..errors import SceneError
+from . import numba_start
 
 ENV = "IMPACTDEM_THREADS"
 
@@ -27,6 +28,9 @@ ENV = "IMPACTDEM_THREADS"
 # 0.95-1.5x with the passive policy (docs/performance.md, "Threads and step cost"). Passive
 # unless the user chose; read by libgomp when it loads (at the first parallel region).
 os.environ.setdefault("OMP_WAIT_POLICY", "passive")
+# before numba's CPU target starts (the first compiled call): spares the warm start the import of
+# scipy.linalg (0.3-0.4 s) that numba's BLAS check would pay (engine/numba_start.py)
+numba_start.preload_cython_blas()
 
 
 def available() -> int:

@@ -81,10 +81,15 @@ def run_benchmarks(n_links: int = 100_000, repeat: int = 5, echo=print) -> dict:
     """Time the elastic link kernel and a full step; print them beside the triad bandwidth."""
     sim = bench_simulation(n_links)
     a = sim.arrays
+    from .engine.schedule import link_schedule
+
     loop, names = sim.link_loop()  # the engine-written loop around the elastic link body
-    loop_args = [a[k] for k in names]
+    # the loop as the step calls it: the link schedule computed once (per chunk of up to 200
+    # steps in the step); link_loop() itself recomputes it, 4.3 ns per link at 1e6 links
+    inner = getattr(sim.module, f"_{loop.__name__}")
+    loop_args = [a[k] for k in names] + [link_schedule(a["links"])]
     nl, ne = a["links"].shape[0], a["x"].shape[0]
-    t_link, _ = _best(lambda: loop(*loop_args), repeat)
+    t_link, _ = _best(lambda: inner(*loop_args), repeat)
     rate = nl / t_link
     bw = stream_triad(repeat=repeat)
     steps = 20

@@ -9,8 +9,10 @@ are computed by:
 - ``engine``: the engine-written loop around ``elastic_link`` with the schedule computed once
   (what the step runs today): one pass in the chunks of the link schedule, scalar scatter into
   f[i], f[j], int64 link indices, X gathered for the tangential term;
-- ``chunked``: the engine's loop re-written here (same chunk and colour order), to tell the
-  order from the generated code;
+- ``one-chunk``: the same generated loop given a one-chunk schedule (the links in memory
+  order, as a serial step module could run them);
+- ``chunked``: the engine's loop re-written here (same chunk and colour order) with fastmath
+  (the engine compiles the elastic body without: its Kernel does not ask for it);
 - ``plain``: the same body in a plain loop over the links (no chunk schedule);
   ``plain-numpy-em``: that loop compiled with ``error_model="numpy"`` (no zero-division check
   per division); ``plain-numpy-i32``: and int32 link indices;
@@ -264,6 +266,8 @@ def main() -> None:
     cols = [np.ascontiguousarray(table[:, k]) for k in range(5)]
     fl = np.zeros((2, nl))
     lsched = link_schedule(links)
+    # the same layout as link_schedule with one chunk: the links in memory order
+    one_chunk = (np.array([0, nl]), np.zeros(1, dtype=np.int64), np.array([0, 1]), np.zeros(1))
     work = [np.zeros(nl) for _ in range(4)]  # dx, dy, fx, fy
     eptr, elink, esign = element_links(n, links)
     f = a["f"]
@@ -271,6 +275,7 @@ def main() -> None:
     variants = {
         "engine": lambda: inner(*largs, lsched),
         "engine+schedule": lambda: loop(*largs),
+        "one-chunk": lambda: inner(*largs, one_chunk),
         "chunked": lambda: chunked(x, X, f, links, table, lsched),
         "plain": lambda: plain_python_em(x, X, f, links, table),
         "plain-numpy-em": lambda: plain_numpy_em(x, X, f, links, table),

@@ -5,8 +5,14 @@ empty numba cache (NUMBA_CACHE_DIR), so every kernel compiles; "warm": the same 
 again, so the step module and every kernel load from the cache. Printed per phase: import of
 impactdem (engine, config, plugins), the Simulation set-up (lattice, models, step module load or
 compile, the first power iteration for dt), and the first compiled step. The warm starts
-alternate with warm starts under ``IMPACTDEM_NO_BLAS_PRELOAD=1`` (numba imports scipy.linalg
-itself, engine/numba_start.py), so the saving is measured in the same run.
+alternate between three environments, so the savings are measured in the same run:
+
+- as is (engine/numba_start.py loads SciPy's cython_blas alone, engine/threads.py sets
+  ``OPENBLAS_THREAD_TIMEOUT=4`` before SciPy's OpenBLAS loads);
+- "before": ``IMPACTDEM_NO_BLAS_PRELOAD=1 OPENBLAS_THREAD_TIMEOUT=28`` (OpenBLAS's default):
+  numba imports scipy.linalg itself and both OpenBLAS copies spin their threads at load;
+- "timeout from the start": ``OPENBLAS_THREAD_TIMEOUT=4`` set before numpy loads too (what one
+  line at the top of ``impactdem/__init__.py`` would do for the ``impactdem`` command).
 
     python benchmarks/bench_startup.py [--scene examples/taylor_bar.toml] [--threads 1 2]
         [--warm 5]
@@ -37,12 +43,18 @@ print(json.dumps({"import": t1 - t0, "setup": t2 - t1, "first_step": t3 - t2,
 """
 
 
-def measure(scene: str, threads: int, cache: Path, preload: bool = True) -> dict:
+#: the warm-start environments compared (added to the caller's environment)
+VARIANTS = {"as is": {},
+            "before (no preload, timeout 28)": {"IMPACTDEM_NO_BLAS_PRELOAD": "1",
+                                                "OPENBLAS_THREAD_TIMEOUT": "28"},
+            "timeout from the start": {"OPENBLAS_THREAD_TIMEOUT": "4"}}
+
+
+def measure(scene: str, threads: int, cache: Path, extra: dict | None = None) -> dict:
     env = dict(os.environ, IMPACTDEM_CACHE_DIR=str(cache / "kernels"),
                NUMBA_CACHE_DIR=str(cache / "numba"), NUMBA_NUM_THREADS=str(threads))
     env.pop("IMPACTDEM_NO_BLAS_PRELOAD", None)
-    if not preload:
-        env["IMPACTDEM_NO_BLAS_PRELOAD"] = "1"
+    env.update(extra or {})
     out = subprocess.run([sys.executable, "-c", CHILD, scene], env=env, check=True,
                          capture_output=True, text=True).stdout
     return json.loads(out.strip().splitlines()[-1])
@@ -59,20 +71,19 @@ def main() -> None:
     for threads in opt.threads:
         with tempfile.TemporaryDirectory() as tmp:
             cold = measure(opt.scene, threads, Path(tmp))
-            warm, plain = [], []
+            warm = {name: [] for name in VARIANTS}
             for _ in range(opt.warm):
-                warm.append(measure(opt.scene, threads, Path(tmp)))
-                plain.append(measure(opt.scene, threads, Path(tmp), preload=False))
+                for name, extra in VARIANTS.items():
+                    warm[name].append(measure(opt.scene, threads, Path(tmp), extra))
         mod = "parallel" if cold["parallel"] else "serial"
         print(f"{Path(opt.scene).name}, {cold['elements']} elements, NUMBA_NUM_THREADS="
-              f"{threads} ({mod} step module)")
-        rows = (("cold", [cold]), (f"warm (best of {opt.warm})", warm),
-                ("warm, no BLAS preload", plain))
+              f"{threads} ({mod} step module); warm: best of {opt.warm}")
+        rows = [("cold", [cold])] + [(f"warm, {name}", runs) for name, runs in warm.items()]
         for name, runs in rows:
             r = min(runs, key=lambda w: w["import"] + w["setup"] + w["first_step"])
             total = r["import"] + r["setup"] + r["first_step"]
-            print(f"  {name:22s} import {r['import']:.2f} s + set-up {r['setup']:.2f} s + first "
-                  f"step {r['first_step']:.2f} s = {total:.2f} s")
+            print(f"  {name:38s} import {r['import']:.2f} s + set-up {r['setup']:.2f} s + "
+                  f"first step {r['first_step']:.2f} s = {total:.2f} s")
     print(f"load average after: {os.getloadavg()}")
 
 

@@ -28,6 +28,11 @@ ENV = "IMPACTDEM_THREADS"
 # 0.95-1.5x with the passive policy (docs/performance.md, "Threads and step cost"). Passive
 # unless the user chose; read by libgomp when it loads (at the first parallel region).
 os.environ.setdefault("OMP_WAIT_POLICY", "passive")
+# OpenBLAS worker threads spin for 2^28 cycles (~0.1 s) after they start (at library load) before
+# they sleep; on a busy 2-core machine that takes the core the start-up needs. 2^4 cycles: they
+# sleep at once (BLAS is not on impactdem's hot path). Read when the library loads: this covers
+# SciPy's OpenBLAS, loaded just below; numpy's is loaded before impactdem.engine is imported.
+os.environ.setdefault("OPENBLAS_THREAD_TIMEOUT", "4")
 # before numba's CPU target starts (the first compiled call): spares the warm start the import of
 # scipy.linalg (0.3-0.4 s) that numba's BLAS check would pay (engine/numba_start.py)
 numba_start.preload_cython_blas()

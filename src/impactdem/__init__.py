@@ -1,5 +1,11 @@
 """impactdem: bonded DEM with meshless strain recovery for impact and fragmentation."""
 
+import os
+
+# OpenBLAS worker threads spin ~0.1 s when the library loads, taking the core the start-up
+# needs (docs/performance.md, "Step cost after fusion"); before numpy loads it
+os.environ.setdefault("OPENBLAS_THREAD_TIMEOUT", "4")
+
 __version__ = "0.1.0"
 
 

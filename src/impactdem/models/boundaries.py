@@ -54,8 +54,9 @@ def wall_forces(x, f, offset, stiffness, params):
 def wall_forces_friction(x, v, f, offset, stiffness, slip, energy, params, dt):
     """Penalty wall with Coulomb friction: an incremental tangential spring per element (slip,
     the elastic tangential displacement [m]) of stiffness params[5] x the normal penalty, capped
-    at mu f_n (params[4]); friction dissipation (cap x slip distance) goes to energy[7]. Returns
-    the normal and tangential spring energy [J]."""
+    at mu f_n (params[4]); friction dissipation goes to energy[7] (in a step that slips, the
+    spring energy lost plus the trapezoidal work on the motion; on lift-off, the energy the
+    spring held). Returns the normal and tangential spring energy [J]."""
     axis = int(params[0])
     tang = 1 - axis
     pos = params[1]
@@ -73,17 +74,22 @@ def wall_forces_friction(x, v, f, offset, stiffness, slip, energy, params, dt):
             total += fn
             e += 0.5 * stiffness[i] * pen * pen
             kt = kt_ratio * stiffness[i]
-            xi = slip[i] + v[i, tang] * dt
+            old = slip[i]
+            du = v[i, tang] * dt
+            xi = old + du
             ft = -kt * xi
             cap = mu * fn
             if abs(ft) > cap:
-                fric += cap * (abs(xi) - cap / kt)
                 ft = cap if ft > 0.0 else -cap
                 xi = -ft / kt
+                # the spring energy lost plus the trapezoidal work on the motion (as in the
+                # contact law, models/contact/kernels.py): cap x slip when sliding steadily
+                fric += 0.5 * kt * (old * old - xi * xi + (old + xi) * du)
             slip[i] = xi
             f[i, tang] += ft
             e += 0.5 * kt * xi * xi
-        else:
+        elif slip[i] != 0.0:  # lifted off: the spring unloads by slip as f_n -> 0
+            fric += 0.5 * kt_ratio * stiffness[i] * slip[i] * slip[i]
             slip[i] = 0.0
     params[3] = total
     energy[7] += fric

@@ -21,8 +21,10 @@ def spring_dashpot_coulomb(x, v, f, mass, pairs, pair_range, hist, kappa, energy
     out-of-plane measure) times the measure (2 pi r_mid for rings, the thickness in plane strain)
     and c = 2 zeta sqrt(k_n m_eff). Tangential: an incremental spring xi (hist, relative
     tangential displacement of j against i) rotated into the current tangent at every step
-    (objective), capped at mu f_n (Cundall-Strack). Friction dissipation (cap x slip) goes to
-    energy[7], damping dissipation to energy[5]. A pair that separates forgets its spring.
+    (objective), capped at mu f_n (Cundall-Strack). Friction dissipation goes to energy[7]: in a
+    step that slips, the spring energy lost plus the trapezoidal work of the spring force on the
+    relative motion (what the step integrates), and the energy a pair's spring holds when the
+    pair lets go (it forgets its spring); damping dissipation to energy[5].
     """
     axisym = params[0] > 0.0
     zeta = params[2]
@@ -41,6 +43,12 @@ def spring_dashpot_coulomb(x, v, f, mass, pairs, pair_range, hist, kappa, energy
         d = math.sqrt(dx * dx + dy * dy)
         rng = pair_range[p]
         if d >= rng:
+            if mu > 0.0 and (hist[p, 0] != 0.0 or hist[p, 1] != 0.0):
+                # the pair lets go: its tangential spring unloads by slip as f_n -> 0, so the
+                # energy it holds is dissipated by friction (else it would vanish unbooked)
+                w = math.pi * (x[i, 0] + x[j, 0]) if axisym else thick
+                kt = kt_ratio * kappa[i] * kappa[j] / (kappa[i] + kappa[j]) * w
+                fric += 0.5 * kt * (hist[p, 0] * hist[p, 0] + hist[p, 1] * hist[p, 1])
             hist[p, 0] = 0.0
             hist[p, 1] = 0.0
             continue
@@ -81,8 +89,12 @@ def spring_dashpot_coulomb(x, v, f, mass, pairs, pair_range, hist, kappa, energy
         if m2 > 0.0:
             tx *= mag / m2
             ty *= mag / m2
-        tx += (dvx - vn * nx) * dt
-        ty += (dvy - vn * ny) * dt
+        ox = tx  # the old spring, rotated
+        oy = ty
+        dux = (dvx - vn * nx) * dt
+        duy = (dvy - vn * ny) * dt
+        tx += dux
+        ty += duy
         ft_x = 0.0
         ft_y = 0.0
         if mu > 0.0:
@@ -92,13 +104,17 @@ def spring_dashpot_coulomb(x, v, f, mass, pairs, pair_range, hist, kappa, energy
             ft = math.sqrt(ft_x * ft_x + ft_y * ft_y)
             cap = mu * fn
             if ft > cap:
-                slip = (ft - cap) / kt
-                fric += cap * slip
                 scale = cap / ft
                 ft_x *= scale
                 ft_y *= scale
                 tx *= scale
                 ty *= scale
+                # dissipated over the step, as the step integrates it (docs/theory.md §10.1):
+                # the spring energy lost plus the trapezoidal work of the spring force on the
+                # relative motion; cap x slip for steady sliding, and all of the drop
+                # 1/2 kt (|xi_old|^2 - |xi|^2) when f_n falls at rest
+                fric += 0.5 * kt * ((ox * ox + oy * oy) - (tx * tx + ty * ty)
+                                    + (ox + tx) * dux + (oy + ty) * duy)
             e += 0.5 * kt * (tx * tx + ty * ty)
         else:
             tx = 0.0

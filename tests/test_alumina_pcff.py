@@ -159,8 +159,8 @@ def test_axisymmetric_cylinder_bursts_with_hoop_cracking(axisymmetric_burst):
     1.2 us after the first break: a free ring (no links, no stress) crossed r = 0. Now it runs
     through the burst: no ring centre comes closer to the axis than half R (the self-contact
     holds it at min(R, r0), the axis column at sqrt(3)/2 R; measured 0.85 R), the stored energy
-    is released (measured 99.9 %), rings crack along meridians (hoop crack strain > 0), the
-    cylinder is in pieces and the balance closes within 1 % (measured -0.33 %)."""
+    is released (measured 99.6 %), rings crack along meridians (hoop crack strain > 0), the
+    cylinder is in pieces and the balance closes within 1 % (measured -0.37 %)."""
     ds, s = axisymmetric_burst
     R = COARSE["section_radius"]
     assert float(ds["position"].values[:, :, 0].min()) > 0.5 * R

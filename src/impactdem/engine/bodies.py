@@ -45,7 +45,7 @@ class BodyGroup:
     lattice: object
     scene: object
     keys: dict = attrs.field(factory=dict)
-    """kind -> scene key of the body's model (body.parts.K.section when the part sets it)"""
+    """section -> scene key of the body's model (body.parts.K.section when the part sets it)"""
 
     @property
     def scope(self) -> str:
@@ -72,17 +72,17 @@ def body_groups(scene, lattice) -> list[BodyGroup]:
     shape = scene.shape
     if not getattr(shape, "heterogeneous", False):
         return []
+    from ..models.assembly import BODY_SECTIONS  # their sections are named as their kinds
+
     groups, e0, l0 = [], 0, 0
-    kinds = {"lattice": "lattice", "material": "material", "strain_recovery": "strain_recovery",
-             "link_law": "link_law", "failure": "failure"}
     for k, (name, part, lat) in enumerate(zip(shape.names, shape.shapes, lattice.parts,
                                               strict=True)):
         own = shape.body_models(k)
         sections = shape.own_sections(k)
         sub = attrs.evolve(scene, shape=part, contact=None, body_force=(), boundary=(),
                            **{kind: own[kind] for kind in own})
-        keys = {kind: (f"body.parts.{k}.{sec}" if sec in sections else sec)
-                for sec, kind in kinds.items()}
+        keys = {sec: (f"body.parts.{k}.{sec}" if sec in sections else sec)
+                for sec in BODY_SECTIONS}
         groups.append(BodyGroup(k, name, e0, e0 + lat.n_elements, l0, l0 + lat.n_links, lat,
                                 sub, keys))
         e0 += lat.n_elements

@@ -33,6 +33,8 @@ R0 = 0.18e-3  # m, default element radius
 TABLES = {
     "speed": [("v = 1 m/s", {}), ("v = 1/3 m/s", {"speed": 1.0 / 3.0})],
     "size": [("D = 5 mm", {}), ("D = 10 mm", {"diameter": 10e-3})],
+    "size3": [("D = 2.5 mm", {"diameter": 2.5e-3}), ("D = 5 mm", {}),
+              ("D = 10 mm", {"diameter": 10e-3})],
     "resolution": [("R = 180 um", {}), ("R = 120 um", {"section_radius": 0.12e-3}),
                    ("R = 80 um", {"section_radius": 0.08e-3}),
                    ("R = 55 um", {"section_radius": 0.055e-3})],

@@ -15,6 +15,7 @@ import numpy as np
 from ..errors import SceneError
 from ..interfaces import Kernel, Model, Setup, SetupContext
 from ..params import finite, non_negative, param, positive
+from . import wall_end_offset
 from .boundaries import constrain_velocity, wall_forces  # both dimension-generic
 
 AXES = ("x", "y", "z")
@@ -134,11 +135,13 @@ class SymmetryPlane(Model):
 class RigidWall3D(Model):
     """Fixed frictionless rigid plane normal to ``axis`` (penalty contact) for 3D bodies.
 
-    An element touches the wall when its surface (centre minus its offset to the body's planar
-    face along ``axis``: h for a full cell, 0 on the face) reaches it. The penalty stiffness is
-    ``stiffness_factor`` x 2 k_n of the element's 3D normal link (the wall is the other half of
-    a link, docs/theory.md §11.2) x the number of face links per face element (4 on a {100}
-    face)."""
+    An element touches the wall when its end face reaches it: the centre minus its offset c to
+    the body's planar face along ``axis`` (h for a full cell, 0 on the face), the offset carried
+    by the element's recovered F (c F_aa, ``end_offset = "deformed"``, models/wall_end_offset.py:
+    the wall row can shorten axially as the material does) or rigid (``"reference"``). The
+    penalty stiffness is ``stiffness_factor`` x 2 k_n of the element's 3D normal link (the wall
+    is the other half of a link, docs/theory.md §11.2) x the number of face links per face
+    element (4 on a {100} face)."""
 
     kind = "boundary"
     name = "rigid-wall-3d"
@@ -148,6 +151,10 @@ class RigidWall3D(Model):
     side: str = param("below", doc="side of the plane the wall occupies",
                       choices=("below", "above"))
     stiffness_factor: float = param(1.0, doc="penalty stiffness / 4 x 2 k_n", validator=positive)
+    end_offset: str = param("deformed", doc="centre-to-end-face distance: deformed (c F_aa, "
+                            "carried by the recovered F; needs a 3D strain recovery, else "
+                            "reference) or reference (rigid c)",
+                            choices=("deformed", "reference"))
 
     def setup(self, ctx: SetupContext) -> Setup:
         from .links.paper3d import normal_stiffness
@@ -161,10 +168,20 @@ class RigidWall3D(Model):
         offset = offsets[:, a].copy() if offsets is not None else \
             np.full(lat.n_elements, lat.section_radius)
         params = np.array([a, self.position, 1.0 if self.side == "below" else -1.0, 0.0])
-        kernel = Kernel("boundary", wall_forces,
-                        ("x", "f", "self.offset", "self.stiffness", "self.params"),
-                        energy="boundary_potential")
-        omega2 = float(np.max(stiffness / ctx.arrays["mass"]))
+        arr = ctx.arrays
+        if self.end_offset == "deformed" and "F" in arr and "strain.sign3" in arr:
+            kernel = Kernel("boundary", wall_end_offset.wall_forces_deformed3,
+                            ("x", "f", "F", "self.offset", "self.stiffness", "strain.ptr",
+                             "strain.idx", "strain.grad", "strain.sign3", "self.params"),
+                            energy="boundary_potential")
+            omega2 = wall_end_offset.omega2_bound3(offset, stiffness, arr["mass"],
+                                                   arr["strain.ptr"], arr["strain.idx"],
+                                                   arr["strain.grad"], arr["strain.sign3"], a)
+        else:
+            kernel = Kernel("boundary", wall_forces,
+                            ("x", "f", "self.offset", "self.stiffness", "self.params"),
+                            energy="boundary_potential")
+            omega2 = float(np.max(stiffness / arr["mass"]))
         return Setup(arrays={"offset": offset, "stiffness": stiffness, "params": params},
                      kernels=[kernel], omega2_bound=omega2, state=(),
                      derived={"wall penalty stiffness [N/m]": float(stiffness[0])})

@@ -73,3 +73,53 @@ def omega2_bound(offset, stiffness, mass, ptr, idx, grad, axis: int) -> float:
     others = np.bincount(owner, weights=g * g / mass[idx], minlength=n)
     w2 = stiffness * ((1.0 + offset * np.abs(gsum)) ** 2 / mass + offset**2 * others)
     return float(w2.max()) if n else 0.0
+
+
+@njit(cache=True)
+def wall_forces_deformed3(x, f, F, offset, stiffness, ptr, idx, grad, sign3, params):
+    """The 3D form of :func:`wall_forces_deformed`: the strain operator of least-squares-3d
+    carries a reflection per entry and component (``sign3`` (nnz, 3): -1 on the components a
+    mirror ghost of a symmetry plane flips, else 1), so F_aa = 1 + sum_k (s_k,a u_j,a - u_i,a)
+    g_k,a and the force on the neighbour j of a ghost entry is -s_k,a dE/dF_aa g_k,a.
+
+    params: axis, position [m], normal sign, total normal force [N] (out). Returns the penalty
+    energy [J]."""
+    axis = int(params[0])
+    pos = params[1]
+    sign = params[2]
+    e = 0.0
+    total = 0.0
+    for i in range(x.shape[0]):
+        c = offset[i]
+        faa = F[i, axis, axis] if c > 0.0 else 1.0
+        pen = sign * (pos - x[i, axis]) + c * max(faa, 0.0)
+        if pen > 0.0:
+            fi = stiffness[i] * pen
+            f[i, axis] += sign * fi
+            total += fi
+            e += 0.5 * stiffness[i] * pen * pen
+            if c > 0.0 and faa > 0.0:
+                t = fi * c  # dE/dF_aa
+                s = 0.0
+                for k in range(ptr[i], ptr[i + 1]):
+                    g = t * grad[k, axis]
+                    f[idx[k], axis] -= sign3[k, axis] * g
+                    s += g
+                f[i, axis] += s
+    params[3] = total
+    return e
+
+
+def omega2_bound3(offset, stiffness, mass, ptr, idx, grad, sign3, axis: int) -> float:
+    """:func:`omega2_bound` for the 3D operator: a_j sums the entries of row i that act on the
+    same element j (a real neighbour and its mirror ghosts, with their reflections)."""
+    n = offset.size
+    owner = np.repeat(np.arange(n), np.diff(ptr))
+    g = grad[:, axis]
+    gsum = np.bincount(owner, weights=g, minlength=n)
+    pair, inverse = np.unique(owner * n + idx, return_inverse=True)
+    a = np.bincount(inverse, weights=sign3[:, axis] * g, minlength=pair.size)
+    j, i = pair % n, pair // n
+    others = np.bincount(i, weights=a * a / mass[j], minlength=n)
+    w2 = stiffness * ((1.0 + offset * np.abs(gsum)) ** 2 / mass + offset**2 * others)
+    return float(w2.max()) if n else 0.0

@@ -1,14 +1,16 @@
 """Copper Taylor bar in 3D as a quarter model (issue 13; docs/validation.md §13.8).
 
-    NUMBA_NUM_THREADS=1 python benchmarks/quarter_bar_3d.py N [--frames 80] [--fit]
-        [--end-offset deformed|reference] [--safety 0.5] [--json out.json]
+    NUMBA_NUM_THREADS=1 python benchmarks/quarter_bar_3d.py N [--frames 20] [--fit]
+        [--centre-rule] [--end-offset deformed|reference] [--safety 0.5] [--json out.json]
 
 R0 = 3.2 mm, L0 = 32.4 mm, 227 m/s onto a rigid wall, rho 8930, E 117 GPa, nu 0.35,
 sigma_y 400 MPa, E_t 100 MPa, 80 us (physics.md R6); cylinder-3d cut by x = 0 and y = 0 with
 symmetry-plane conditions, FCC with N grid steps across the radius, mls-stress-3d + Hencky J2,
-frictionless rigid-wall-3d. ``--fit``: lattice ``fit_volume = true`` (the curved surface layer's
-cells scaled to the bar's volume). Prints L_f (F-carried end faces), R_max surf (the F-carried
-reference cylinder surface points) and R_max c+R (largest centre radius + R) [mm]
+frictionless rigid-wall-3d. Cell volumes: the lattice default ``clip_volume`` (cells near the
+curved surface get the body's volume nearest to their centre); ``--centre-rule`` turns it off;
+``--fit``: ``fit_volume = true`` (the curved surface layer scaled to the bar's volume). Prints
+L_f (F-carried end faces), R_max surf (the F-carried reference cylinder surface points) and
+R_max c+R (largest centre radius + R) [mm]
 (analysis/taylor3d.py), steps, wall and CPU seconds (time.process_time of this process, set-up
 and run) and element-steps/s.
 """
@@ -27,13 +29,14 @@ R0, L0 = 3.2e-3, 32.4e-3
 FE_LENGTH, FE_RADIUS = 21.4619e-3, 7.3677e-3
 
 
-def scene(n: int, frames: int = 80, safety: float = 0.5, fit: bool = False,
-          end_offset: str = "deformed") -> dict:
+def scene(n: int, frames: int = 20, safety: float = 0.5, fit: bool = False,
+          end_offset: str = "deformed", clip: bool = True) -> dict:
     return {
         "name": f"taylor3d_quarter_N{n}",
         "body": {"shape": "cylinder-3d", "radius": R0, "length": L0,
                  "symmetry": ["x", "y"], "velocity": [0.0, 0.0, -227.0]},
-        "lattice": {"model": "fcc", "elements_across": n, "fit_volume": fit},
+        "lattice": {"model": "fcc", "elements_across": n, "fit_volume": fit,
+                    "clip_volume": clip},
         "material": dict(three_d.COPPER),
         "strain_recovery": {"model": "least-squares-3d"},
         "link_law": {"model": "mls-stress-3d"},
@@ -67,14 +70,17 @@ def run(n: int, **kw) -> dict:
 def main() -> None:
     p = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     p.add_argument("N", type=int)
-    p.add_argument("--frames", type=int, default=80)
+    p.add_argument("--frames", type=int, default=20)
     p.add_argument("--fit", action="store_true")
+    p.add_argument("--centre-rule", action="store_true")
     p.add_argument("--end-offset", default="deformed", choices=("deformed", "reference"))
     p.add_argument("--safety", type=float, default=0.5)
     p.add_argument("--json")
     a = p.parse_args()
-    r = run(a.N, frames=a.frames, safety=a.safety, fit=a.fit, end_offset=a.end_offset)
-    print(f"N = {a.N}{' fit_volume' if a.fit else ''}, end offset {a.end_offset}, "
+    r = run(a.N, frames=a.frames, safety=a.safety, fit=a.fit, end_offset=a.end_offset,
+            clip=not a.centre_rule)
+    tag = (" fit_volume" if a.fit else "") + (" centre rule" if a.centre_rule else "")
+    print(f"N = {a.N}{tag}, end offset {a.end_offset}, "
           f"safety {a.safety}, {a.frames} frames: {r['elements']} elements, {r['steps']} steps; "
           f"set-up {r['setup_cpu_s']:.1f} CPU-s, run {r['run_cpu_s']:.1f} CPU-s "
           f"({r['run_wall_s']:.1f} s wall), {r['element_steps_per_cpu_s']:.3g} "

@@ -88,13 +88,14 @@ def _box_scene(nu, lx=2, ly=2, lz=2, n=4, **extra):
     (lambda: Sphere(radius=2 * MM, symmetry=("x", "y", "z")), 4 / 3 * math.pi * 8 * MM ** 3 / 8),
 ])
 def test_curved_bodies_volume_error_shrinks_with_the_spacing(shape, exact):
-    """Centres inside, cells cut only by planes through their centres: the error is a surface
-    layer, bounded by (surface / volume) x h / 2 and shrinking as h does."""
+    """The centre rule alone (clip_volume off): centres inside, cells cut only by planes
+    through their centres: the error is a surface layer, bounded by (surface / volume) x h / 2
+    and shrinking as h does."""
     s = shape()
     assert s.volume == pytest.approx(exact, rel=1e-12)
     errors = []
     for n in (4, 8, 16):
-        lat = FCC(elements_across=n).build(s)
+        lat = FCC(elements_across=n, clip_volume=False).build(s)
         assert np.all(s.contains(lat.positions, tol=1e-9 * lat.spacing))
         err = abs(lat.volume.sum() / exact - 1.0)
         radius = 2 * MM
@@ -239,3 +240,38 @@ def test_fit_volume_scales_only_the_curved_surface_layer():
     box = Box(lx=2 * MM, ly=2 * MM, lz=2 * MM)
     assert np.array_equal(FCC(elements_across=4, fit_volume=True).build(box).volume,
                           FCC(elements_across=4).build(box).volume)
+
+
+@pytest.mark.parametrize("make", [
+    lambda sym: Cylinder3D(radius=2 * MM, length=3 * MM, symmetry=sym),
+    lambda sym: Sphere(radius=2 * MM, symmetry=sym + ("z",) if sym else sym),
+])
+def test_clipped_cells_partition_the_body(make):
+    """clip_volume (default): the cells near the curved surface hold the body's points nearest
+    to their centre. Cells with all 12 neighbours keep exactly 2 h^3 (the sampling grid is
+    invariant under the lattice translations); the quarter (eighth) is exactly the whole body's
+    share (the grid is mirror-symmetric about the cut planes; 1e-12 covers round-off); the
+    volumes sum to the body's within 0.5 % at 4 steps across (measured: cylinder +0.34 %, sphere
+    +0.09 %; the sampling error of the surface at h/8), far inside the centre rule's -6.5 % /
+    +3.0 %."""
+    whole, cut = make(()), make(("x", "y"))
+    a, c = FCC(elements_across=4).build(whole), FCC(elements_across=4).build(cut)
+    plain = FCC(elements_across=4, clip_volume=False).build(whole)
+    assert abs(a.volume.sum() / whole.volume - 1.0) < 0.005
+    assert abs(a.volume.sum() / whole.volume - 1.0) < \
+        0.2 * abs(plain.volume.sum() / whole.volume - 1.0)
+    full = np.bincount(a.links.ravel(), minlength=a.n_elements) == 12
+    assert np.allclose(a.volume[full], a.cell_volume, rtol=1e-12, atol=0.0)
+    assert c.volume.sum() == pytest.approx(a.volume.sum() / 2 ** len(cut.symmetry), rel=1e-12)
+    key = {tuple(np.round(p / MM, 9)): i for i, p in enumerate(a.positions)}
+    match = np.array([key[tuple(np.round(p / MM, 9))] for p in c.positions])
+    expect = a.volume[match] * 0.5 ** _cut_planes(c.positions, cut)
+    assert np.allclose(c.volume, expect, rtol=1e-12, atol=0.0)
+
+
+def _cut_planes(X, shape) -> np.ndarray:
+    """Number of the shape's symmetry planes each point lies on."""
+    out = np.zeros(X.shape[0], dtype=int)
+    for a, pos in shape.symmetry_planes().items():
+        out += np.abs(X[:, "xyz".index(a)] - pos) < 1e-9 * MM
+    return out

@@ -27,8 +27,12 @@ of the cells). Links that lie in such a boundary plane (both ends halved along t
 coordinate) carry ``link_weight`` 1/2: the energy of a uniform strain in the box is then exactly
 the volume times the continuum energy density, and a symmetry plane (both ends on it) makes the
 model the exact half of the mirrored body. Curved surfaces (cylinder side, sphere) keep the
-elements whose centre lies inside; their volumes sum to the body's up to a surface-layer error
-that shrinks with h (measured in tests/test_3d_lattice.py).
+elements whose centre lies inside. With the centre rule alone (``clip_volume = false``) their
+volumes sum to the body's up to a surface-layer error first order in h (-3 % for a cylinder at 8
+steps across: a Taylor bar light by that much); by default (``clip_volume``) every cell near the
+curved surface gets the volume of the body's points nearest to its centre (sampled), so the
+cells partition the body, and ``fit_volume`` removes the remaining sampling error by scaling
+the surface layer (tests/test_3d_lattice.py, docs/validation.md §13.1).
 
 Faces: ``xmin`` ... ``zmax`` (elements at the smallest / largest coordinate; ``bottom`` = zmin,
 ``top`` = zmax), ``symmetry-x`` / ``-y`` / ``-z`` (elements on the shape's symmetry planes) and
@@ -108,6 +112,13 @@ class FCC(Model):
                              "sum to the body's; off: the centre rule alone (a surface-layer "
                              "error first order in h, -3 % for a cylinder at 8 steps across)")
 
+    clip_volume: bool = param(True, doc="give each cell near the curved surface the part of the "
+                              "body nearest to its centre (its Voronoi cell clipped by the "
+                              "surface, counted on a grid of h/8: 1024 points per full cell), so "
+                              "the mass follows the surface (volume error 0.34 / 0.19 / 0.01 % "
+                              "for a cylinder at 4 / 8 / 16 steps across, against -6.5 / -3.0 / "
+                              "-1.2 % for the centre rule); fit_volume then makes the sum exact")
+
     def validate(self, scene) -> None:
         _need_3d(scene.shape)
 
@@ -148,6 +159,8 @@ class FCC(Model):
         same = np.abs(X[links[:, 0]] - X[links[:, 1]]) <= tol
         in_plane = halved[links[:, 0]] & halved[links[:, 1]] & same
         weight = 0.5 ** in_plane.sum(axis=1)
+        if self.clip_volume and hasattr(shape, "curved_distance"):
+            _clip_volume(volume, shape, X, h)
         if self.fit_volume and hasattr(shape, "volume"):
             _fit_volume(volume, links, halved, n, float(shape.volume))
         offsets = np.where(halved, 0.0, h)
@@ -188,6 +201,47 @@ def _fit_volume(volume, links, halved, n: int, target: float) -> None:
     held = float(volume[layer].sum())
     if held > 0.0:
         volume[layer] *= 1.0 + (target - float(volume.sum())) / held
+
+
+#: Sub-grid steps per h of the clipped-cell sampling.
+CLIP_SAMPLES = 8
+
+
+def _clip_volume(volume, shape, X: np.ndarray, h: float, sub: int = CLIP_SAMPLES) -> None:
+    """Set (in place) the volume of every element within 1.5 h of the curved surface to the
+    volume of the body's points nearest to its centre, counted on the cell-centred grid of
+    spacing h/sub aligned with the lattice; a sample equidistant from several centres (the
+    grid puts whole planes of samples on the cell faces |x_a| + |x_b| = h) counts 1/k to each of
+    the k. The grid is invariant under the lattice translations, so a cell without a missing
+    neighbour gets exactly 2 h^3, and it is mirror-symmetric about the planes through lattice
+    points, so a model cut by symmetry planes gets exactly its share of the whole body's cells.
+    The elements resampled are all whose cell the surface cuts (a cell reaches h from its
+    centre) and all whose nearest-point region grows into the place of a missing neighbour
+    outside the surface (a neighbour lies 2R = 1.41 h away); deeper cells keep their exact
+    volume. Planar faces clip the cells too (the samples lie inside the modelled body)."""
+    from scipy.spatial import cKDTree
+
+    depth = shape.curved_distance(X)
+    near = np.flatnonzero(depth > -1.5 * h)
+    if not near.size:
+        return
+    step = h / sub
+    lo = X[near].min(axis=0) - h
+    counts = np.maximum(1, np.ceil((X[near].max(axis=0) + h - lo) / step).astype(int))
+    tree = cKDTree(X)
+    acc = np.zeros(X.shape[0])
+    axes = [lo[a] + (np.arange(counts[a]) + 0.5) * step for a in range(3)]
+    gx, gy = np.meshgrid(axes[0], axes[1], indexing="ij")
+    for z in axes[2]:  # one plane of samples at a time (memory)
+        p = np.stack([gx.ravel(), gy.ravel(), np.full(gx.size, z)], axis=1)
+        p = p[shape.contains(p) & (shape.curved_distance(p) > -2.5 * h)]
+        if not p.size:
+            continue
+        d, owner = tree.query(p, k=6)
+        tied = d <= d[:, :1] * (1.0 + 1e-9)
+        share = np.broadcast_to((1.0 / tied.sum(axis=1))[:, None], tied.shape)
+        acc += np.bincount(owner[tied], weights=share[tied], minlength=X.shape[0])
+    volume[near] = acc[near] * step ** 3
 
 
 def _links(grid: np.ndarray, index: np.ndarray, counts) -> np.ndarray:

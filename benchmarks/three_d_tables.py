@@ -16,13 +16,15 @@ MM = 1e-3
 
 
 def volumes() -> None:
-    print("| body | elements (N = 4 / 8 / 16) | volume error N = 4 | 8 | 16 |")
-    print("|---|---|---|---|---|")
+    print("| body | elements (N = 4 / 8 / 16) | centre rule: volume error N = 4 | 8 | 16 "
+          "| clip_volume (default): N = 4 | 8 | 16 |")
+    print("|---|---|---|---|---|---|---|---|")
     for s in (Cylinder3D(radius=2 * MM, length=6 * MM),
               Cylinder3D(radius=2 * MM, length=6 * MM, symmetry=("x", "y")),
               Sphere(radius=2 * MM), Sphere(radius=2 * MM, symmetry=("x", "y", "z"))):
-        lats = [FCC(elements_across=n).build(s) for n in (4, 8, 16)]
-        errs = [100 * (lat.volume.sum() / s.volume - 1) for lat in lats]
+        lats = [FCC(elements_across=n, clip_volume=False).build(s) for n in (4, 8, 16)]
+        clip = [FCC(elements_across=n).build(s) for n in (4, 8, 16)]
+        errs = [100 * (lat.volume.sum() / s.volume - 1) for lat in lats + clip]
         sym = f" ({', '.join(s.symmetry)} cut)" if s.symmetry else ""
         print(f"| {s.name}{sym} | {' / '.join(str(lat.n_elements) for lat in lats)} | "
               + " | ".join(f"{e:+.2f} %" for e in errs) + " |")

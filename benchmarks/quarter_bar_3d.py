@@ -6,8 +6,9 @@
 R0 = 3.2 mm, L0 = 32.4 mm, 227 m/s onto a rigid wall, rho 8930, E 117 GPa, nu 0.35,
 sigma_y 400 MPa, E_t 100 MPa, 80 us (physics.md R6); cylinder-3d cut by x = 0 and y = 0 with
 symmetry-plane conditions (``--whole``: the whole bar), FCC with N grid steps across the
-radius, mls-stress-3d + Hencky J2, frictionless rigid-wall-3d. Cell volumes: the lattice default ``clip_volume`` (cells near the
-curved surface get the body's volume nearest to their centre); ``--centre-rule`` turns it off;
+radius, mls-stress-3d + Hencky J2, frictionless rigid-wall-3d. Cell volumes: the lattice
+default ``clip_volume`` (cells near the curved surface get the body's volume nearest to their
+centre); ``--centre-rule`` turns it off;
 ``--fit``: ``fit_volume = true`` (the curved surface layer scaled to the bar's volume). Prints
 L_f (F-carried end faces), R_max surf (the F-carried reference cylinder surface points) and
 R_max c+R (largest centre radius + R) [mm]

@@ -128,3 +128,33 @@ def test_stable_step_bound_covers_the_wall_stiffness():
                             a["strain.grad"], a["strain.sign3"], 2)
     assert lam > 0.0
     assert bound >= lam * (1 - 1e-6)
+
+
+def test_quarter_wall_forces_are_the_whole_bodys_share():
+    """Mirror-symmetric deformation pressed into the wall: the quarter's forces (elastic +
+    wall, F-carried offsets) equal the whole cylinder's on interior elements and half of them
+    per symmetry plane an element lies on (its cell, links and wall footprint are halved), to
+    1e-9 of the largest force (round-off of the mirror ghosts' fits)."""
+    from impactdem.analysis import three_d
+
+    MM = 1e-3
+    whole = _scene()
+    whole["body"] = dict(whole["body"], symmetry=[])
+    whole["boundary"] = whole["boundary"][2:]
+    sims = [scenes.make(whole), scenes.make(_scene())]
+    for sim in sims:
+        a = sim.arrays
+        a["x"][:] = a["X"] + three_d.mirror_symmetric_field(a["X"])
+        a["x"][:, 2] -= 0.1 * sim.lattice.spacing
+    Xf, Xq = sims[0].lattice.positions, sims[1].lattice.positions
+    key = {tuple(np.round(p / MM, 9)): i for i, p in enumerate(Xf)}
+    match = np.array([key[tuple(np.round(p / MM, 9))] for p in Xq])
+    ff, fq = sims[0].compute_forces()[match], sims[1].compute_forces()
+    assert sims[1].arrays[_wall_key(sims[1])][3] > 0.0
+    planes = np.sum(np.abs(Xq[:, :2]) < 1e-12, axis=1)
+    scale = np.abs(ff).max()
+    expect = ff * 0.5 ** planes[:, None]
+    free = np.ones_like(fq, dtype=bool)  # the plane-normal components are the constraint's
+    free[:, 0] &= np.abs(Xq[:, 0]) > 1e-12
+    free[:, 1] &= np.abs(Xq[:, 1]) > 1e-12
+    assert np.abs(fq - expect)[free].max() < 1e-9 * scale

@@ -141,7 +141,8 @@ class RigidWall3D(Model):
     the wall row can shorten axially as the material does) or rigid (``"reference"``). The
     penalty stiffness is ``stiffness_factor`` x 2 k_n of the element's 3D normal link (the wall
     is the other half of a link, docs/theory.md §11.2) x the number of face links per face
-    element (4 on a {100} face)."""
+    element (4 on a {100} face), halved for each plane normal to the wall that halves the cell
+    (on a symmetry plane: the quarter of a bar is then the exact quarter at the wall)."""
 
     kind = "boundary"
     name = "rigid-wall-3d"
@@ -167,6 +168,12 @@ class RigidWall3D(Model):
         offsets = getattr(lat, "surface_offsets", None)
         offset = offsets[:, a].copy() if offsets is not None else \
             np.full(lat.n_elements, lat.section_radius)
+        if offsets is not None:  # a cell halved by a plane normal to the wall (a symmetry
+            # plane, a box side) has half the footprint on the wall: half the stiffness, so a
+            # quarter model is the exact mirror quarter of the whole body at the wall too
+            for b in range(3):
+                if b != a:
+                    stiffness[offsets[:, b] == 0.0] *= 0.5
         params = np.array([a, self.position, 1.0 if self.side == "below" else -1.0, 0.0])
         arr = ctx.arrays
         if self.end_offset == "deformed" and "F" in arr and "strain.sign3" in arr:

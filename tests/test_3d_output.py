@@ -28,7 +28,7 @@ def test_run_and_export_a_3d_scene(tmp_path):
     assert x.shape[2] == 3
     # the body moves down at 5 m/s onto the wall at z = 0: its mean z falls at every frame, the
     # wall holds its bottom layer within a tenth of the grid step h = 1/3 mm, and the energy
-    # stays within 1 % (penalty contact; measured 0.34 %)
+    # stays within 1 % (penalty contact at safety 0.3, 40 steps; measured 0.31 %)
     e = ds["energy_total"].values
     assert abs(e[-1] / e[0] - 1.0) < 0.01
     assert np.all(np.diff(x[:, :, 2].mean(axis=1)) < 0)

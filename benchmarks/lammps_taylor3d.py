@@ -80,9 +80,11 @@ def run(l0: float, hg: float = 10.0, q1: float = 0.06, end: float = 80e-6) -> di
     setup = time.process_time() - c0
     c1 = time.process_time()
     steps = 0
-    while lmp.get_thermo("time") < end * (1 - 1e-9):
-        lmp.command("run 100 pre no post no" if steps else "run 100")
-        steps += 100
+    while lmp.get_thermo("time") < end * (1 - 1e-9):  # dt adapts: chunks, then the remainder
+        dt = lmp.extract_global("dt")
+        k = max(1, min(100, math.ceil((end - lmp.get_thermo("time")) / dt)))
+        lmp.command(f"run {k} pre no post no" if steps else f"run {k}")
+        steps += k
     cpu = time.process_time() - c1
     x = np.ctypeslib.as_array(lmp.gather_atoms("x", 1, 3)).reshape(-1, 3)
     t = lmp.get_thermo("time")

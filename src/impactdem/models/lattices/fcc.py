@@ -109,8 +109,9 @@ class FCC(Model):
 
     fit_volume: bool = param(False, doc="scale the cells of the curved surface layer (elements "
                              "with fewer than 12 links off the planar faces) so that the volumes "
-                             "sum to the body's; off: the centre rule alone (a surface-layer "
-                             "error first order in h, -3 % for a cylinder at 8 steps across)")
+                             "sum to the body's: after clip_volume it removes the sampling error "
+                             "(0.34 % at 4 steps across); with the centre rule alone it spreads "
+                             "the stair-step deficit (-3 % at 8 steps) over the whole layer")
 
     clip_volume: bool = param(True, doc="give each cell near the curved surface the part of the "
                               "body nearest to its centre (its Voronoi cell clipped by the "

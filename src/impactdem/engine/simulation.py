@@ -776,8 +776,9 @@ class Simulation:
         F = self.arrays.get("F")
         # end faces and outer edges carried by the recovered F where there is one (validation
         # §12: the wall row compresses below its rigid offsets; analysis/taylor_accuracy.py)
-        off = lat.surface_offset * (F[:, 1, 1] if F is not None else 1.0)
-        out = {"length_m": float(np.max(x[:, 1] + off) - np.min(x[:, 1] - off)),
+        ax = x.shape[1] - 1  # the body's axis: 1 in 2D, z in 3D
+        off = lat.surface_offset * (F[:, ax, ax] if F is not None else 1.0)
+        out = {"length_m": float(np.max(x[:, ax] + off) - np.min(x[:, ax] - off)),
                "strain_fallback_elements": int(np.count_nonzero(self.arrays.get("strain.flag", 0)))}
         if lat.axisymmetric and "outer" in lat.faces:
             outer = lat.faces["outer"]

@@ -209,7 +209,9 @@ def _small_copy(scene, elements: int):
 
 def compression_estimate(scene) -> float:
     """1D estimate of the smallest lattice stretch s in (0, 1] the auto step will follow."""
-    v = float(np.hypot(*scene.initial.velocity))
+    # a 3D body carries its own velocity (x, y, z); the scene's initial.velocity is 2D
+    velocity = getattr(scene.shape, "velocity", None) or scene.initial.velocity
+    v = float(np.linalg.norm(np.asarray(velocity, dtype=float)))
     walls = [b for b in scene.boundary if "wall" in getattr(b, "name", "")]
     if v == 0.0 or not walls:
         return 1.0

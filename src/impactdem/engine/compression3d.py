@@ -4,8 +4,8 @@
 components and the 2x2 block of F, so in 3D it misses compression along z. This is the same
 measure for positions (n, 3) and a full F (n, 3, 3): the smallest stretch |x_ij| / L0 over the
 intact links and, with F, the smallest singular value of F over the elements with a strain fit
-(sqrt of the smallest eigenvalue of F^T F). The engine should call it when the positions are 3D
-(docs/validation.md §13.10; the switch is in engine/simulation.py, not made here).
+(sqrt of the smallest eigenvalue of F^T F). The engine calls it when the positions are 3D
+(``Simulation._compression``).
 """
 
 from __future__ import annotations

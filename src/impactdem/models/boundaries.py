@@ -194,10 +194,11 @@ def constrain_velocity(t, v, mass, elements, params):
     return w
 
 
-def _mask(ctx, components, key) -> tuple[float, float]:
+def _mask(ctx, components, key) -> tuple[float, ...]:
+    """1.0 for every constrained component of the lattice's axes (2 or 3), else 0.0."""
     names = ctx.lattice.axis_names
     if "all" in components:
-        return 1.0, 1.0
+        return tuple(1.0 for _ in names)
     for c in components:
         if c not in names:
             raise SceneError(f"{key}.components", "unknown component", value=c,

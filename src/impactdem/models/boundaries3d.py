@@ -16,7 +16,13 @@ from ..errors import SceneError
 from ..interfaces import Kernel, Model, Setup, SetupContext
 from ..params import finite, non_negative, param, positive
 from . import wall_end_offset
-from .boundaries import constrain_velocity, wall_forces  # both dimension-generic
+from .boundaries import (  # dimension-generic: the FCC lattice's axes are named x, y, z
+    _axis_index,
+    _face_elements,
+    _mask,
+    constrain_velocity,
+    wall_forces,
+)
 
 AXES = ("x", "y", "z")
 
@@ -26,30 +32,6 @@ def _need_3d(ctx: SetupContext, key: str, name: str) -> None:
         raise SceneError(f"{key}.model", "is a boundary condition of 3D bodies; use the 2D "
                          "conditions (fixed, velocity, rigid-wall) for plane strain and "
                          "axisymmetry", value=name)
-
-
-def _face(ctx: SetupContext, face: str, key: str) -> np.ndarray:
-    faces = ctx.lattice.faces
-    if face not in faces:
-        raise SceneError(f"{key}.face", "unknown face of this lattice", value=face,
-                         allowed=sorted(faces))
-    return faces[face].astype(np.int64)
-
-
-def _axis(axis: str, key: str) -> int:
-    if axis not in AXES:
-        raise SceneError(f"{key}.axis", "unknown axis", value=axis, allowed=AXES)
-    return AXES.index(axis)
-
-
-def _mask(components, key) -> list[float]:
-    if "all" in components:
-        return [1.0, 1.0, 1.0]
-    for c in components:
-        if c not in AXES:
-            raise SceneError(f"{key}.components", "unknown component", value=c,
-                             allowed=(*AXES, "all"))
-    return [1.0 if a in components else 0.0 for a in AXES]
 
 
 def _velocity3(inst, attribute, value):
@@ -75,8 +57,8 @@ class PrescribedVelocity3D(Model):
 
     def setup(self, ctx: SetupContext) -> Setup:
         _need_3d(ctx, ctx.key, self.name)
-        elements = _face(ctx, self.face, ctx.key)
-        params = np.array(_mask(self.components, ctx.key) + list(self.velocity)
+        elements = _face_elements(ctx, self.face, ctx.key)
+        params = np.array(list(_mask(ctx, self.components, ctx.key)) + list(self.velocity)
                           + [self.ramp_time], dtype=float)
         kernel = Kernel("constrain", constrain_velocity,
                         ("t", "v", "mass", "self.elements", "self.params"),
@@ -111,8 +93,8 @@ class SymmetryPlane(Model):
 
     def setup(self, ctx: SetupContext) -> Setup:
         _need_3d(ctx, ctx.key, self.name)
-        a = _axis(self.axis, ctx.key)
-        elements = _face(ctx, self.face or f"symmetry-{self.axis}", ctx.key)
+        a = _axis_index(ctx, self.axis, ctx.key)
+        elements = _face_elements(ctx, self.face or f"symmetry-{self.axis}", ctx.key)
         coord = ctx.lattice.positions[elements, a]
         spread = float(np.ptp(coord)) if coord.size else 0.0
         if spread > 1e-9 * ctx.lattice.section_radius:
@@ -162,7 +144,7 @@ class RigidWall3D(Model):
 
         _need_3d(ctx, ctx.key, self.name)
         lat, mat = ctx.lattice, ctx.material
-        a = _axis(self.axis, ctx.key)
+        a = _axis_index(ctx, self.axis, ctx.key)
         kn = normal_stiffness(mat.youngs_modulus, mat.poisson_ratio, 2.0 * lat.section_radius)
         stiffness = np.full(lat.n_elements, self.stiffness_factor * 4.0 * 2.0 * kn)
         offsets = getattr(lat, "surface_offsets", None)

@@ -26,6 +26,21 @@ import numpy as np
 from numba import njit
 
 
+@njit(inline="always")
+def _deformed_penalty(i, x, f, F, offset, stiffness, axis, pos, sign):
+    """The penalty of element i with the end offset c F_aa: adds the normal force to f[i] and
+    returns (normal force [N], dE/dF_aa [N m], 0 where F does not enter, energy [J])."""
+    c = offset[i]
+    faa = F[i, axis, axis] if c > 0.0 else 1.0
+    pen = sign * (pos - x[i, axis]) + c * max(faa, 0.0)
+    if pen <= 0.0:
+        return 0.0, 0.0, 0.0
+    fi = stiffness[i] * pen
+    f[i, axis] += sign * fi
+    t = fi * c if c > 0.0 and faa > 0.0 else 0.0
+    return fi, t, 0.5 * stiffness[i] * pen * pen
+
+
 @njit(cache=True)
 def wall_forces_deformed(x, f, F, offset, stiffness, ptr, idx, grad, sign_k, params):
     """Frictionless penalty wall, end offset c F_aa (see the module docstring).
@@ -33,31 +48,23 @@ def wall_forces_deformed(x, f, F, offset, stiffness, ptr, idx, grad, sign_k, par
     params: axis, position [m], normal sign, total normal force [N] (out). Returns the penalty
     energy [J]."""
     axis = int(params[0])
-    pos = params[1]
-    sign = params[2]
     e = 0.0
     total = 0.0
     for i in range(x.shape[0]):
-        c = offset[i]
-        faa = F[i, axis, axis] if c > 0.0 else 1.0
-        pen = sign * (pos - x[i, axis]) + c * max(faa, 0.0)
-        if pen > 0.0:
-            fi = stiffness[i] * pen
-            f[i, axis] += sign * fi
-            total += fi
-            e += 0.5 * stiffness[i] * pen * pen
-            if c > 0.0 and faa > 0.0:
-                t = fi * c  # dE/dF_aa
-                s = 0.0
-                for k in range(ptr[i], ptr[i + 1]):
-                    j = idx[k]
-                    g = t * grad[k, axis]
-                    if axis == 0:
-                        f[j, 0] -= sign_k[k] * g
-                    else:
-                        f[j, axis] -= g
-                    s += g
-                f[i, axis] += s
+        fi, t, ei = _deformed_penalty(i, x, f, F, offset, stiffness, axis, params[1], params[2])
+        total += fi
+        e += ei
+        if t != 0.0:  # dE/dF_aa through the strain operator (a ring mirror flips axis 0)
+            s = 0.0
+            for k in range(ptr[i], ptr[i + 1]):
+                j = idx[k]
+                g = t * grad[k, axis]
+                if axis == 0:
+                    f[j, 0] -= sign_k[k] * g
+                else:
+                    f[j, axis] -= g
+                s += g
+            f[i, axis] += s
     params[3] = total
     return e
 
@@ -85,27 +92,19 @@ def wall_forces_deformed3(x, f, F, offset, stiffness, ptr, idx, grad, sign3, par
     params: axis, position [m], normal sign, total normal force [N] (out). Returns the penalty
     energy [J]."""
     axis = int(params[0])
-    pos = params[1]
-    sign = params[2]
     e = 0.0
     total = 0.0
     for i in range(x.shape[0]):
-        c = offset[i]
-        faa = F[i, axis, axis] if c > 0.0 else 1.0
-        pen = sign * (pos - x[i, axis]) + c * max(faa, 0.0)
-        if pen > 0.0:
-            fi = stiffness[i] * pen
-            f[i, axis] += sign * fi
-            total += fi
-            e += 0.5 * stiffness[i] * pen * pen
-            if c > 0.0 and faa > 0.0:
-                t = fi * c  # dE/dF_aa
-                s = 0.0
-                for k in range(ptr[i], ptr[i + 1]):
-                    g = t * grad[k, axis]
-                    f[idx[k], axis] -= sign3[k, axis] * g
-                    s += g
-                f[i, axis] += s
+        fi, t, ei = _deformed_penalty(i, x, f, F, offset, stiffness, axis, params[1], params[2])
+        total += fi
+        e += ei
+        if t != 0.0:
+            s = 0.0
+            for k in range(ptr[i], ptr[i + 1]):
+                g = t * grad[k, axis]
+                f[idx[k], axis] -= sign3[k, axis] * g
+                s += g
+            f[i, axis] += s
     params[3] = total
     return e
 

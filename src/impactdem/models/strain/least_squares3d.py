@@ -26,7 +26,7 @@ from numba import njit
 from ...errors import ModelError
 from ...interfaces import Kernel, Model, Setup, SetupContext
 from ...params import param
-from .operator import FLAG_NONE, neighbour_csr_links
+from .operator import FLAG_NONE, exact_rows, least_norm, neighbour_csr_links
 
 COND_LIMIT = 1e8
 #: Interior consistency residual (fraction of V/R) above which ``auto`` corrects the operator.
@@ -139,8 +139,7 @@ def consistent_gradients3(ptr, idx, grad, flag, X, volume, interior, sign=None, 
     normal component B_j[a] is not constrained: in the whole body it vanishes by symmetry (the
     rows on the far side of the plane, absent here, cancel it). ``rows`` (n,) bool: only these
     rows change (the band around the inconsistent elements; None: all)."""
-    from scipy.sparse import coo_matrix, identity
-    from scipy.sparse.linalg import splu
+    from scipy.sparse import coo_matrix
 
     n, dim = X.shape
     nnz = idx.size
@@ -190,23 +189,12 @@ def consistent_gradients3(ptr, idx, grad, flag, X, volume, interior, sign=None, 
     rscale = float(np.abs(rhs).max()) if rhs.size else 0.0
     if rscale == 0.0:
         return grad
-    AAt = (A @ A.T).tocsc()
-    eps = tol * float(AAt.diagonal().max())
-    lu = splu(AAt + eps * identity(AAt.shape[0], format="csc"))
-    b = rhs / rscale
-    sol = A.T @ lu.solve(b)
-    for _ in range(2):  # iterative refinement against the regularisation
-        sol += A.T @ lu.solve(b - A @ sol)
+    sol = least_norm(A, rhs / rscale, tol)
     dg_real = sol.reshape(real.size, dim) * scale_of[:, None]
     out = grad.copy()
     moved = col_of >= 0
     out[moved] += sign[moved] * dg_real[col_of[moved]] * rscale / L
-    M = np.zeros((n, dim, dim))  # exactness to round-off, row by row
-    np.add.at(M, owner, out[:, :, None] * (d * L)[:, None, :])
-    ok = (flag < FLAG_NONE) & changes
-    Minv = np.tile(np.eye(dim), (n, 1, 1))
-    Minv[ok] = np.linalg.inv(M[ok])
-    return np.einsum("kab,kb->ka", Minv[owner], out)
+    return exact_rows(out, owner, d * L, (flag < FLAG_NONE) & changes)
 
 
 @njit(cache=True)

@@ -322,8 +322,7 @@ def consistent_gradients(ptr, idx, grad, sign, flag, X, volume, axisymmetric: bo
     (Chen, Hillman & Ruter 2013, in its Galerkin form: the same operator gives strains and
     forces, so the forces stay energy consistent), by a sparse direct solve of the normal
     equations. Mirror ghosts are not supported."""
-    from scipy.sparse import coo_matrix, identity
-    from scipy.sparse.linalg import splu
+    from scipy.sparse import coo_matrix
 
     if np.any(sign < 0):
         raise ValueError("consistent integration needs an operator without mirror ghosts")
@@ -364,20 +363,34 @@ def consistent_gradients(ptr, idx, grad, sign, flag, X, volume, axisymmetric: bo
     scale = float(np.abs(rhs).max()) if rhs.size else 0.0
     if scale == 0.0:
         return grad
-    # least norm: dg = A^T lam with (A A^T + eps I) lam = rhs (sparse direct solve; the tiny
-    # eps regularises the redundant constraints, the row fix below restores exactness)
+    sol = least_norm(A, rhs / scale, tol)
+    out = grad + sol.reshape(nnz, 2) * scale / L
+    return exact_rows(out, owner, d * L, flag < FLAG_NONE)
+
+
+def least_norm(A, b, tol: float) -> np.ndarray:
+    """The least-norm solution x = A^T lam of A x = b, (A A^T + eps I) lam = b by a sparse
+    direct solve (the tiny eps = tol x max diag regularises redundant constraints) with two
+    steps of iterative refinement against the regularisation."""
+    from scipy.sparse import identity
+    from scipy.sparse.linalg import splu
+
     AAt = (A @ A.T).tocsc()
     eps = tol * float(AAt.diagonal().max())
     lu = splu(AAt + eps * identity(AAt.shape[0], format="csc"))
-    b = rhs / scale
     sol = A.T @ lu.solve(b)
-    for _ in range(2):  # iterative refinement against the regularisation
+    for _ in range(2):
         sol += A.T @ lu.solve(b - A @ sol)
-    out = grad + sol.reshape(nnz, 2) * scale / L
-    # restore exactness to round-off row by row: g_k <- M_i^-1 g_k, M_i = sum_k g_k (x) d_k
-    M = np.zeros((n, 2, 2))
-    np.add.at(M, owner, out[:, :, None] * (d * L)[:, None, :])
-    ok = flag < FLAG_NONE
-    Minv = np.tile(np.eye(2), (n, 1, 1))
+    return sol
+
+
+def exact_rows(grad, owner, d, ok) -> np.ndarray:
+    """Gradient weights made exact for affine fields to round-off, row by row (after a
+    correction): g_k <- M_i^-1 g_k with M_i = sum_k g_k (x) d_k (d the link vectors), on the
+    rows ``ok``; the others unchanged."""
+    n, dim = ok.size, grad.shape[1]
+    M = np.zeros((n, dim, dim))
+    np.add.at(M, owner, grad[:, :, None] * d[:, None, :])
+    Minv = np.tile(np.eye(dim), (n, 1, 1))
     Minv[ok] = np.linalg.inv(M[ok])
-    return np.einsum("kab,kb->ka", Minv[owner], out)
+    return np.einsum("kab,kb->ka", Minv[owner], grad)

@@ -36,14 +36,14 @@ minimal traffic of one link update).
 from __future__ import annotations
 
 import argparse
+import functools
 import math
 import os
-import time
 
 import numpy as np
 from numba import njit
 
-from impactdem.bench import BYTES_PER_LINK, _triad, bench_simulation
+from impactdem.bench import BYTES_PER_LINK, _triad, bench_simulation, best_seconds
 from impactdem.engine.schedule import link_schedule
 from impactdem.models.links.elastic import elastic_link
 
@@ -232,18 +232,7 @@ def element_links(n: int, links: np.ndarray):
     return eptr, lid[order].astype(np.int32), sgn[order]
 
 
-def best(fn, repeat: int, min_time: float = 0.1) -> float:
-    fn()
-    t0 = time.perf_counter()
-    fn()
-    calls = max(1, int(min_time / max(time.perf_counter() - t0, 1e-9)))
-    out = math.inf
-    for _ in range(repeat):
-        t0 = time.perf_counter()
-        for _ in range(calls):
-            fn()
-        out = min(out, (time.perf_counter() - t0) / calls)
-    return out
+best = functools.partial(best_seconds, min_time=0.1)  # [s] per sample
 
 
 def main() -> None:

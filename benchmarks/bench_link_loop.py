@@ -13,12 +13,12 @@ bar at K = 16, plus the whole Taylor step. Ratios > 1 mean the generated loop is
 from __future__ import annotations
 
 import argparse
+import functools
 import math
-import time
 
 from numba import njit
 
-from impactdem.bench import bench_simulation
+from impactdem.bench import bench_simulation, best_seconds
 from impactdem.config import load_scene
 from impactdem.engine import Simulation
 from impactdem.models.links.scatter import scatter_dEdF
@@ -94,19 +94,7 @@ def LEGACY_mls_stress_forces(x, X, f, links, F, P, volume, ptr, idx, grad, sign,
     return e
 
 
-def best(fn, repeat: int, min_time: float = 0.1) -> float:
-    """Best seconds per call over ``repeat`` samples of at least ``min_time`` each."""
-    fn()
-    t0 = time.perf_counter()
-    fn()
-    calls = max(1, int(min_time / max(time.perf_counter() - t0, 1e-9)))
-    out = math.inf
-    for _ in range(repeat):
-        t0 = time.perf_counter()
-        for _ in range(calls):
-            fn()
-        out = min(out, (time.perf_counter() - t0) / calls)
-    return out
+best = functools.partial(best_seconds, min_time=0.1)  # [s] per sample
 
 
 def main(repeat: int = 7) -> None:

@@ -15,7 +15,6 @@ of Simulation.calibrate_time_step timed by a wrapper: its count, time and share 
 from __future__ import annotations
 
 import argparse
-import math
 import os
 import time
 import tomllib
@@ -23,7 +22,7 @@ from pathlib import Path
 
 import numba
 
-from impactdem.bench import bench_simulation
+from impactdem.bench import bench_simulation, best_seconds
 from impactdem.config import scene_from_dict
 from impactdem.engine import Simulation
 from impactdem.plugins import get_plugins
@@ -37,18 +36,7 @@ def taylor(across: int) -> Simulation:
     return Simulation(scene_from_dict(data, get_plugins().registry))
 
 
-def best(fn, repeat: int, min_time: float = 0.05) -> float:
-    fn()
-    t0 = time.perf_counter()
-    fn()
-    calls = max(1, int(min_time / max(time.perf_counter() - t0, 1e-9)))
-    out = math.inf
-    for _ in range(repeat):
-        t0 = time.perf_counter()
-        for _ in range(calls):
-            fn()
-        out = min(out, (time.perf_counter() - t0) / calls)
-    return out
+best = best_seconds
 
 
 def share(across: int) -> None:

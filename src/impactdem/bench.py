@@ -42,8 +42,9 @@ def stream_triad(n: int = 1 << 23, repeat: int = 5) -> float:
     return 24.0 * n / best
 
 
-def _best(fn, repeat: int, min_time: float = 0.05) -> tuple[float, int]:
-    """(best seconds per call, calls per sample); each sample lasts at least ``min_time``."""
+def best_seconds(fn, repeat: int, min_time: float = 0.05) -> float:
+    """Best seconds per call of ``fn`` over ``repeat`` samples, each lasting at least
+    ``min_time`` [s] (after two warm-up calls); the benchmarks share it."""
     fn()
     t0 = time.perf_counter()
     fn()
@@ -54,7 +55,7 @@ def _best(fn, repeat: int, min_time: float = 0.05) -> tuple[float, int]:
         for _ in range(calls):
             fn()
         best = min(best, (time.perf_counter() - t0) / calls)
-    return best, calls
+    return best
 
 
 def bench_simulation(n_links: int):
@@ -89,12 +90,12 @@ def run_benchmarks(n_links: int = 100_000, repeat: int = 5, echo=print) -> dict:
     inner = getattr(sim.module, f"_{loop.__name__}")
     loop_args = [a[k] for k in names] + [link_schedule(a["links"])]
     nl, ne = a["links"].shape[0], a["x"].shape[0]
-    t_link, _ = _best(lambda: inner(*loop_args), repeat)
+    t_link = best_seconds(lambda: inner(*loop_args), repeat)
     rate = nl / t_link
     bw = stream_triad(repeat=repeat)
     steps = 20
     args = sim.args()
-    t_step, _ = _best(lambda: sim.module.run(steps, 0.0, sim.dt, *args), repeat)
+    t_step = best_seconds(lambda: sim.module.run(steps, 0.0, sim.dt, *args), repeat)
     step_rate = steps * ne / t_step
     out = {"links": nl, "elements": ne, "link_updates_per_s": rate, "triad_bytes_per_s": bw,
            "bytes_per_link_update": bw / rate, "bandwidth_bound_fraction":

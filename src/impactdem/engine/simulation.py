@@ -79,7 +79,6 @@ class Simulation:
                                models=models_by_kind, key=key)
             self._add_setup(prefix, key, model, model.setup(ctx))
         kernels = self.kernels
-        omega2_extra = self._omega2_extra
         if self._has_failure:
             self._refuse_unmasked(kernels)
             self._add_failure_arrays()
@@ -91,8 +90,6 @@ class Simulation:
                                                   key="contact"))
         kernels.sort(key=lambda pk: PHASES.index(pk[1].phase))
         names = set(codegen.CORE_ARRAYS)
-        if any(k.phase == "link" for _, k in kernels):
-            names.add("links")
         if scene.contact is not None:
             names.update(("pair_xref", "pair_skin"))
         for prefix, k in kernels:
@@ -112,11 +109,10 @@ class Simulation:
         # the output F, P and sigma): a restart restores them rather than re-evaluating
         self.state_names.update(k for k in ("F", "P", "sigma", "link_f", "link_e") if k in a)
         self.arg_names = sorted(names)
-        self.kernels = kernels
         self.module = codegen.build(kernels, self.arg_names, dim=X.shape[1],
                                     parallel=threads.parallel_for(lat.n_elements))
         self.time = 0.0
-        self._setup_time_step(omega2_extra)
+        self._setup_time_step()
 
     # -- set-up -------------------------------------------------------------------------------
     def _strain_for(self, scene, lattice):
@@ -599,8 +595,7 @@ class Simulation:
         w = math.sqrt(w_int ** 2 + self._omega2_extra * timestep.MARGIN ** 2)
         return 2.0 / w if w > 0 else math.inf
 
-    def _setup_time_step(self, omega2_extra: float) -> None:
-        self._omega2_extra = omega2_extra
+    def _setup_time_step(self) -> None:
         self.dt_crit = self.calibrate_time_step()
         scenes = [(g.lattice, g.scene) for g in self.groups] or [(self.lattice, self.scene)]
         self.dt_crit_lattice = min(timestep.lattice_estimate(lat.section_radius,

@@ -13,7 +13,7 @@ from ..errors import SceneError
 from ..interfaces import Kernel, Model, Setup, SetupContext
 from ..params import finite, non_negative, param, positive
 from . import wall_end_offset
-from .links.elastic import half_link_stiffness
+from .links.elastic import half_link_stiffness, mindlin_ratio
 
 
 def _face_elements(ctx: SetupContext, face: str, key: str) -> np.ndarray:
@@ -136,10 +136,8 @@ class RigidWall(Model):
         stiffness = self.stiffness_factor * kappa * measure
         offset = lat.surface_offset if axis == 1 else R.copy()
         sign = 1.0 if self.side == "below" else -1.0
-        nu = np.asarray(mat.poisson_ratio)
-        # Mindlin's ratio; with several materials the largest (the stable-step bound holds)
         kt = self.tangential_ratio if self.tangential_ratio is not None else \
-            float(np.max(2.0 * (1.0 - nu) / (2.0 - nu)))
+            mindlin_ratio(mat.poisson_ratio)
         params = np.array([axis, self.position, sign, 0.0, self.friction, kt])
         arrays = {"offset": offset.astype(float), "stiffness": stiffness, "params": params}
         omega2 = float(np.max(stiffness / (ctx.arrays["mass"])))

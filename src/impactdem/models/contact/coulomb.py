@@ -28,7 +28,7 @@ import numpy as np
 from ...interfaces import Kernel, Model, Setup, SetupContext
 from ...params import in_range, non_negative, param, positive
 from ..boundaries import wall_forces
-from ..links.elastic import half_link_stiffness
+from ..links.elastic import half_link_stiffness, mindlin_ratio
 from .kernels import spring_dashpot_coulomb
 
 #: Smallest restitution a never-attractive linear spring-dashpot reaches while underdamped
@@ -116,10 +116,8 @@ class CoulombContact(Model):
         area = 2.0 * math.sqrt(3.0) * R * R
         kappa = self.stiffness_factor * half_link_stiffness(mat.youngs_modulus,
                                                             mat.poisson_ratio, area, R)
-        nu = np.asarray(mat.poisson_ratio)
-        # Mindlin's ratio; with several materials the largest (the stable-step bound holds)
         kt = self.tangential_ratio if self.tangential_ratio is not None else \
-            float(np.max(2.0 * (1.0 - nu) / (2.0 - nu)))
+            mindlin_ratio(mat.poisson_ratio)
         params = np.array([1.0 if lat.axisymmetric else 0.0, self.cutoff(ctx),
                            damping_ratio(self.restitution), self.friction, kt, lat.thickness,
                            1.0 if self.normal == "hertz" else 0.0])

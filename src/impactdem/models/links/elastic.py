@@ -33,6 +33,13 @@ def half_link_stiffness(E: float, nu: float, cell_area, R: float):
     return E * np.asarray(cell_area) / (3.0 * R * R * (1.0 + nu) * (1.0 - 2.0 * nu))
 
 
+def mindlin_ratio(poisson_ratio) -> float:
+    """Mindlin's tangential / normal contact stiffness 2(1 - nu)/(2 - nu); for several
+    materials (an (n,) array of nu) the largest, so that the stable-step bound holds."""
+    nu = np.asarray(poisson_ratio, dtype=float)
+    return float(np.max(2.0 * (1.0 - nu) / (2.0 - nu)))
+
+
 def link_stiffness(lattice, E: float, nu: float, *, full_cells: bool = True) -> np.ndarray:
     """Series normal stiffness k_n of every link [N/m]."""
     area = np.full(lattice.n_elements, 2.0 * math.sqrt(3.0) * lattice.section_radius ** 2)

@@ -19,8 +19,11 @@ from __future__ import annotations
 import attrs
 import numpy as np
 
-#: per-link arrays (the rest of the shared arrays are per element)
-PER_LINK = ("intact", "break_time", "break_mode", "link_f", "link_scale", "link_e")
+from .codegen import LINK_LOOP_ARRAYS
+
+#: per-link arrays (the rest of the shared arrays are per element): the link loop's and the
+#: break records
+PER_LINK = (*LINK_LOOP_ARRAYS, "break_time", "break_mode")
 #: arrays a group shares unsliced
 UNSLICED = ("energy",)
 #: the body's own lattice arrays, made once per group

@@ -83,6 +83,16 @@ for name, make in (("taylor", taylor), ("elastic", elastic), ("fracture", fractu
                        "energy": [e[k] for k in sorted(e)],
                        "events": [list(ev) for ev in getattr(sim, "events", [])]}
     result[name] = runs
+# the run's own thread choice (engine/thread_choice.py), made to switch at every chunk
+import impactdem.engine.thread_choice as tc
+tc.ThreadChoice.__init__.__defaults__ = (1, 1, 1)
+numba.set_num_threads(2)
+sim, go = taylor()
+sim.module = codegen.build(sim.kernels, sim.arg_names, parallel=True)
+sim._thread_choice = True
+summary = go()
+result["chosen"] = {"x": sim.arrays["x"].tolist(), "v": sim.arrays["v"].tolist(),
+                    "steps_at": {str(k): v for k, v in summary["steps_per_thread_count"].items()}}
 from impactdem.engine.parallel_scatter import scatter_dEdF_parallel
 sim, _ = taylor()
 a = sim.arrays
@@ -122,6 +132,15 @@ def test_one_and_two_threads_give_bit_identical_motion(runs, scene):
     assert np.array_equal(r["p2"]["energy"], r["p2again"]["energy"])  # run to run, same count
     if scene == "fracture":
         assert len(r["p1"]["events"]) > 0  # the comparison did include links breaking
+
+
+def test_thread_count_chosen_between_chunks_keeps_the_motion(runs):
+    """The default run switches between 1 and 2 threads between chunks (here at every chunk):
+    the parallel module moves the elements bit for bit alike at either count, so the positions
+    and velocities equal the 2-thread run's exactly, and both counts took steps."""
+    chosen, p2 = runs["chosen"], runs["taylor"]["p2"]
+    assert chosen["x"] == p2["x"] and chosen["v"] == p2["v"]
+    assert chosen["steps_at"]["1"] > 0 and chosen["steps_at"]["2"] > 0
 
 
 @pytest.mark.parametrize("scene", ["taylor", "elastic", "fracture"])
@@ -289,14 +308,16 @@ def test_cache_key_and_source_carry_the_parallel_setting():
 
 def test_default_step_kind_follows_the_lattice_size(monkeypatch):
     """With no thread count asked for, only lattices of AUTO_MIN_ELEMENTS or more get the
-    parallel step (small ones measured slower on 2 threads); a count asked for always wins, and
-    one thread is always serial."""
+    parallel step, and the run chooses its thread count; a count asked for always wins (and
+    is kept for the whole run), and one thread is always serial."""
     monkeypatch.delenv(threads.ENV, raising=False)
     monkeypatch.setattr(threads, "_ASKED", False)
     monkeypatch.setattr(threads, "current", lambda: 2)
-    big = threads.AUTO_MIN_ELEMENTS
-    assert not threads.parallel_for(2248) and threads.parallel_for(big)
+    monkeypatch.setattr(threads, "available", lambda: 2)
+    big, small = threads.AUTO_MIN_ELEMENTS, threads.AUTO_MIN_ELEMENTS - 1
+    assert not threads.parallel_for(small) and threads.parallel_for(big)
+    assert threads.chosen_by_run()
     monkeypatch.setattr(threads, "_ASKED", True)
-    assert threads.parallel_for(2248)
+    assert threads.parallel_for(small) and not threads.chosen_by_run()
     monkeypatch.setattr(threads, "current", lambda: 1)
     assert not threads.parallel_for(big)

@@ -412,6 +412,9 @@ def run(scene_path, out, overrides, progress, overwrite, force, restart, n_threa
     click.echo(f"  steps: {summary['steps']}  dt: {summary['dt']:.4g} s  wall: "
                f"{summary['wall_time_s']:.2f} s  ({summary['element_steps_per_s']:.3g} "
                f"element-steps/s)")
+    if "steps_per_thread_count" in summary:  # the run chose (engine/thread_choice.py)
+        shares = ", ".join(f"{n} at {k}" for k, n in summary["steps_per_thread_count"].items())
+        click.echo(f"  threads chosen by measured speed: steps {shares} thread(s)")
     click.echo(f"  energy balance error: {100 * summary['energy_balance_error']:.3g} %")
     if sim.lattice.axisymmetric:
         click.echo(f"  final length: {summary['length_m'] * 1e3:.4g} mm   max radius: "

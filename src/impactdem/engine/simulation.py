@@ -12,6 +12,7 @@ from ..errors import HealthError, ModelError
 from ..interfaces import ENERGY_BUCKETS, PHASES, POTENTIAL_BUCKETS, SetupContext, resolve
 from ..models.strain.operator import FLAG_NONE
 from . import bodies, codegen, threads, timestep
+from .thread_choice import ThreadChoice
 
 #: Intact links an element needs to keep its strain fit (and so its stress) once links have
 #: broken, unless the link law says otherwise (``min_intact_links(space)``). With fewer, one-sided
@@ -109,8 +110,10 @@ class Simulation:
         # the output F, P and sigma): a restart restores them rather than re-evaluating
         self.state_names.update(k for k in ("F", "P", "sigma", "link_f", "link_e") if k in a)
         self.arg_names = sorted(names)
-        self.module = codegen.build(kernels, self.arg_names, dim=X.shape[1],
-                                    parallel=threads.parallel_for(lat.n_elements))
+        parallel = threads.parallel_for(lat.n_elements)
+        self.module = codegen.build(kernels, self.arg_names, dim=X.shape[1], parallel=parallel)
+        # no count asked for: the run picks 1 or all threads by measured speed (thread_choice)
+        self._thread_choice = parallel and threads.chosen_by_run()
         self.time = 0.0
         self._setup_time_step()
 
@@ -683,6 +686,7 @@ class Simulation:
             n_steps, dt_min = self._restore_driver_state(health, meta, driver)
             start = meta["frame"] + 1
             e = self.energies()
+        choice = ThreadChoice(threads.current()) if self._thread_choice else None
         t0 = _time.perf_counter()
         for k in range(start, times.size):
             frame_steps = 0
@@ -696,7 +700,11 @@ class Simulation:
                     dt = remaining / n
                 self.dt = dt
                 dt_min = min(dt_min, dt)
+                if choice is not None:
+                    choice.before_chunk()
                 t, taken, broke, moved = self.module.run(n, self.time, dt, *self.args())
+                if choice is not None:
+                    choice.after_chunk(taken)
                 self.time = float(t)
                 frame_steps += taken
                 self._after_chunk(broke, moved)
@@ -714,6 +722,8 @@ class Simulation:
             if stop_after_frame is not None and k >= stop_after_frame:
                 break
         wall = _time.perf_counter() - t0
+        if choice is not None:
+            choice.restore()
         summary = {"steps": n_steps, "dt": self.dt, "dt_min": dt_min, "wall_time_s": wall,
                    "element_steps_per_s": n_steps * self.lattice.n_elements / max(wall, 1e-12),
                    "energy": e, "energy_balance_error": health.balance_error(e),
@@ -721,6 +731,8 @@ class Simulation:
                    "first_inversion_s": health.first_inversion}
         if "pairs" in self.arrays:
             summary["contact_rebuilds"] = self.contact_rebuilds
+        if choice is not None:
+            summary["steps_per_thread_count"] = dict(choice.steps_at)
         summary.update(self.observables())
         return summary
 

@@ -2,13 +2,13 @@
 
 ``impactdem run`` applies ``--threads`` (else the variable, else all cores) before it builds the
 step; through the Python API numba's own setting counts (``numba.set_num_threads``, or
-``IMPACTDEM_THREADS``, applied at the first step build). Default: every thread numba may start
-(``NUMBA_NUM_THREADS``, by default the number of cores), but with no count asked for, only
-lattices of ``AUTO_MIN_ELEMENTS`` or more get the parallel step: below that the parallel regions
-are too short to pay (measured). With one thread the engine renders the serial step module (no
-``prange`` overhead, a faster cold compile); with more, the parallel one.
-Both add the forces in the same order (docs/performance.md, "Threads and step cost"): the choice
-changes the speed, and the results only at round-off.
+``IMPACTDEM_THREADS``, applied at the first step build). A count asked for is what every chunk
+uses. With none, lattices of ``AUTO_MIN_ELEMENTS`` or more get the parallel step and the run
+chooses 1 or all threads between chunks by measured speed (engine/thread_choice.py: the
+parallel module moves the elements bit for bit alike at any count); smaller lattices get the
+serial step (no ``prange`` overhead, a faster cold compile). Serial and parallel modules add the
+forces in the same order (docs/performance.md, "Threads and step cost"): the choice changes
+the speed, and the results only at round-off.
 """
 
 from __future__ import annotations
@@ -28,6 +28,12 @@ ENV = "IMPACTDEM_THREADS"
 # 0.95-1.5x with the passive policy (docs/performance.md, "Threads and step cost"). Passive
 # unless the user chose; read by libgomp when it loads (at the first parallel region).
 os.environ.setdefault("OMP_WAIT_POLICY", "passive")
+# ... but a thread that sleeps at once after every region is woken dozens of times a step (the
+# step's regions last 20-100 us): on an idle machine that halves the 2-thread speed-up. A bounded
+# spin (3e4 iterations, tens of microseconds) covers the gap between the regions of one step and
+# still sleeps between chunks: Taylor bar K = 24 on 2 threads 1.79x against 0.93x passive
+# (docs/performance.md, "Threads chosen by measurement"); libgomp reads it with the policy.
+os.environ.setdefault("GOMP_SPINCOUNT", "30000")
 # OpenBLAS worker threads spin for 2^28 cycles (~0.1 s) after they start (at library load) before
 # they sleep; on a busy 2-core machine that takes the core the start-up needs. 2^4 cycles: they
 # sleep at once (BLAS is not on impactdem's hot path). Read when the library loads: this covers
@@ -63,12 +69,11 @@ def requested(value=None, key: str = "--threads") -> int:
 
 
 #: With no thread count asked for, a lattice of at least this many elements gets the parallel
-#: step and a smaller one the serial step. Measured on 2 cores (docs/performance.md, "Threads
-#: and step cost"): the default Taylor bar (2,248 elements) ran 2.4x slower on 2 threads
-#: (43.7 s against 18.4 s; parallel regions of 20-100 us, woken from the passive wait), K = 24
-#: (about 5,000 elements) 1.25x slower, a 33,000-element elastic block 1.04x faster; a
-#: 1e6-link block 1.88x faster.
-AUTO_MIN_ELEMENTS = 200_000
+#: step (and the run's choice of 1 or all threads), a smaller one the serial step. The parallel
+#: module at one thread is as fast as the serial one from the default Taylor bar (2,248
+#: elements) up (1.08-1.16x, docs/performance.md "Threads chosen by measurement"); below, its
+#: compile time is not repaid.
+AUTO_MIN_ELEMENTS = 2_000
 
 _ASKED = False
 
@@ -83,6 +88,11 @@ def apply(value=None, key: str = "--threads") -> int:
     n = requested(value, key)
     numba.set_num_threads(n)
     return n
+
+
+def chosen_by_run() -> bool:
+    """Whether the run picks the thread count between chunks (no count was asked for)."""
+    return not _ASKED and available() > 1
 
 
 def parallel_for(n_elements: int) -> bool:

@@ -3,6 +3,7 @@
 components) and the ParaView export with the 3D positions as they are."""
 
 import math
+import tomllib
 from pathlib import Path
 
 import numpy as np
@@ -70,6 +71,12 @@ def test_quarter_bar_example_checks(tmp_path):
     r = CliRunner().invoke(main, ["check", str(example)])
     assert r.exit_code == 0, r.output
     assert "mls-stress-3d" in r.output
+    # the quarter's extent is the body's (radius, radius, length), faces included: 4 digits
+    body = tomllib.loads(example.read_text())["body"]
+    line = next(x for x in r.output.splitlines() if "modelled extent (x, y, z)" in x)
+    got = [float(v) for v in line.split(":")[1].split("/")]
+    want = [body["radius"], body["radius"], body["length"]]
+    assert np.allclose(got, want, rtol=5e-4), (got, want)
 
 
 def test_compression_ratio3_sees_compression_along_z():

@@ -67,18 +67,27 @@ _set = click.option("--set", "overrides", multiple=True, metavar="KEY=VALUE",
                     help="override a scene key, e.g. --set lattice.elements_across=16")
 
 
+def _modelled_extent(lat, X) -> dict:
+    """The lattice's extent including the elements' own size [m]: (across, along) in 2D (an
+    axisymmetric section from the axis), (x, y, z) in 3D (to the elements' planar faces)."""
+    offsets = getattr(lat, "surface_offsets", None)
+    if X.shape[1] == 3 and offsets is not None:
+        return {"modelled extent (x, y, z) [m]": tuple(
+            float((X[:, c] + offsets[:, c]).max() - (X[:, c] - offsets[:, c]).min())
+            for c in range(3))}
+    half = math.sqrt(3) / 2 * lat.section_radius
+    across = X[:, 0].max() + half - (0.0 if lat.axisymmetric else X[:, 0].min() - half)
+    along = (X[:, 1] + lat.surface_offset).max() - (X[:, 1] - lat.surface_offset).min()
+    return {"modelled extent (across, along) [m]": (float(across), float(along))}
+
+
 def derived_quantities(sim) -> dict:
     scene, lat, a = sim.scene, sim.lattice, sim.arrays
     mat = scene.material
     times, steps, dt = sim.frame_plan()
     d = {"space": lat.space, "elements": lat.n_elements, "links": lat.n_links,
          "section radius R [m]": lat.section_radius,
-         "modelled extent (across, along) [m]": (
-             float(a["X"][:, 0].max() + math.sqrt(3) / 2 * lat.section_radius
-                   - (0.0 if lat.axisymmetric else a["X"][:, 0].min()
-                      - math.sqrt(3) / 2 * lat.section_radius)),
-             float((a["X"][:, 1] + lat.surface_offset).max()
-                   - (a["X"][:, 1] - lat.surface_offset).min())),
+         **_modelled_extent(lat, a["X"]),
          "element mass min/max [kg]": (float(a["mass"].min()), float(a["mass"].max())),
          "total mass [kg]": float(a["mass"].sum()),
          "p-wave speed c_p [m/s]": mat.p_wave_speed, "bar wave speed c_0 [m/s]":

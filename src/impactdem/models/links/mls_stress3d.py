@@ -36,9 +36,10 @@ MATERIALS = ("elastic", "j2-linear-hardening")
 
 
 @njit(cache=True)
-def neo_hookean_stress(F, volume, flag, P, params):
-    """P_i = mu (F - F^-T) + lambda ln J F^-T for every element with a strain fit (flag < 2;
-    others P = 0); returns the stored energy sum V0_i W(F_i) [J]. params: lambda, mu [Pa]."""
+def neo_hookean_stress(F, volume, flag, P, sigma, params):
+    """P_i = mu (F - F^-T) + lambda ln J F^-T and the Cauchy stress sigma_i = P_i F_i^T / J_i
+    (n, 6: xx, yy, zz, xy, yz, xz) for every element with a strain fit (flag < 2; others
+    P = sigma = 0); returns the stored energy sum V0_i W(F_i) [J]. params: lambda, mu [Pa]."""
     lam = params[0]
     mu = params[1]
     e = 0.0
@@ -47,6 +48,8 @@ def neo_hookean_stress(F, volume, flag, P, params):
             for a in range(3):
                 for b in range(3):
                     P[i, a, b] = 0.0
+            for a in range(6):
+                sigma[i, a] = 0.0
             continue
         a00, a01, a02 = F[i, 0, 0], F[i, 0, 1], F[i, 0, 2]
         a10, a11, a12 = F[i, 1, 0], F[i, 1, 1], F[i, 1, 2]
@@ -74,6 +77,15 @@ def neo_hookean_stress(F, volume, flag, P, params):
         P[i, 2, 0] = mu * a20 + s * c20
         P[i, 2, 1] = mu * a21 + s * c21
         P[i, 2, 2] = mu * a22 + s * c22
+        # sigma = P F^T / J = (mu (b - I) + lambda ln J I) / J, b = F F^T (cof F^T = J I)
+        inv_j = 1.0 / J
+        d = lam * lnJ - mu
+        sigma[i, 0] = (mu * (a00 * a00 + a01 * a01 + a02 * a02) + d) * inv_j
+        sigma[i, 1] = (mu * (a10 * a10 + a11 * a11 + a12 * a12) + d) * inv_j
+        sigma[i, 2] = (mu * (a20 * a20 + a21 * a21 + a22 * a22) + d) * inv_j
+        sigma[i, 3] = mu * (a00 * a10 + a01 * a11 + a02 * a12) * inv_j
+        sigma[i, 4] = mu * (a10 * a20 + a11 * a21 + a12 * a22) * inv_j
+        sigma[i, 5] = mu * (a00 * a20 + a01 * a21 + a02 * a22) * inv_j
         i1 = (a00 * a00 + a01 * a01 + a02 * a02 + a10 * a10 + a11 * a11 + a12 * a12
               + a20 * a20 + a21 * a21 + a22 * a22)
         e += volume[i] * (0.5 * mu * (i1 - 3.0) - mu * lnJ + 0.5 * lam * lnJ * lnJ)
@@ -149,6 +161,15 @@ class MLSStress3D(Model):
 
     kind = "link_law"
     name = "mls-stress-3d"
+    #: The engine does not run the material's (2D) stress update: this law computes the element
+    #: stress itself (like ``mls-stress`` it carries the stress in the elements, so failure
+    #: criteria must read ``stress_array`` instead of a virial stress of the links).
+    needs_stress = False
+    #: It carries the stress in the elements (the 2D ``mls-stress`` says so with needs_stress).
+    stress_based = True
+    #: Full array name of the element Cauchy stress [Pa], (n, 6): xx, yy, zz, xy, yz, xz,
+    #: written in phase ``stress`` for every element with a strain fit (0 without one).
+    stress_array = "link_law.sigma"
 
     alpha: float = param(0.03, doc="stabilisation link stiffness / 3D normal link stiffness "
                          "at E = 2 mu, nu = 0", validator=in_range(0.0, 2.0))
@@ -187,22 +208,23 @@ class MLSStress3D(Model):
         k = self.alpha * mu * L / math.sqrt(2.0) * w
         n = lat.n_elements
         arrays = {"table": k[:, None].copy(), "dEdF": np.zeros((n, 3, 3)),
-                  "P": np.zeros((n, 3, 3)), "params": np.array([lam, mu])}
+                  "P": np.zeros((n, 3, 3)), "sigma": np.zeros((n, 6)),
+                  "params": np.array([lam, mu])}
         y0, H = mat.yield_parameters()
-        outputs, state = {}, ()
+        outputs = {"stress": ("self.sigma", None, "Pa", "Cauchy stress (xx, yy, zz, xy, yz, xz)")}
+        state = ()
         if y0 < INF_YIELD:  # Hencky J2 (plasticity3d.py)
             arrays.update(params=np.array([lam + 2.0 * mu / 3.0, mu, y0, H]),
-                          state=initial_state(n), sigma=np.zeros((n, 6)))
+                          state=initial_state(n))
             stress = Kernel("stress", j2_hencky_stress3,
                             ("F", "volume", "strain.flag", "self.P", "self.sigma",
                              "self.state", "energy", "self.params"))
-            outputs = {"plastic_strain": ("self.state", 9, "1", "equivalent plastic strain"),
-                       "stress": ("self.sigma", None, "Pa",
-                                  "Cauchy stress (xx, yy, zz, xy, yz, xz)")}
+            outputs["plastic_strain"] = ("self.state", 9, "1", "equivalent plastic strain")
             state = ("state",)
         else:
             stress = Kernel("stress", neo_hookean_stress,
-                            ("F", "volume", "strain.flag", "self.P", "self.params"))
+                            ("F", "volume", "strain.flag", "self.P", "self.sigma",
+                             "self.params"))
         kernels = [
             stress,
             Kernel("link", stabilisation_link3, ("X", "F", "self.dEdF", "self.table"),

@@ -16,6 +16,18 @@ use only the members listed in :data:`REQUIRED`:
   represent linear isotropic hardening (the ``paper`` and ``mls-shear`` link laws) can refuse
   anything else with the material's own reason instead of guessing.
 
+Optional, for 3D lattices (docs/theory.md §11.5; the link law ``mls-stress-3d`` runs it and
+refuses a material without it, naming the material and the method):
+
+- ``stress_setup_3d(ctx) -> Setup``: the element stress update for a full 3 x 3 ``F`` (no
+  block structure), kernels of phase ``stress`` that read ``F`` and may read ``strain.flag``
+  (elements with flag >= 2 have no strain fit: write P = sigma = 0 there and leave their
+  state), ``volume``, ``energy`` and ``dt`` as above, and write the *shared* arrays ``P``
+  (n, 3, 3) [Pa] and ``sigma`` (n, 6) [Pa], Cauchy xx, yy, zz, xy, yz, xz
+  (:data:`SIGMA3_COMPONENTS`); same energy, plastic-work and ``dt = 0`` rules as
+  ``stress_setup``. Declare ``plastic_strain`` (and any other field) in ``outputs``. The
+  conformance kit (impactdem.testing.material) checks it when present.
+
 :func:`problems` lists what a class is missing; the registry calls it when a material registers.
 """
 
@@ -32,6 +44,15 @@ REQUIRED = ("density", "youngs_modulus", "poisson_ratio", "shear_modulus", "bulk
             "lame_lambda", "p_wave_speed", "stress_setup", "yield_law")
 PARAMETERS = ("density", "youngs_modulus", "poisson_ratio")
 METHODS = ("stress_setup", "yield_law")
+#: Optional members: the 3D stress update.
+OPTIONAL = ("stress_setup_3d",)
+#: Components of the 3D Cauchy stress array ``sigma`` (n, 6).
+SIGMA3_COMPONENTS = ("xx", "yy", "zz", "xy", "yz", "xz")
+
+
+def has_3d_update(material) -> bool:
+    """Whether ``material`` (instance or class) provides ``stress_setup_3d``."""
+    return callable(getattr(material, "stress_setup_3d", None))
 
 
 @attrs.frozen
@@ -170,4 +191,7 @@ def problems(cls: type) -> list[str]:
             out.append(f"{name}: missing method {m}()")
         elif fn is getattr(Material, m):
             out.append(f"{name}: {m}() is not implemented (only the contract's stub)")
+    for m in OPTIONAL:
+        if hasattr(cls, m) and not callable(getattr(cls, m)):
+            out.append(f"{name}: {m} must be a method {m}(ctx) -> Setup")
     return out

@@ -47,6 +47,13 @@ class Elastic(Material):
                                                  "equivalent plastic strain"),
                               "stress": ("sigma", None, "Pa", "Cauchy stress")})
 
+    def stress_setup_3d(self, ctx: SetupContext) -> Setup:
+        """3D element stress from the full F: neo-Hookean, Hencky J2 if it yields
+        (models/materials3d.py)."""
+        from .materials3d import builtin_stress_setup_3d
+
+        return builtin_stress_setup_3d(self, ctx)
+
 
 def _tangent_below_E(inst, attribute, value):
     if value is not None and value >= inst.youngs_modulus:

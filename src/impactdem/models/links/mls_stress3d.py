@@ -12,9 +12,14 @@ f = -dU/dx with U = sum_i V0_i W(F_i). The links resist only non-affine motion,
 E_l = ½ alpha k_l (|x_ij| - |F_bar X_ij|)^2, F_bar = ½(F_i + F_j), with its exact gradient (the
 part through F folded into dU/dF_i before the scatter); k_l = w_l mu L / sqrt(2), the 3D normal
 link stiffness of §11.2 with E -> 2 mu, nu -> 0 (it scales with mu and does not stiffen as
-nu -> 1/2), w_l the lattice's link weight. With material ``j2-linear-hardening`` the stress is
-the Hencky J2 update of :mod:`impactdem.models.plasticity3d` instead (the 2D materials' stress
-kernels assume the in-plane block form of F).
+nu -> 1/2), w_l the lattice's link weight.
+
+The element stress is the material's 3D stress update, ``material.stress_setup_3d(ctx)``
+(contracts/material.py; the 2D ``stress_setup`` kernels assume the in-plane block form of F):
+the built-ins' (neo-Hookean above, Hencky J2 for ``j2-linear-hardening``,
+:mod:`impactdem.models.materials3d`) and a plugin's go through the same path. Its arrays are
+booked as this law's (``link_law.mat_<name>``) and its ``P`` and ``sigma`` are this law's
+``link_law.P`` and ``link_law.sigma``; a material without the method is refused by name.
 """
 
 from __future__ import annotations
@@ -28,68 +33,14 @@ from numba import njit
 from ...errors import ModelError
 from ...interfaces import Kernel, Model, Setup, SetupContext
 from ...params import in_range, param
-from ..plasticity import INF_YIELD
-from ..plasticity3d import initial_state, j2_hencky_stress3
+from ..materials3d import neo_hookean_stress
 
-#: Materials with a 3D stress update here.
+__all__ = ["MLSStress3D", "neo_hookean_stress", "material_stress_3d"]
+
+#: Built-in materials with a 3D stress update (Material.stress_setup_3d, models/materials3d.py).
 MATERIALS = ("elastic", "j2-linear-hardening")
-
-
-@njit(cache=True)
-def neo_hookean_stress(F, volume, flag, P, sigma, params):
-    """P_i = mu (F - F^-T) + lambda ln J F^-T and the Cauchy stress sigma_i = P_i F_i^T / J_i
-    (n, 6: xx, yy, zz, xy, yz, xz) for every element with a strain fit (flag < 2; others
-    P = sigma = 0); returns the stored energy sum V0_i W(F_i) [J]. params: lambda, mu [Pa]."""
-    lam = params[0]
-    mu = params[1]
-    e = 0.0
-    for i in range(F.shape[0]):
-        if flag[i] >= 2:
-            for a in range(3):
-                for b in range(3):
-                    P[i, a, b] = 0.0
-            for a in range(6):
-                sigma[i, a] = 0.0
-            continue
-        a00, a01, a02 = F[i, 0, 0], F[i, 0, 1], F[i, 0, 2]
-        a10, a11, a12 = F[i, 1, 0], F[i, 1, 1], F[i, 1, 2]
-        a20, a21, a22 = F[i, 2, 0], F[i, 2, 1], F[i, 2, 2]
-        c00 = a11 * a22 - a12 * a21
-        c01 = a12 * a20 - a10 * a22
-        c02 = a10 * a21 - a11 * a20
-        c10 = a02 * a21 - a01 * a22
-        c11 = a00 * a22 - a02 * a20
-        c12 = a01 * a20 - a00 * a21
-        c20 = a01 * a12 - a02 * a11
-        c21 = a02 * a10 - a00 * a12
-        c22 = a00 * a11 - a01 * a10
-        J = a00 * c00 + a01 * c01 + a02 * c02
-        if J <= 0.0:
-            J = 1e-300  # inverted: the energy is infinite; the health check stops the run
-        lnJ = math.log(J)
-        s = (lam * lnJ - mu) / J  # (lambda ln J - mu) F^-T, F^-T = cofactor / J
-        P[i, 0, 0] = mu * a00 + s * c00
-        P[i, 0, 1] = mu * a01 + s * c01
-        P[i, 0, 2] = mu * a02 + s * c02
-        P[i, 1, 0] = mu * a10 + s * c10
-        P[i, 1, 1] = mu * a11 + s * c11
-        P[i, 1, 2] = mu * a12 + s * c12
-        P[i, 2, 0] = mu * a20 + s * c20
-        P[i, 2, 1] = mu * a21 + s * c21
-        P[i, 2, 2] = mu * a22 + s * c22
-        # sigma = P F^T / J = (mu (b - I) + lambda ln J I) / J, b = F F^T (cof F^T = J I)
-        inv_j = 1.0 / J
-        d = lam * lnJ - mu
-        sigma[i, 0] = (mu * (a00 * a00 + a01 * a01 + a02 * a02) + d) * inv_j
-        sigma[i, 1] = (mu * (a10 * a10 + a11 * a11 + a12 * a12) + d) * inv_j
-        sigma[i, 2] = (mu * (a20 * a20 + a21 * a21 + a22 * a22) + d) * inv_j
-        sigma[i, 3] = mu * (a00 * a10 + a01 * a11 + a02 * a12) * inv_j
-        sigma[i, 4] = mu * (a10 * a20 + a11 * a21 + a12 * a22) * inv_j
-        sigma[i, 5] = mu * (a00 * a20 + a01 * a21 + a02 * a22) * inv_j
-        i1 = (a00 * a00 + a01 * a01 + a02 * a02 + a10 * a10 + a11 * a11 + a12 * a12
-              + a20 * a20 + a21 * a21 + a22 * a22)
-        e += volume[i] * (0.5 * mu * (i1 - 3.0) - mu * lnJ + 0.5 * lam * lnJ * lnJ)
-    return e
+#: The 3D material contract's method (contracts/material.py).
+METHOD = "stress_setup_3d"
 
 
 @njit(inline="always")
@@ -189,11 +140,11 @@ class MLSStress3D(Model):
             raise ModelError("strain_recovery.model", "mls-stress-3d needs the 3D strain "
                              "recovery: set [strain_recovery] model = \"least-squares-3d\"",
                              value=None if strain is None else strain.name)
-        if scene.material.name not in MATERIALS:
-            raise ModelError("material.model", "mls-stress-3d has its own 3D stress updates "
-                             "(neo-Hookean elastic, Hencky J2 with linear hardening); other "
-                             "materials have no 3D update yet", value=scene.material.name,
-                             allowed=MATERIALS)
+        if not callable(getattr(scene.material, METHOD, None)):
+            raise ModelError("material.model", f"mls-stress-3d takes the element stress from "
+                             f"the material's 3D update, and material "
+                             f"{scene.material.name!r} has no method {METHOD}(ctx) "
+                             f"(contracts/material.py)", value=scene.material.name)
         if self.alpha == 0.0 and not scene.allow_unstable:
             raise ModelError("link_law.alpha", "alpha = 0 leaves the zero-energy modes of nodal "
                              "integration free; use alpha > 0 or set allow_unstable = true",
@@ -201,41 +152,56 @@ class MLSStress3D(Model):
 
     def setup(self, ctx: SetupContext) -> Setup:
         lat, mat = ctx.lattice, ctx.material
-        mu, lam = mat.shear_modulus, mat.lame_lambda
+        mu = mat.shear_modulus
         w = getattr(lat, "link_weight", None)
         w = np.ones(lat.n_links) if w is None else w
         L = 2.0 * lat.section_radius
         k = self.alpha * mu * L / math.sqrt(2.0) * w
         n = lat.n_elements
-        arrays = {"table": k[:, None].copy(), "dEdF": np.zeros((n, 3, 3)),
-                  "P": np.zeros((n, 3, 3)), "sigma": np.zeros((n, 6)),
-                  "params": np.array([lam, mu])}
-        y0, H = mat.yield_parameters()
-        outputs = {"stress": ("self.sigma", None, "Pa", "Cauchy stress (xx, yy, zz, xy, yz, xz)")}
-        state = ()
-        if y0 < INF_YIELD:  # Hencky J2 (plasticity3d.py)
-            arrays.update(params=np.array([lam + 2.0 * mu / 3.0, mu, y0, H]),
-                          state=initial_state(n))
-            stress = Kernel("stress", j2_hencky_stress3,
-                            ("F", "volume", "strain.flag", "self.P", "self.sigma",
-                             "self.state", "energy", "self.params"))
-            outputs["plastic_strain"] = ("self.state", 9, "1", "equivalent plastic strain")
-            state = ("state",)
-        else:
-            stress = Kernel("stress", neo_hookean_stress,
-                            ("F", "volume", "strain.flag", "self.P", "self.sigma",
-                             "self.params"))
+        arrays = {"table": k[:, None].copy(), "dEdF": np.zeros((n, 3, 3))}
+        stress, mat_arrays, state, outputs, derived = material_stress_3d(mat, ctx)
+        arrays.update(mat_arrays)
         kernels = [
-            stress,
+            *stress,
             Kernel("link", stabilisation_link3, ("X", "F", "self.dEdF", "self.table"),
                    zero=("self.dEdF",)),
             Kernel("internal", element_stress_forces3,
                    ("f", "volume", "self.P", "strain.ptr", "strain.idx", "strain.grad",
                     "strain.sign3", "self.dEdF")),
         ]
+        derived["stabilisation k (full link) [N/m]"] = float(k.max()) if k.size else 0.0
         return Setup(arrays=arrays, kernels=kernels, state=state, outputs=outputs,
-                     derived={"stabilisation k (full link) [N/m]": float(k.max())
-                              if k.size else 0.0})
+                     derived=derived)
+
+
+def material_stress_3d(material, ctx: SetupContext):
+    """The material's 3D stress update booked as this law's: (kernels, arrays, state names,
+    outputs, derived). The material's own array ``a`` becomes ``mat_a``, its shared ``P`` and
+    ``sigma`` this law's ``P`` and ``sigma`` (so ``link_law.sigma`` is the element Cauchy
+    stress, ``stress_array``)."""
+    ms = getattr(material, METHOD)(ctx)
+    n = ctx.lattice.n_elements
+    for name, shape in (("P", (n, 3, 3)), ("sigma", (n, 6))):
+        got = ms.shared.get(name)
+        if got is None or got.shape != shape:
+            raise ModelError("material.model", f"{material.name!r}: {METHOD}() must share "
+                             f"{name!r} of shape {shape}", value=material.name)
+    arrays = {"P": ms.shared["P"], "sigma": ms.shared["sigma"]}
+    arrays.update({f"mat_{k}": v for k, v in ms.arrays.items()})
+
+    def rename(a: str) -> str:
+        if a in ("P", "sigma"):
+            return f"self.{a}"
+        return f"self.mat_{a[5:]}" if a.startswith("self.") else a
+
+    kernels = [attrs.evolve(kk, args=tuple(rename(a) for a in kk.args),
+                            zero=tuple(rename(z) for z in kk.zero)) for kk in ms.kernels]
+    own = ms.arrays if ms.state is None else ms.state
+    state = tuple(f"mat_{k}" for k in own)
+    outputs = {"stress": ("self.sigma", None, "Pa", "Cauchy stress (xx, yy, zz, xy, yz, xz)")}
+    outputs.update({k: (rename(v[0]), *v[1:]) for k, v in ms.outputs.items()})
+    derived = {f"material: {k}": v for k, v in ms.derived.items()}
+    return kernels, arrays, state, outputs, derived
 
 
 def _no_2d_kit(cls):

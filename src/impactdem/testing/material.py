@@ -20,6 +20,9 @@ passes). Checks (:func:`material_checks`):
 - ``rate-independent-limit`` (laws with ``linear_hardening_limit()``): the reduced law (C = 0,
   no heating, linear hardening) follows the equivalent built-in linear-hardening path at every
   dt, to ``LIMIT_TOL``;
+- the 3D checks of :mod:`impactdem.testing.material3d` when the material has the optional
+  ``stress_setup_3d`` (uniaxial-stress yield within 2 %, small-strain linear limit, 3D
+  objectivity, the dt = 0 and linear-hardening limits);
 - ``adiabatic-heating`` (laws with a ``temperature`` output): sum rho c_p V dT = beta dW_p per
   update to ``HEAT_TOL`` relative (plus 8 ulp of T, the round-off of a temperature
   difference), and only elements that flowed heat up.
@@ -396,6 +399,9 @@ def material_checks(material, *, max_examples: int = 10):
                     {"max_examples": max_examples})
     if "temperature" in _outputs(material):
         yield Check("adiabatic-heating", check_adiabatic_heating, {"max_examples": max_examples})
+    from .material3d import material_checks_3d  # the optional 3D update (stress_setup_3d)
+
+    yield from material_checks_3d(material, max_examples=max_examples)
 
 
 def _outputs(material) -> dict:

@@ -21,6 +21,7 @@ from impactdem.models.materials import J2LinearHardening
 from impactdem.params import ParamError, finite, in_range, non_negative, param, positive
 
 from .kernel import COWPER_SYMONDS, JOHNSON_COOK, N_STATE, flow_stress, viscoplastic_stress
+from .kernel3d import EPS3, N_STATE3, RATE3, TEMP3, viscoplastic_stress3
 
 
 def _positive_or_inf(inst, attribute, value):
@@ -72,17 +73,41 @@ class _Viscoplastic(Material):
                                                       "equivalent plastic strain rate"),
                               "stress": ("sigma", None, "Pa", "Cauchy stress")})
 
+    def stress_setup_3d(self, ctx: SetupContext) -> Setup:
+        """3D element stress from the full F (phase ``stress``, needs the real ``dt``;
+        kernel3d.py): the same return map on the core's 3D Hencky kinematics."""
+        from impactdem.models.materials3d import shared_stress_arrays
+
+        n = ctx.lattice.n_elements
+        state = np.zeros((n, N_STATE3))
+        state[:, 0] = state[:, 4] = state[:, 8] = 1.0
+        state[:, TEMP3] = self._initial_temperature()
+        kernel = Kernel("stress", viscoplastic_stress3,
+                        ("F", "strain.flag", "P", "sigma", "self.state", "volume", "energy",
+                         "self.params", "dt"))
+        return Setup(arrays={"state": state, "params": self.params_array()},
+                     derived={"quasi-static yield stress at the initial temperature [Pa]":
+                              self.flow_stress(0.0, 0.0, self._initial_temperature())},
+                     shared=shared_stress_arrays(n), kernels=[kernel], state=("state",),
+                     outputs={"plastic_strain": ("self.state", EPS3, "1",
+                                                 "equivalent plastic strain"),
+                              "temperature": ("self.state", TEMP3, "K", "temperature"),
+                              "plastic_strain_rate": ("self.state", RATE3, "1/s",
+                                                      "equivalent plastic strain rate")})
+
     def flow_stress(self, eps_p: float, rate: float, temperature: float) -> float:
         """sigma_y [Pa] at plastic strain eps_p [1], rate [1/s] and temperature [K]."""
         return float(flow_stress(self.law, self.params_array(), eps_p, rate, temperature)[0])
 
     def yield_stress_after(self, before: np.ndarray, after: np.ndarray, dt: float) -> np.ndarray:
         """Flow stress [Pa] the return map met in the update ``before`` -> ``after`` (states):
-        at the new plastic strain, the rate the update recorded (state column 6; 0 at dt = 0
-        and in elastic updates) and the start temperature (the staggered scheme)."""
+        at the new plastic strain, the rate the update recorded (state column 6, 11 in 3D; 0 at
+        dt = 0 and in elastic updates) and the start temperature (the staggered scheme). The
+        2D (n, 7) and 3D (n, 12) state layouts are both accepted."""
         p = self.params_array()
-        return np.array([flow_stress(self.law, p, e, r, T)[0]
-                         for e, r, T in zip(after[:, 4], after[:, 6], before[:, 5], strict=True)])
+        e, r, T = (4, 6, 5) if after.shape[1] == N_STATE else (EPS3, RATE3, TEMP3)
+        return np.array([flow_stress(self.law, p, a, b, c)[0]
+                         for a, b, c in zip(after[:, e], after[:, r], before[:, T], strict=True)])
 
 
 @attrs.frozen

@@ -189,3 +189,39 @@ def test_kernel_of_the_planted_material_is_used():
     """The planted bugs really go through the kit's driver (not the built-in kernel)."""
     d = StressDriver3D(_material(_NotObjective))
     assert isinstance(d.kernels[0], Kernel) and d.kernels[0].function is _sym_p_as_sigma
+
+
+def _quarter_bar(material: dict) -> dict:
+    """The coarsest quarter Taylor bar of benchmarks/quarter_bar_3d.py (N = 4, 349 elements)."""
+    R0, L0 = 3.2e-3, 32.4e-3
+    return {"name": "jc3d", "body": {"shape": "cylinder-3d", "radius": R0, "length": L0,
+                                     "symmetry": ["x", "y"], "velocity": [0.0, 0.0, -227.0]},
+            "lattice": {"model": "fcc", "elements_across": 4},
+            "material": material, "strain_recovery": {"model": "least-squares-3d"},
+            "link_law": {"model": "mls-stress-3d"},
+            "boundary": [{"model": "symmetry-plane", "axis": "x"},
+                         {"model": "symmetry-plane", "axis": "y"},
+                         {"model": "rigid-wall-3d", "axis": "z", "position": 0.0}],
+            "time": {"end": 80e-6, "safety_factor": 0.5}, "output": {"frames": 1},
+            "health": {"inversion": "off"}}
+
+
+def test_johnson_cook_through_the_engine_in_3d_reduces_to_j2():
+    """The quarter Taylor bar (N = 4) through mls-stress-3d for 400 steps (~3 us, the impact
+    face well plastic): JC with C = 0, n = 1, no heating follows the j2-linear-hardening run to
+    1e-9 of the displacement (return-map tolerance, amplified by 400 steps of dynamics), and
+    the plugin's outputs (temperature, plastic strain rate) are booked on the link law."""
+    base = {"density": 8960.0, "youngs_modulus": 124e9, "poisson_ratio": 0.34}
+    jc = scenes.make(_quarter_bar({"model": "johnson-cook", **base, "A": 90e6, "B": 292e6,
+                                   "n": 1.0, "C": 0.0, "taylor_quinney": 0.0}))
+    j2 = scenes.make(_quarter_bar({"model": "j2-linear-hardening", **base,
+                                   "yield_stress": 90e6, "plastic_modulus": 292e6}))
+    dt = min(jc.dt, j2.dt)
+    jc.advance(400, dt)
+    j2.advance(400, dt)
+    u = np.abs(j2.arrays["x"] - j2.arrays["X"]).max()
+    assert np.abs(jc.arrays["x"] - j2.arrays["x"]).max() <= 1e-9 * u
+    eps = jc.arrays[jc.outputs["plastic_strain"][0]][:, jc.outputs["plastic_strain"][1]]
+    assert eps.max() > 0.05
+    for name in ("temperature", "plastic_strain_rate", "stress"):
+        assert jc.outputs[name][0].startswith("link_law.")

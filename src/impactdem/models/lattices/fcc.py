@@ -148,11 +148,11 @@ class FCC(Model):
         n = max(1, int(round(shape.volume / (2.0 * h ** 3))))
         return n, 6 * n
 
-    def build(self, shape) -> LatticeData3D:
+    def build(self, shape, _drop: np.ndarray | None = None) -> LatticeData3D:
         _need_3d(shape)
         h = self.spacing_for(shape)
         tol = 1e-9 * h
-        grid, X, index, counts = _points(shape, h)
+        grid, X, index, counts = _points(shape, h, _drop)
         n = X.shape[0]
         links = _links(grid, index, counts)
         halved = _halved(shape, X, h, tol)
@@ -162,6 +162,12 @@ class FCC(Model):
         weight = 0.5 ** in_plane.sum(axis=1)
         if self.clip_volume and hasattr(shape, "curved_distance"):
             _clip_volume(volume, shape, X, h)
+            empty = volume <= 0.0
+            if empty.any():
+                # a centre on the boundary at a degenerate point (e.g. where a sphere's pole
+                # touches the end of a bore through it) owns none of the body: no element there
+                return self.build(shape, grid[empty] if _drop is None
+                                  else np.concatenate([_drop, grid[empty]]))
         if self.fit_volume and hasattr(shape, "volume"):
             _fit_volume(volume, links, halved, n, float(shape.volume))
         offsets = np.where(halved, 0.0, h)
@@ -174,9 +180,9 @@ class FCC(Model):
                              spacing=h)
 
 
-def _points(shape, h: float):
+def _points(shape, h: float, drop: np.ndarray | None = None):
     """(grid (n, 3) int, X (n, 3) [m], index grid, counts): the FCC points of the bounding
-    box kept by the shape (centres inside within 1e-9 h)."""
+    box kept by the shape (centres inside within 1e-9 h), less the grid points ``drop``."""
     lo = np.asarray(shape.origin, float)
     counts = [max(1, int(round(e / h))) for e in shape.extent]
     grid = np.stack(np.meshgrid(*(np.arange(c + 1) for c in counts), indexing="ij"),
@@ -189,6 +195,11 @@ def _points(shape, h: float):
             raise SceneError("lattice", "no element centre lies inside the body; use a "
                              "finer lattice (smaller section_radius or more "
                              "elements_across)")
+        grid, X = grid[keep], X[keep]
+    if drop is not None and len(drop):
+        gone = np.zeros([c + 1 for c in counts], dtype=bool)
+        gone[drop[:, 0], drop[:, 1], drop[:, 2]] = True
+        keep = ~gone[grid[:, 0], grid[:, 1], grid[:, 2]]
         grid, X = grid[keep], X[keep]
     index = -np.ones([c + 1 for c in counts], dtype=np.int64)
     index[grid[:, 0], grid[:, 1], grid[:, 2]] = np.arange(X.shape[0])

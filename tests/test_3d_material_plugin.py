@@ -207,9 +207,9 @@ def _quarter_bar(material: dict) -> dict:
 
 
 def test_johnson_cook_through_the_engine_in_3d_reduces_to_j2():
-    """The quarter Taylor bar (N = 4) through mls-stress-3d for 400 steps (~3 us, the impact
+    """The quarter Taylor bar (N = 4) through mls-stress-3d for 400 steps (14 us, the impact
     face well plastic): JC with C = 0, n = 1, no heating follows the j2-linear-hardening run to
-    1e-9 of the displacement (return-map tolerance, amplified by 400 steps of dynamics), and
+    1e-9 of the displacement (measured 2e-12: the return-map tolerance through 400 steps), and
     the plugin's outputs (temperature, plastic strain rate) are booked on the link law."""
     base = {"density": 8960.0, "youngs_modulus": 124e9, "poisson_ratio": 0.34}
     jc = scenes.make(_quarter_bar({"model": "johnson-cook", **base, "A": 90e6, "B": 292e6,

@@ -133,3 +133,20 @@ def test_inverted_elements_counts_det_f_of_fitted_elements_only():
     F[1, 2, 2] = -0.5
     F[2, 0, 0] = -1.0
     assert inverted_elements(F, np.array([0, 0, 2])) == 1
+
+
+def test_the_engine_health_check_stops_a_3d_run_on_inverted_tetrahedra():
+    """Wired into the engine's health check: a 3D scene with the default ``health.inversion``
+    set up as is passes; mirrored, the check stops with a message naming the tetrahedra."""
+    from impactdem.engine.simulation import HealthMonitor
+    from impactdem.errors import HealthError
+
+    data = three_d.box_scene("mls-stress-3d", 0.3, size=(2, 2, 2))
+    data["health"] = {"inversion": "stop"}
+    sim = scenes.make(data)
+    health = HealthMonitor(0.05, "stop", sim)
+    health.check_inversion(sim, 0.0)
+    assert health.inverted == 0
+    sim.arrays["x"][:, 0] *= -1.0
+    with pytest.raises(HealthError, match="lattice tetrahedra are inverted"):
+        health.check_inversion(sim, 1e-6)

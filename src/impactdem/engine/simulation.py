@@ -53,9 +53,6 @@ class Simulation:
             "links": lat.links.copy(), "energy": np.zeros(len(ENERGY_BUCKETS)),
         }
         self.notes: list[str] = []
-        if X.shape[1] == 3 and scene.health.inversion != "off":
-            self.notes.append("health.inversion: the lattice-inversion check is 2D only (off in "
-                              "this 3D scene)")
         #: arrays that change during a run (the rest are constants): what a restart must save
         self.state_names: set[str] = {"x", "v", "f", "energy"}
         self.kernels, self.derived, self._omega2_extra = [], {}, 0.0
@@ -874,9 +871,12 @@ class HealthMonitor:
         self.inversion = inversion
         self.inverted = 0
         self.first_inversion = math.nan
-        if sim is not None and sim.arrays["X"].shape[1] == 3:
-            self.inversion = "off"  # triangles flip in 2D; tetrahedra are not built yet
-        if self.inversion != "off" and sim is not None:
+        self._tet = None  # 3D: the lattice's tetrahedra (engine/inversion3d.py)
+        if self.inversion != "off" and sim is not None and sim.arrays["X"].shape[1] == 3:
+            from .inversion3d import TetrahedronCheck
+
+            self._tet = TetrahedronCheck.build(sim.arrays["X"], sim.arrays["links"])
+        elif self.inversion != "off" and sim is not None:
             a = sim.arrays
             self._tri = lattice_triangles(sim.lattice.n_elements, a["links"])
             self._ref_sign = np.sign(signed_areas(a["X"], self._tri))
@@ -886,20 +886,28 @@ class HealthMonitor:
                                        ).reshape(-1, 3)
 
     def check_inversion(self, sim, t: float) -> None:
-        """Count the triangles of intact links whose orientation has flipped."""
-        if self.inversion == "off" or self._tri.shape[0] == 0:
+        """Count the triangles (3D: tetrahedra) of intact links whose orientation has
+        flipped."""
+        if self.inversion == "off":
             return
         a = sim.arrays
-        flipped = signed_areas(a["x"], self._tri) * self._ref_sign <= 0.0
-        if "intact" in a:
-            flipped &= a["intact"][self._tri_links].all(axis=1)
-        count = int(flipped.sum())
+        if self._tet is not None:
+            count, i = self._tet.count(a["x"], a.get("intact"))
+            what = "tetrahedra"
+        else:
+            if self._tri.shape[0] == 0:
+                return
+            flipped = signed_areas(a["x"], self._tri) * self._ref_sign <= 0.0
+            if "intact" in a:
+                flipped &= a["intact"][self._tri_links].all(axis=1)
+            count = int(flipped.sum())
+            i = int(self._tri[np.flatnonzero(flipped)[0], 0]) if count else -1
+            what = "triangles"
         if count == 0:
             return
         if self.inverted == 0:
             self.first_inversion = t
-            i = int(self._tri[np.flatnonzero(flipped)[0], 0])
-            msg = (f"t = {t:.6g} s: {count} lattice triangles are inverted (the material has "
+            msg = (f"t = {t:.6g} s: {count} lattice {what} are inverted (the material has "
                    f"passed through itself; first near element {i}, reference "
                    f"{a['X'][i].tolist()} m). Use a contact law so that unlinked elements "
                    f"repel, a finer lattice or a smaller step; health.inversion = \"warn\" "

@@ -1,4 +1,5 @@
-"""Boundary conditions of 3D bodies: symmetry plane, fixed face, prescribed velocity, rigid wall.
+"""Boundary conditions of 3D bodies: symmetry plane, fixed face, prescribed velocity, rigid wall
+(optionally with Coulomb friction), and the 3D body force ``gravity-3d``.
 
 The 2D conditions (:mod:`impactdem.models.boundaries`) constrain two components; these take the
 three of a 3D lattice (axis names x, y, z). ``symmetry-plane`` sets the normal velocity of the
@@ -9,8 +10,11 @@ is the exact mirror half of the whole body in symmetric motion (docs/theory.md �
 
 from __future__ import annotations
 
+import math
+
 import attrs
 import numpy as np
+from numba import njit
 
 from ..errors import SceneError
 from ..interfaces import Kernel, Model, Setup, SetupContext
@@ -23,6 +27,7 @@ from .boundaries import (  # dimension-generic: the FCC lattice's axes are named
     constrain_velocity,
     wall_forces,
 )
+from .links.elastic import mindlin_ratio
 
 AXES = ("x", "y", "z")
 
@@ -37,7 +42,111 @@ def _need_3d(ctx: SetupContext, key: str, name: str) -> None:
 def _velocity3(inst, attribute, value):
     from ..params import ParamError
     if not (isinstance(value, tuple) and len(value) == 3):
-        raise ParamError(attribute.name, value, "must be 3 numbers (x, y, z) [m/s]")
+        raise ParamError(attribute.name, value, "must be 3 numbers (x, y, z)")
+
+
+@njit(cache=True)
+def wall_forces_friction3(x, v, f, offset, stiffness, slip, energy, params, dt):
+    """3D penalty wall with Coulomb friction (docs/theory.md §11.7), the 3D counterpart of
+    boundaries.wall_forces_friction: per element a 2-component incremental tangential spring
+    (slip [m], along the two axes in the wall plane, in increasing axis order) of stiffness
+    params[5] x the normal penalty, capped at mu f_n (params[4]). Friction dissipation to
+    energy[7]: in a step that slips, the spring energy lost plus the trapezoidal work of the
+    spring force on the motion; on lift-off, the energy the spring held. params[3] receives the
+    total normal force [N]. Returns the normal and tangential spring energy [J]."""
+    axis = int(params[0])
+    ta = 1 if axis == 0 else 0
+    tb = 1 if axis == 2 else 2
+    pos = params[1]
+    sign = params[2]
+    mu = params[4]
+    kt_ratio = params[5]
+    e = 0.0
+    total = 0.0
+    fric = 0.0
+    for i in range(x.shape[0]):
+        pen = sign * (pos - x[i, axis]) + offset[i]
+        if pen > 0.0:
+            fn = stiffness[i] * pen
+            f[i, axis] += sign * fn
+            total += fn
+            e += 0.5 * stiffness[i] * pen * pen
+            kt = kt_ratio * stiffness[i]
+            oa = slip[i, 0]
+            ob = slip[i, 1]
+            dua = v[i, ta] * dt
+            dub = v[i, tb] * dt
+            xa = oa + dua
+            xb = ob + dub
+            fa = -kt * xa
+            fb = -kt * xb
+            ft = math.sqrt(fa * fa + fb * fb)
+            cap = mu * fn
+            if ft > cap:
+                scale = cap / ft
+                fa *= scale
+                fb *= scale
+                xa *= scale
+                xb *= scale
+                fric += 0.5 * kt * (oa * oa + ob * ob - xa * xa - xb * xb
+                                    + (oa + xa) * dua + (ob + xb) * dub)
+            slip[i, 0] = xa
+            slip[i, 1] = xb
+            f[i, ta] += fa
+            f[i, tb] += fb
+            e += 0.5 * kt * (xa * xa + xb * xb)
+        elif slip[i, 0] != 0.0 or slip[i, 1] != 0.0:  # lifted off: unloads by slip
+            fric += 0.5 * kt_ratio * stiffness[i] * (slip[i, 0] * slip[i, 0]
+                                                    + slip[i, 1] * slip[i, 1])
+            slip[i, 0] = 0.0
+            slip[i, 1] = 0.0
+    params[3] = total
+    energy[7] += fric
+    return e
+
+
+@njit(cache=True)
+def gravity_forces3(t, x, v, f, mass, g, energy, dt):
+    """f_i += s(t) m_i g (g[0:3] [m/s^2]) with s ramping linearly from 0 to 1 over g[3] [s];
+    returns the potential -s sum m_i g . x_i [J]; while the ramp grows, the change of the
+    potential at fixed x is work done on the body (energy[3]), as models/body_forces.py."""
+    ramp = g[3]
+    s = 1.0 if ramp <= 0.0 else min(1.0, t / ramp)
+    e = 0.0
+    for i in range(x.shape[0]):
+        f[i, 0] += s * mass[i] * g[0]
+        f[i, 1] += s * mass[i] * g[1]
+        f[i, 2] += s * mass[i] * g[2]
+        e -= mass[i] * (g[0] * x[i, 0] + g[1] * x[i, 1] + g[2] * x[i, 2])
+    if ramp > 0.0 and t < ramp:
+        energy[3] += e * dt / ramp
+    return s * e
+
+
+@attrs.frozen
+class Gravity3D(Model):
+    """Uniform gravitational acceleration on every element of a 3D body."""
+
+    kind = "body_force"
+    name = "gravity-3d"
+
+    acceleration: tuple[float, float, float] = param((0.0, 0.0, -9.81), units="m/s^2",
+                                                     doc="gravitational acceleration (x, y, z)",
+                                                     validator=_velocity3)
+    ramp_time: float = param(0.0, units="s", doc="linear ramp from zero; 0: at once",
+                             validator=non_negative)
+
+    def setup(self, ctx: SetupContext) -> Setup:
+        _need_3d(ctx, ctx.key, self.name)
+        g = np.array([*self.acceleration, self.ramp_time], dtype=float)
+        if not np.all(np.isfinite(g[:3])):
+            raise SceneError(f"{ctx.key}.acceleration", "must be finite [m/s^2]",
+                             value=list(self.acceleration))
+        kernel = Kernel("boundary", gravity_forces3,
+                        ("t", "x", "v", "f", "mass", "self.g", "energy", "dt"),
+                        energy="boundary_potential")
+        return Setup(arrays={"g": g}, kernels=[kernel], state=(),
+                     derived={"|g| [m/s^2]": float(np.linalg.norm(g[:3]))})
 
 
 @attrs.frozen
@@ -115,7 +224,8 @@ class SymmetryPlane(Model):
 
 @attrs.frozen
 class RigidWall3D(Model):
-    """Fixed frictionless rigid plane normal to ``axis`` (penalty contact) for 3D bodies.
+    """Fixed rigid plane normal to ``axis`` (penalty contact, optional Coulomb friction) for 3D
+    bodies.
 
     An element touches the wall when its end face reaches it: the centre minus its offset c to
     the body's planar face along ``axis`` (h for a full cell, 0 on the face), the offset carried
@@ -124,7 +234,10 @@ class RigidWall3D(Model):
     penalty stiffness is ``stiffness_factor`` x 2 k_n of the element's 3D normal link (the wall
     is the other half of a link, docs/theory.md §11.2) x the number of face links per face
     element (4 on a {100} face), halved for each plane normal to the wall that halves the cell
-    (on a symmetry plane: the quarter of a bar is then the exact quarter at the wall)."""
+    (on a symmetry plane: the quarter of a bar is then the exact quarter at the wall).
+    With ``friction`` > 0 each element in contact carries a 2-component tangential spring of
+    ``tangential_ratio`` x its penalty, capped at mu f_n (docs/theory.md §11.7); the end offset
+    is then the reference one."""
 
     kind = "boundary"
     name = "rigid-wall-3d"
@@ -135,9 +248,13 @@ class RigidWall3D(Model):
                       choices=("below", "above"))
     stiffness_factor: float = param(1.0, doc="penalty stiffness / 4 x 2 k_n", validator=positive)
     end_offset: str = param("deformed", doc="centre-to-end-face distance: deformed (c F_aa, "
-                            "carried by the recovered F; needs a 3D strain recovery, else "
-                            "reference) or reference (rigid c)",
+                            "carried by the recovered F; needs a 3D strain recovery and no "
+                            "friction, else reference) or reference (rigid c)",
                             choices=("deformed", "reference"))
+    friction: float = param(0.0, doc="Coulomb friction coefficient mu against the wall",
+                            validator=non_negative)
+    tangential_ratio: float | None = param(None, doc="tangential / normal penalty; default "
+                                           "Mindlin's 2(1 - nu)/(2 - nu)")
 
     def setup(self, ctx: SetupContext) -> Setup:
         from .links.paper3d import normal_stiffness
@@ -156,9 +273,21 @@ class RigidWall3D(Model):
             for b in range(3):
                 if b != a:
                     stiffness[offsets[:, b] == 0.0] *= 0.5
-        params = np.array([a, self.position, 1.0 if self.side == "below" else -1.0, 0.0])
+        kt = self.tangential_ratio if self.tangential_ratio is not None else \
+            mindlin_ratio(mat.poisson_ratio)
+        # axis, position, side, total normal force [N] (written by the kernel); with friction
+        # also mu and the tangential ratio
+        params = np.array([a, self.position, 1.0 if self.side == "below" else -1.0, 0.0]
+                          + ([self.friction, kt] if self.friction > 0.0 else []))
         arr = ctx.arrays
-        if self.end_offset == "deformed" and "F" in arr and "strain.sign3" in arr:
+        arrays = {"offset": offset, "stiffness": stiffness, "params": params}
+        if self.friction > 0.0:  # only a scene with wall friction pays for it
+            arrays["slip"] = np.zeros((lat.n_elements, 2))
+            kernel = Kernel("boundary", wall_forces_friction3,
+                            ("x", "v", "f", "self.offset", "self.stiffness", "self.slip",
+                             "energy", "self.params", "dt"), energy="boundary_potential")
+            omega2 = float(np.max(stiffness / arr["mass"])) * (1.0 + kt)
+        elif self.end_offset == "deformed" and "F" in arr and "strain.sign3" in arr:
             kernel = Kernel("boundary", wall_end_offset.wall_forces_deformed3,
                             ("x", "f", "F", "self.offset", "self.stiffness", "strain.ptr",
                              "strain.idx", "strain.grad", "strain.sign3", "self.params"),
@@ -171,9 +300,10 @@ class RigidWall3D(Model):
                             ("x", "f", "self.offset", "self.stiffness", "self.params"),
                             energy="boundary_potential")
             omega2 = float(np.max(stiffness / arr["mass"]))
-        return Setup(arrays={"offset": offset, "stiffness": stiffness, "params": params},
-                     kernels=[kernel], omega2_bound=omega2, state=(),
-                     derived={"wall penalty stiffness [N/m]": float(stiffness[0])})
+        return Setup(arrays=arrays, kernels=[kernel], omega2_bound=omega2,
+                     state=("slip",) if self.friction > 0.0 else (),
+                     derived={"wall penalty stiffness [N/m]": float(stiffness[0]),
+                              "tangential / normal penalty": kt})
 
 
-MODELS = (SymmetryPlane, FixedFace3D, PrescribedVelocity3D, RigidWall3D)
+MODELS = (SymmetryPlane, FixedFace3D, PrescribedVelocity3D, RigidWall3D, Gravity3D)

@@ -29,7 +29,7 @@ from ...interfaces import Kernel, Model, Setup, SetupContext
 from ...params import in_range, non_negative, param, positive
 from ..boundaries import wall_forces
 from ..links.elastic import half_link_stiffness, mindlin_ratio
-from .kernels import spring_dashpot_coulomb
+from .kernels import spring_dashpot_coulomb, spring_dashpot_coulomb3
 
 #: Smallest restitution a never-attractive linear spring-dashpot reaches while underdamped
 #: (zeta -> 1): e^-2.
@@ -68,7 +68,8 @@ class CoulombContact(Model):
 
     kind = "contact"
     name = "coulomb"
-    history_width = 2
+    #: per-pair tangential spring xi [m]: 3 components (the 2D kernels use the first two)
+    history_width = 3
 
     friction: float = param(0.0, doc="Coulomb friction coefficient mu between elements",
                             validator=non_negative)
@@ -110,18 +111,28 @@ class CoulombContact(Model):
 
     def setup(self, ctx: SetupContext) -> Setup:
         lat, mat = ctx.lattice, ctx.material
+        three_d = lat.positions.shape[1] == 3
         # per element (bodies may have their own material and R: ctx.material then gives
         # per-element arrays, engine/bodies.MaterialField)
         R = lat.radii()
-        area = 2.0 * math.sqrt(3.0) * R * R
-        kappa = self.stiffness_factor * half_link_stiffness(mat.youngs_modulus,
-                                                            mat.poisson_ratio, area, R)
+        if three_d:  # the FCC half-link 2 k_n(L = 2R) [N/m] (docs/theory.md §11.7)
+            kappa = self.stiffness_factor * fcc_half_link_stiffness(
+                mat.youngs_modulus, mat.poisson_ratio, R)
+        else:
+            area = 2.0 * math.sqrt(3.0) * R * R
+            kappa = self.stiffness_factor * half_link_stiffness(mat.youngs_modulus,
+                                                                mat.poisson_ratio, area, R)
         kt = self.tangential_ratio if self.tangential_ratio is not None else \
             mindlin_ratio(mat.poisson_ratio)
         params = np.array([1.0 if lat.axisymmetric else 0.0, self.cutoff(ctx),
                            damping_ratio(self.restitution), self.friction, kt, lat.thickness,
                            1.0 if self.normal == "hertz" else 0.0])
-        measure = 2.0 * math.pi * lat.positions[:, 0] if lat.axisymmetric else lat.thickness
+        if three_d:
+            measure = 1.0
+        elif lat.axisymmetric:
+            measure = 2.0 * math.pi * lat.positions[:, 0]
+        else:
+            measure = lat.thickness
         mass = ctx.arrays["mass"]
         # a pair of equal elements: k = kappa w / 2 on m_eff = m / 2; Hertz at 5 % overlap
         # is stiffer by 1.5 sqrt(5). Central difference is stable for dt < 2/omega; a contact
@@ -132,7 +143,7 @@ class CoulombContact(Model):
         sf = ctx.scene.time.safety_factor if ctx.scene is not None else 0.5
         omega2 = max(omega_c2 * (1.0 + kt),
                      (2.0 * sf * self.steps_per_contact / math.pi) ** 2 * omega_c2)
-        kernel = Kernel("contact", spring_dashpot_coulomb,
+        kernel = Kernel("contact", spring_dashpot_coulomb3 if three_d else spring_dashpot_coulomb,
                         ("x", "v", "f", "mass", "pairs", "pair_range", "pair_state", "self.kappa",
                          "energy", "self.params", "dt"), energy="contact_potential")
         arrays = {"kappa": kappa, "params": params}
@@ -149,6 +160,13 @@ class CoulombContact(Model):
                      derived={"contact range (centre distance) [m]": self.cutoff(ctx),
                               "damping ratio": float(params[2]),
                               "tangential / normal stiffness": kt})
+
+
+def fcc_half_link_stiffness(E, nu, R):
+    """Half of an FCC normal link of length L = 2R [N/m]: 2 k_n = E L / (sqrt(2) (1 - 2 nu))
+    = sqrt(2) E R / (1 - 2 nu) (docs/theory.md §11.2, §11.7); two in series give the lattice's
+    link k_n. E, nu and R may be per-element arrays."""
+    return math.sqrt(2.0) * np.asarray(E) * np.asarray(R) / (1.0 - 2.0 * np.asarray(nu))
 
 
 MODELS = (CoulombContact,)

@@ -129,3 +129,128 @@ def spring_dashpot_coulomb(x, v, f, mass, pairs, pair_range, hist, kappa, energy
     energy[5] += damp
     energy[7] += fric
     return e
+
+
+@njit(cache=True)
+def spring_dashpot_coulomb3(x, v, f, mass, pairs, pair_range, hist, kappa, energy, params,
+                            dt):
+    """The 3D law (docs/theory.md §11.7): :func:`spring_dashpot_coulomb` with three components.
+
+    params as in 2D (0 axisymmetric flag and 5 thickness unused: the FCC half-link stiffness
+    kappa [N/m] is the whole element's). Normal: f_n = k_n delta (or Hertz) - c v_n, never
+    attractive, k_n = kappa_i kappa_j / (kappa_i + kappa_j). Tangential: a 3-component
+    incremental spring xi (hist[:, 0:3], relative tangential displacement of j against i
+    [m]) projected onto the current tangent plane and rescaled to its old length at every step
+    (objective), incremented by the relative tangential motion, capped at mu f_n. Friction
+    dissipation to energy[7] (what a slipping step integrates, plus the energy a pair's spring
+    holds when the pair lets go), damping dissipation to energy[5]; returns the contact
+    potential 1/2 k_n delta^2 (or 2/5 f_n delta) + 1/2 k_t |xi|^2 [J].
+    """
+    zeta = params[2]
+    mu = params[3]
+    kt_ratio = params[4]
+    hertz = params[6] > 0.0
+    e = 0.0
+    fric = 0.0
+    damp = 0.0
+    for p in range(pairs.shape[0]):
+        i = pairs[p, 0]
+        j = pairs[p, 1]
+        dx = x[j, 0] - x[i, 0]
+        dy = x[j, 1] - x[i, 1]
+        dz = x[j, 2] - x[i, 2]
+        d = math.sqrt(dx * dx + dy * dy + dz * dz)
+        rng = pair_range[p]
+        if d >= rng:
+            if mu > 0.0 and (hist[p, 0] != 0.0 or hist[p, 1] != 0.0 or hist[p, 2] != 0.0):
+                kt = kt_ratio * kappa[i] * kappa[j] / (kappa[i] + kappa[j])
+                fric += 0.5 * kt * (hist[p, 0] * hist[p, 0] + hist[p, 1] * hist[p, 1]
+                                    + hist[p, 2] * hist[p, 2])
+            hist[p, 0] = 0.0
+            hist[p, 1] = 0.0
+            hist[p, 2] = 0.0
+            continue
+        nx = dx / d
+        ny = dy / d
+        nz = dz / d
+        delta = rng - d
+        kn = kappa[i] * kappa[j] / (kappa[i] + kappa[j])
+        meff = mass[i] * mass[j] / (mass[i] + mass[j])
+        dvx = v[j, 0] - v[i, 0]
+        dvy = v[j, 1] - v[i, 1]
+        dvz = v[j, 2] - v[i, 2]
+        vn = dvx * nx + dvy * ny + dvz * nz
+        if hertz:  # same stiffness as linear at delta = 1 % of the range
+            s = math.sqrt(delta / (0.01 * rng))
+            fel = kn * delta * s
+            e += 0.4 * fel * delta
+            kn = 1.5 * kn * s
+        else:
+            fel = kn * delta
+            e += 0.5 * fel * delta
+        # dashpot on the relative normal speed at the force time, as in 2D
+        c = 2.0 * zeta * math.sqrt(kn * meff)
+        fn = fel - c * (vn + 0.5 * dt * fel / meff) / (1.0 + 0.5 * dt * c / meff)
+        if fn < 0.0:
+            fn = 0.0
+        damp -= (fn - fel) * (vn + 0.5 * dt * fn / meff) * dt
+        tx = hist[p, 0]
+        ty = hist[p, 1]
+        tz = hist[p, 2]
+        ft_x = 0.0
+        ft_y = 0.0
+        ft_z = 0.0
+        if mu > 0.0:
+            # the old spring rotated into the current tangent plane, its length kept
+            mag = math.sqrt(tx * tx + ty * ty + tz * tz)
+            proj = tx * nx + ty * ny + tz * nz
+            tx -= proj * nx
+            ty -= proj * ny
+            tz -= proj * nz
+            m2 = math.sqrt(tx * tx + ty * ty + tz * tz)
+            if m2 > 0.0:
+                tx *= mag / m2
+                ty *= mag / m2
+                tz *= mag / m2
+            ox = tx
+            oy = ty
+            oz = tz
+            dux = (dvx - vn * nx) * dt
+            duy = (dvy - vn * ny) * dt
+            duz = (dvz - vn * nz) * dt
+            tx += dux
+            ty += duy
+            tz += duz
+            kt = kt_ratio * kn
+            ft_x = kt * tx
+            ft_y = kt * ty
+            ft_z = kt * tz
+            ft = math.sqrt(ft_x * ft_x + ft_y * ft_y + ft_z * ft_z)
+            cap = mu * fn
+            if ft > cap:
+                scale = cap / ft
+                ft_x *= scale
+                ft_y *= scale
+                ft_z *= scale
+                tx *= scale
+                ty *= scale
+                tz *= scale
+                fric += 0.5 * kt * ((ox * ox + oy * oy + oz * oz) - (tx * tx + ty * ty + tz * tz)
+                                    + (ox + tx) * dux + (oy + ty) * duy + (oz + tz) * duz)
+            e += 0.5 * kt * (tx * tx + ty * ty + tz * tz)
+        else:
+            tx = 0.0
+            ty = 0.0
+            tz = 0.0
+        hist[p, 0] = tx
+        hist[p, 1] = ty
+        hist[p, 2] = tz
+        f[i, 0] += -fn * nx + ft_x
+        f[i, 1] += -fn * ny + ft_y
+        f[i, 2] += -fn * nz + ft_z
+        f[j, 0] -= -fn * nx + ft_x
+        f[j, 1] -= -fn * ny + ft_y
+        f[j, 2] -= -fn * nz + ft_z
+    energy[5] += damp
+    energy[7] += fric
+    return e

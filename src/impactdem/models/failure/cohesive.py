@@ -68,6 +68,10 @@ class Cohesive(MaxStress):
 
     def validate(self, scene) -> None:
         super().validate(scene)
+        if getattr(scene.shape, "space", "") == "3d":
+            raise ModelError("failure.model", "'cohesive' is written for the 2D lattices (its "
+                             "crack-area shares and link geometry are hexagonal); in 3D use "
+                             "'max-stress'", value=self.name, allowed=["max-stress"])
         if getattr(scene.link_law, "needs_stress", False):
             raise ModelError("failure.model", f"'cohesive' softens the links, but link law "
                              f"{scene.link_law.name!r} carries the stress in the elements; use "

@@ -1,4 +1,4 @@
-"""Contact and friction in 3D (docs/theory.md §11.7): the 3D `coulomb` kernel, friction on
+"""Contact and friction in 3D (docs/theory.md §11.8): the 3D `coulomb` kernel, friction on
 `rigid-wall-3d`, `gravity-3d`.
 
 The two-element impacts drive the compiled 3D kernel with the engine's own step (velocity

@@ -47,7 +47,7 @@ def _velocity3(inst, attribute, value):
 
 @njit(cache=True)
 def wall_forces_friction3(x, v, f, offset, stiffness, slip, energy, params, dt):
-    """3D penalty wall with Coulomb friction (docs/theory.md §11.7), the 3D counterpart of
+    """3D penalty wall with Coulomb friction (docs/theory.md §11.8), the 3D counterpart of
     boundaries.wall_forces_friction: per element a 2-component incremental tangential spring
     (slip [m], along the two axes in the wall plane, in increasing axis order) of stiffness
     params[5] x the normal penalty, capped at mu f_n (params[4]). Friction dissipation to
@@ -236,7 +236,7 @@ class RigidWall3D(Model):
     element (4 on a {100} face), halved for each plane normal to the wall that halves the cell
     (on a symmetry plane: the quarter of a bar is then the exact quarter at the wall).
     With ``friction`` > 0 each element in contact carries a 2-component tangential spring of
-    ``tangential_ratio`` x its penalty, capped at mu f_n (docs/theory.md §11.7); the end offset
+    ``tangential_ratio`` x its penalty, capped at mu f_n (docs/theory.md §11.8); the end offset
     is then the reference one."""
 
     kind = "boundary"

@@ -115,7 +115,7 @@ class CoulombContact(Model):
         # per element (bodies may have their own material and R: ctx.material then gives
         # per-element arrays, engine/bodies.MaterialField)
         R = lat.radii()
-        if three_d:  # the FCC half-link 2 k_n(L = 2R) [N/m] (docs/theory.md §11.7)
+        if three_d:  # the FCC half-link 2 k_n(L = 2R) [N/m] (docs/theory.md §11.8)
             kappa = self.stiffness_factor * fcc_half_link_stiffness(
                 mat.youngs_modulus, mat.poisson_ratio, R)
         else:
@@ -164,7 +164,7 @@ class CoulombContact(Model):
 
 def fcc_half_link_stiffness(E, nu, R):
     """Half of an FCC normal link of length L = 2R [N/m]: 2 k_n = E L / (sqrt(2) (1 - 2 nu))
-    = sqrt(2) E R / (1 - 2 nu) (docs/theory.md §11.2, §11.7); two in series give the lattice's
+    = sqrt(2) E R / (1 - 2 nu) (docs/theory.md §11.2, §11.8); two in series give the lattice's
     link k_n. E, nu and R may be per-element arrays."""
     return math.sqrt(2.0) * np.asarray(E) * np.asarray(R) / (1.0 - 2.0 * np.asarray(nu))
 

@@ -134,7 +134,7 @@ def spring_dashpot_coulomb(x, v, f, mass, pairs, pair_range, hist, kappa, energy
 @njit(cache=True)
 def spring_dashpot_coulomb3(x, v, f, mass, pairs, pair_range, hist, kappa, energy, params,
                             dt):
-    """The 3D law (docs/theory.md §11.7): :func:`spring_dashpot_coulomb` with three components.
+    """The 3D law (docs/theory.md §11.8): :func:`spring_dashpot_coulomb` with three components.
 
     params as in 2D (0 axisymmetric flag and 5 thickness unused: the FCC half-link stiffness
     kappa [N/m] is the whole element's). Normal: f_n = k_n delta (or Hertz) - c v_n, never

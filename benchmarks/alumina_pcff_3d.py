@@ -28,20 +28,24 @@ from impactdem.analysis.pcff_scene import run_to_file
 AXISYMMETRIC = {
     "elastic links": {"peak / sigma_c": "0.938 +- 0.006", "KE/U before the peak":
                       "2.3e-3 +- 0.2e-3", "first break": "tension, at the platen",
-                      "U released": "0.24 +- 0.02", "fragments at end":
+                      "U released": "0.24 +- 0.02", "burst t90-t10 [D/c_L]": "7.8 +- 0.5",
+                      "fragments at end":
                       "42 +- 2 (one block 82 %)", "mean size [mm]": "1.28 +- 0.01",
                       "fracture / kinetic / friction [J]": "-0.025 / 0.001 / 0.006",
                       "balance (run)": "-4.0e-5"},
     "mls-stress": {"peak / sigma_c": "0.927", "KE/U before the peak": "3.8e-4",
                    "first break": "crushing, x/H 0.08", "U released": "1.00",
-                   "fragments at end": "225 +- 4", "mean size [mm]": "1.124 +- 0.004",
+                   "burst t90-t10 [D/c_L]": "5.9 +- 0.3", "fragments at end": "225 +- 4",
+                   "mean size [mm]": "1.124 +- 0.004",
                    "fracture / kinetic / friction [J]": "0.078 / 0.255 / 0.587",
                    "balance (run)": "-0.96 % +- 0.22 %"},
 }
 
 
 def run_file(out: Path, cfg: pcff3d.PCFF3DConfig) -> Path:
-    return out / f"pcff3d_R{cfg.section_radius * 1e6:.0f}_s{cfg.seed}.nc"
+    tail = "" if cfg.end_strain == pcff3d.PCFF3DConfig().end_strain else f"_e{cfg.end_strain:g}"
+    tail += "" if cfg.link_law == "paper-3d" else f"_{cfg.link_law}"
+    return out / f"pcff3d_R{cfg.section_radius * 1e6:.0f}{tail}_s{cfg.seed}.nc"
 
 
 def run(cfg: pcff3d.PCFF3DConfig, out: Path) -> tuple[dict, float]:
@@ -79,6 +83,9 @@ def table(sums: list[dict]) -> dict:
     return {
         "peak / sigma_c": pm(pk),
         "KE/U before the peak": pm(ke),
+        "KE/U before the first break": pm([s["peak"]["ke_over_elastic_intact"] for s in sums]),
+        "first break time / peak time": pm([s["sequence"]["events"][0][0] / s["peak"]["time"]
+                                            for s in sums if s["sequence"]["events"]]),
         "first break": first,
         "breaks before the peak (tension / compression)": "; ".join(
             f"{s['sequence']['before_peak']['tension']}/"
@@ -88,11 +95,14 @@ def table(sums: list[dict]) -> dict:
              for s in sums]),
         "U released": pm(drop),
         "burst t90-t10 [D/c_L]": pm(dur),
+        "final nominal strain / (sigma_c/E)": pm([s["final_strain"] * 370e9 / sc
+                                                   for s in sums]),
+        "final nominal stress / sigma_c": pm([s["final_stress"] / sc for s in sums]),
         "fragments at end": pm([f["count"] for f in fr], "{:.1f}")
         + f" (largest {pm([f['largest_mass_fraction'] for f in fr], '{:.2f}')} of the mass)",
         "fragments > 2 elements": pm([f["non_debris_count"] for f in fr], "{:.1f}"),
-        "mean size [mm] (volume-equivalent diameter)": pm([f["mean_size"] * 1e3 for f in fr]),
-        "fracture / kinetic / friction [J] (burst)": " / ".join(
+        "mean size [mm]": pm([f["mean_size"] * 1e3 for f in fr]),
+        "fracture / kinetic / friction [J]": " / ".join(
             pm([e["end"][k] for e in en]) for k in ("fracture", "kinetic", "friction")),
         "balance (burst interval)": pm([e["balance_error"] for e in en]),
         "balance (run)": pm([s["run_balance_error"] for s in sums]),
@@ -105,6 +115,9 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--seeds", type=int, default=5)
     ap.add_argument("--radius", type=float, default=3e-4, help="element radius R [m]")
+    ap.add_argument("--end-strain", type=float, default=pcff3d.PCFF3DConfig().end_strain,
+                    help="run to this multiple of the nominal strain sigma_c / E")
+    ap.add_argument("--link-law", default="paper-3d", choices=("paper-3d", "mls-stress-3d"))
     ap.add_argument("--out", type=Path, default=Path("/tmp/alumina_pcff_3d"))
     ap.add_argument("--json", type=Path, default=None)
     ap.add_argument("--write-example", action="store_true")
@@ -123,13 +136,15 @@ def main(argv=None) -> int:
     args.out.mkdir(parents=True, exist_ok=True)
     sums = []
     for seed in range(args.seeds):
-        cfg = pcff3d.PCFF3DConfig(section_radius=args.radius, seed=seed)
+        cfg = pcff3d.PCFF3DConfig(section_radius=args.radius, seed=seed,
+                                  end_strain=args.end_strain, link_law=args.link_law)
         s, wall = run(cfg, args.out)
         sums.append(s)
         print(f"seed {seed}: peak {s['peak']['stress'] / 1e9:.3f} GPa, fragments "
               f"{s['fragments_final']['count']}, wall {wall:.0f} s", flush=True)
     rows = table(sums)
-    print(f"\n| row | 3D whole cylinder, R {args.radius * 1e6:.0f} um ({args.seeds} seeds) | "
+    print(f"\n| row | 3D whole cylinder, {args.link_law}, R {args.radius * 1e6:.0f} um, to "
+          f"{args.end_strain:g} sigma_c/E ({args.seeds} seeds) | "
           "axisymmetric, elastic links (§11.12) | axisymmetric, mls-stress (§11.12) |")
     print("|---|---|---|---|")
     for k, v in rows.items():

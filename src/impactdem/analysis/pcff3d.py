@@ -90,7 +90,7 @@ class PCFF3DConfig:
 
 def pcff3d_scene(cfg: PCFF3DConfig = PCFF3DConfig(), name: str = "alumina_pcff_3d") -> dict:
     """The scene dict of ``cfg`` (module docstring)."""
-    return {
+    data = {
         "name": name,
         "description": f"alumina 3D cylinder D = {cfg.diameter * 1e3:g} mm, H = 2D, whole, "
                        f"compressed to post-compressive-failure fragmentation",
@@ -113,6 +113,9 @@ def pcff3d_scene(cfg: PCFF3DConfig = PCFF3DConfig(), name: str = "alumina_pcff_3
         "output": {"interval": cfg.frame_interval, "fields": ["position", "velocity"]},
         "health": {"inversion": "off"},
     }
+    if cfg.link_law == "mls-stress-3d":  # the stress-based law reads the recovered F
+        data["strain_recovery"] = {"model": "least-squares-3d"}
+    return data
 
 
 # ----------------------------------------------------------------------------- run file
@@ -259,4 +262,4 @@ def summary(ds: xr.Dataset, k_ic: float = 4e6) -> dict:
             "fragments_final": fragment_statistics(ds, -1), "theory": th,
             "sigma_c": sc["failure"]["compressive_strength"],
             "run_balance_error": float(ds.attrs.get("summary_energy_balance_error", np.nan)),
-            "final_strain": float(c["strain"][-1])}
+            "final_strain": float(c["strain"][-1]), "final_stress": float(c["stress"][-1])}

@@ -87,6 +87,8 @@ def table(sums: list[dict]) -> dict:
         "first break time / peak time": pm([s["sequence"]["events"][0][0] / s["peak"]["time"]
                                             for s in sums if s["sequence"]["events"]]),
         "first break": first,
+        "first 20 breaks touching a surface cell (< 12 links)": pm(
+            [s["sequence"]["first20_at_surface"] for s in sums]),
         "breaks before the peak (tension / compression)": "; ".join(
             f"{s['sequence']['before_peak']['tension']}/"
             f"{s['sequence']['before_peak']['compression']}" for s in sums),
@@ -151,9 +153,9 @@ def main(argv=None) -> int:
         print(f"| {k} | {v} | {AXISYMMETRIC['elastic links'].get(k, '')} | "
               f"{AXISYMMETRIC['mls-stress'].get(k, '')} |")
     print("\nN(>s) of seed 0 at the end (s [mm]: N):")
-    ss, nn = sums[0]["fragments_final"]["n_greater"]
-    pick = np.unique(np.linspace(0, ss.size - 1, min(ss.size, 10)).astype(int))
-    print(", ".join(f"{ss[i] * 1e3:.3f}: {nn[i]}" for i in pick))
+    sizes = np.sort(sums[0]["fragments_final"]["sizes"])[::-1]
+    edges = np.unique(np.round(sizes * 1e6))[::-1][:12]  # distinct sizes [um], largest first
+    print(", ".join(f"{e / 1e3:.3f}: {int(np.sum(sizes * 1e6 >= e - 0.5))}" for e in edges))
     print("\nfirst breaks of seed 0 (t [us], mode, z/H, |cos| to z):")
     for e in sums[0]["sequence"]["events"]:
         print(f"  {e[0] * 1e6:.3f} {e[1]} {e[2]:.3f} {e[3]:.2f}")

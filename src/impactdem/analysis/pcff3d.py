@@ -151,9 +151,11 @@ def stress_strain(ds: xr.Dataset) -> dict:
 def failure_sequence(ds: xr.Dataset, peak_time: float, first: int = 10) -> dict:
     """First ``first`` breaks (time [s], mode, z/H of the link midpoint, |cos| of the link to
     the load axis z) and the mode counts before ``peak_time`` [s] and in total;
-    ``splitting_tension``: tension breaks of links at more than 53 degrees to the load axis
-    (|cos| < 0.6; of the FCC <110> links, those in the xy plane (|cos| 0) and none of the
-    45-degree ones), the links an axial splitting crack cuts."""
+    ``first20_at_surface``: the fraction of the first 20 broken links that touch a surface
+    cell (an element with fewer than 12 links); ``splitting_tension``: tension breaks of links
+    at more than 53 degrees to the load axis (|cos| < 0.6; of the FCC <110> links, those in
+    the xy plane (|cos| 0) and none of the 45-degree ones), the links an axial splitting crack
+    cuts."""
     bt = np.asarray(ds["break_time"].values, dtype=float)
     mode = np.rint(np.asarray(ds["break_mode"].values)).astype(int)
     links = np.asarray(ds["link_elements"].values, dtype=np.int64)
@@ -168,7 +170,12 @@ def failure_sequence(ds: xr.Dataset, peak_time: float, first: int = 10) -> dict:
     events = [(float(bt[j]), name.get(int(mode[j]), "?"), float(mid[j, AXIS] / H),
                float(cos[j])) for j in order[:first]]
     pre = broken[bt[broken] <= peak_time]
+    # surface cells: elements with fewer than the bulk's 12 links (planar faces, curved side)
+    star = np.bincount(links.ravel(), minlength=X.shape[0])
+    at_surface = star[links[order[:20]]].min(axis=1) < 12 if order.size else np.zeros(0)
     return {"events": events, "first_mode": events[0][1] if events else "",
+            "first20_at_surface": float(np.mean(at_surface)) if at_surface.size
+            else float("nan"),
             "before_peak": {"tension": int(np.sum(mode[pre] == TENSION)),
                             "compression": int(np.sum(mode[pre] == COMPRESSION))},
             "total": {"tension": int(np.sum(mode[broken] == TENSION)),

@@ -58,7 +58,8 @@ def test_fragments_after_the_peak_and_masses_sum(crushing_run):
 
 def test_energy_balance_within_one_percent(crushing_run):
     """The run's balance and that of the burst interval within 1 % (measured -1.8e-4 and
-    -8e-5); fracture and friction are booked."""
+    -8e-5); fracture, friction and the contact between the broken pieces (3D coulomb, its
+    potential in the report: 0.41 J at the end of the burst) are booked."""
     ds, s = crushing_run
     assert abs(s["run_balance_error"]) < 0.01
     assert abs(s["energy"]["balance_error"]) < 0.01
@@ -66,6 +67,7 @@ def test_energy_balance_within_one_percent(crushing_run):
     assert e["contact"]["model"] == "coulomb"
     assert float(ds["energy_fracture"].values[-1]) > 0.0
     assert float(ds["energy_friction"].values[-1]) > 0.0
+    assert float(ds["energy_contact_potential"].values.max()) > 0.0
 
 
 def test_volume_equivalent_size_of_the_whole_specimen(crushing_run):

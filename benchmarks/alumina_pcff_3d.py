@@ -1,4 +1,4 @@
-"""The alumina PCFF cylinder in 3D, coarse (issue 13; docs/validation.md §13.13).
+"""The alumina PCFF cylinder in 3D, coarse (issue 13; docs/validation.md §13.15).
 
     NUMBA_NUM_THREADS=1 python benchmarks/alumina_pcff_3d.py [--seeds 5] [--radius 3e-4]
         [--out /tmp/alumina_pcff_3d] [--json FILE] [--write-example]
@@ -128,7 +128,7 @@ def main(argv=None) -> int:
         from impactdem.io.tomlwrite import dumps
 
         cfg = pcff3d.PCFF3DConfig()
-        head = ("# Alumina PCFF cylinder in 3D, coarse (issue 13; docs/validation.md §13.13).\n"
+        head = ("# Alumina PCFF cylinder in 3D, coarse (issue 13; docs/validation.md §13.15).\n"
                 "# Written by benchmarks/alumina_pcff_3d.py --write-example from\n"
                 "# impactdem.analysis.pcff3d.PCFF3DConfig(). Whole cylinder (fragments cross\n"
                 "# symmetry planes), R = 300 um; fixed rigid wall below (mu 0.3), top face\n"

@@ -1,4 +1,4 @@
-"""The numbers of docs/validation.md §13.13 (contact and friction in 3D).
+"""The numbers of docs/validation.md §13.14 (contact and friction in 3D).
 
     NUMBA_NUM_THREADS=1 python benchmarks/contact_3d_checks.py
 

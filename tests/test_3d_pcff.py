@@ -1,4 +1,4 @@
-"""The 3D alumina PCFF cylinder, very coarse (issue 13; docs/validation.md §13.13): a whole
+"""The 3D alumina PCFF cylinder, very coarse (issue 13; docs/validation.md §13.15): a whole
 cylinder-3d D 5 mm, H 10 mm at R = 0.5 mm (FCC, paper-3d links, max-stress, coulomb mu 0.3,
 analysis/pcff3d.py), run once per module."""
 

@@ -14,12 +14,17 @@ Equivalent sizes (both reported for every fragment):
 - ``section_size`` sqrt(4 A / pi) [m]: the diameter of the circle of the same section area.
 - ``size`` [m]: plane strain, the section size (a fragment is a prism through the thickness);
   axisymmetric, a fragment is a set of rings, so the diameter of the sphere of the same
-  volume, (6 V / pi)^(1/3).
+  volume, (6 V / pi)^(1/3); 3D (FCC lattice, ``space = "3d"``), the same volume-equivalent
+  sphere diameter (6 V / pi)^(1/3) of the fragment's reference volume V = sum V_i (the fragment
+  is a solid; no section is defined, so ``section_area`` and ``section_size`` are NaN).
 
 Centroid and velocity are mass-weighted means of the element centres and velocities in the
-modelled plane, (r, z) or (x, y). In axisymmetry this is the centroid of the fragment's section
-weighted by ring mass, not the 3D centre of mass (which lies on the axis), and the r component
-of the velocity is the mean radial speed, not a momentum.
+modelled plane, (r, z) or (x, y), or in space (x, y, z) for a 3D run, where they are the
+fragment's centre of mass and its momentum over its mass. In axisymmetry this is the centroid of
+the fragment's section weighted by ring mass, not the 3D centre of mass (which lies on the
+axis), and the r component of the velocity is the mean radial speed, not a momentum. A 3D model
+cut by symmetry planes (a quarter bar) reports the fragments of the modelled part: a fragment
+that touches a plane is the modelled part of a fragment of the whole body.
 """
 
 from __future__ import annotations
@@ -116,11 +121,15 @@ def fragments(ds: xr.Dataset, time: int = -1) -> xr.Dataset:
     k = int(labels.max()) + 1 if n else 0
     x = np.asarray(ds["position"].isel(time=time).values, dtype=float)
     v = np.asarray(ds["velocity"].isel(time=time).values, dtype=float)
-    axisym = ds.attrs.get("space") == "axisymmetric"
+    space = ds.attrs.get("space")
+    axisym = space == "axisymmetric"
+    solid = axisym or space == "3d"  # size: the volume-equivalent sphere diameter
     if axisym:
         ref = (ds["reference_position"].values if "reference_position" in ds
                else ds["position"].isel(time=0).values)
         area = volume / (2.0 * math.pi * np.asarray(ref, dtype=float)[:, 0])
+    elif space == "3d":
+        area = np.full(n, np.nan)  # no section of a 3D fragment
     else:
         area = volume / _thickness(ds)
     m_f = np.bincount(labels, weights=mass, minlength=k)
@@ -134,7 +143,7 @@ def fragments(ds: xr.Dataset, time: int = -1) -> xr.Dataset:
         centroid[:, c] = np.bincount(labels, weights=mass * x[:, c], minlength=k) / m_f
         velocity[:, c] = np.bincount(labels, weights=mass * v[:, c], minlength=k) / m_f
     section_size = np.sqrt(4.0 * a_f / math.pi)
-    size = np.cbrt(6.0 * v_f / math.pi) if axisym else section_size
+    size = np.cbrt(6.0 * v_f / math.pi) if solid else section_size
     axis = ds["axis"].values if "axis" in ds.coords or "axis" in ds else np.arange(d)
     frag = np.arange(k)
     out = xr.Dataset(
@@ -143,12 +152,13 @@ def fragments(ds: xr.Dataset, time: int = -1) -> xr.Dataset:
             "elements": ("fragment", count, {"units": "1", "long_name": "element count"}),
             "volume": ("fragment", v_f, {"units": "m3", "long_name": "fragment volume"}),
             "section_area": ("fragment", a_f, {
-                "units": "m2", "long_name": "summed reference cross-section cell area"}),
+                "units": "m2", "long_name": "summed reference cross-section cell area (NaN "
+                                            "in 3D)"}),
             "size": ("fragment", size, {
-                "units": "m", "long_name": "equivalent size: (6V/pi)^(1/3) (axisymmetric) or "
-                                           "sqrt(4A/pi) (plane strain)"}),
+                "units": "m", "long_name": "equivalent size: (6V/pi)^(1/3) (axisymmetric, 3D) "
+                                           "or sqrt(4A/pi) (plane strain)"}),
             "section_size": ("fragment", section_size, {
-                "units": "m", "long_name": "equivalent section size sqrt(4A/pi)"}),
+                "units": "m", "long_name": "equivalent section size sqrt(4A/pi) (NaN in 3D)"}),
             "centroid": (("fragment", "axis"), centroid, {
                 "units": "m", "long_name": "mass-weighted mean element centre"}),
             "velocity": (("fragment", "axis"), velocity, {

@@ -174,3 +174,118 @@ def test_max_stress_reads_the_right_stress_in_3d(law):
     want = "element Cauchy" if law == "mls-stress-3d" else "virial"
     assert want in sim.derived["failure (max-stress): criterion"]
     assert sim.derived["failure (max-stress): hoop cracking"] == "off (3D)"
+
+
+# -- the 3D bar to failure (uniform strength m = 0; docs/validation.md §13.12) -----------------
+# Band of the nominal stress at the first break: [0.98, 1.0] of the strength. paper-3d's uniform
+# state is exact in every cell (test above), so only the loading dynamics remain (measured
+# 0.991-0.999, K = 4-12, 40 transits); mls-stress-3d's face and edge cells carry 0.6-1.3 % more
+# than the nominal (nodal integration at the surface, measured mid-load), measured 0.983-0.990
+# in tension and 0.985-0.987 in compression at K = 6-8. The 2D affine-grip band is the same 2 %
+# (validation §9.1).
+BAND = (0.98, 1.0)
+
+
+@pytest.mark.parametrize("law", ["paper-3d", "mls-stress-3d"])
+def test_tension_bar_fails_at_sigma_t_normal_to_the_load(law):
+    """Both end faces driven axially (frictionless): the first breaks come at sigma_t within
+    2 %, in tension, and only in the four link families at 45 degrees to the load (|n_z| =
+    1/sqrt(2): the links a crack plane normal to the load cuts; none of the two families in
+    such a plane)."""
+    r = tension3d.first_break(tension3d.bar(law, across=6))
+    assert BAND[0] <= r["peak"] / tension3d.SIGMA_T <= BAND[1]
+    assert set(r["modes"].tolist()) == {1}
+    assert np.allclose(np.abs(r["normals"][:, 2]), 2 ** -0.5, atol=1e-9)
+
+
+@pytest.mark.parametrize("law", ["paper-3d", "mls-stress-3d"])
+def test_compression_bar_fails_at_sigma_c_in_element_mode(law):
+    """The same bar pushed (sigma_c = 3 sigma_t): elements lose their links when the smallest
+    principal stress passes -sigma_c, at the nominal sigma_c within 2 % (measured 0.9997
+    paper-3d, 0.987 mls-stress-3d at K = 6), and nothing breaks in tension first."""
+    sc = 3.0 * tension3d.SIGMA_T
+    r = tension3d.first_break(tension3d.bar(law, across=6, sign=-1.0, strength=sc,
+                                            compressive=sc))
+    assert BAND[0] <= r["peak"] / sc <= BAND[1]
+    assert set(r["modes"].tolist()) == {2}
+
+
+def run_dataset(sim):
+    """The variables fragments() reads, as a 3D run file has them (one frame: now)."""
+    import xarray as xr
+
+    a = sim.arrays
+    return xr.Dataset(
+        {"link_elements": (("link", "pair"), a["links"]), "mass": ("element", a["mass"]),
+         "volume": ("element", a["volume"]),
+         "position": (("time", "element", "axis"), a["x"][None]),
+         "velocity": (("time", "element", "axis"), a["v"][None]),
+         "break_time": ("link", a["break_time"])},
+        coords={"time": [sim.time], "axis": ["x", "y", "z"]}, attrs={"space": "3d"})
+
+
+def test_clamped_bar_comes_apart_in_two_pieces_across_one_plane():
+    """paper-3d, bottom face clamped (all components: its lateral contraction held, the stress
+    raiser of a real grip), top face pulled: the first separation splits the bar in exactly two
+    fragments, and every link between them crosses one and the same plane normal to the load
+    (the layer next to the grip). fragments() on it: 2 fragments whose masses sum to the
+    body's (round-off), sizes the volume-equivalent sphere diameters (6 V / pi)^(1/3), centres
+    of mass on either side of the crack, and the section sizes undefined (NaN) in 3D."""
+    from impactdem.analysis.fragments import fragment_labels, fragments
+
+    data = tension3d.bar("paper-3d", across=4)
+    data["boundary"][0]["components"] = ["all"]
+    r = tension3d.first_break(data)
+    sim, a = r["sim"], r["sim"].arrays
+    lab = fragment_labels(a["mass"].size, a["links"], a["intact"].astype(bool))
+    while lab.max() == 0:
+        sim.advance(10, 0.5 * sim.dt_crit)
+        lab = fragment_labels(a["mass"].size, a["links"], a["intact"].astype(bool))
+        assert sim.time < data["time"]["end"], "the bar did not separate"
+    assert lab.max() == 1
+    L = a["links"][a["intact"] == 0]
+    sep = L[lab[L[:, 0]] != lab[L[:, 1]]]
+    z = np.sort(a["X"][sep, 2], axis=1)  # (links, lower and upper end)
+    assert np.ptp(z[:, 0]) == 0.0 and np.ptp(z[:, 1]) == 0.0  # one layer between two planes
+    assert np.all(z[:, 1] > z[:, 0])
+    crack = float(z.mean())
+    fr = fragments(run_dataset(sim))
+    assert fr.sizes["fragment"] == 2
+    assert float(fr["mass"].sum()) == pytest.approx(float(a["mass"].sum()), rel=1e-12)
+    assert np.allclose(fr["size"], np.cbrt(6.0 * fr["volume"] / np.pi))
+    cz = np.sort(fr["centroid"].sel(axis="z").values)
+    assert cz[0] < crack < cz[1]
+    assert np.all(np.isnan(fr["section_size"]))
+
+
+def test_fragments_and_vtk_of_a_3d_run_from_the_command_line(tmp_path):
+    """examples/tension_failure_3d.toml at K = 4 through `impactdem run`, `impactdem fragments`
+    and `impactdem export`: the flawless bar comes apart in its 17 element planes (every layer
+    broke at sigma_t), the fragment masses sum to the body's, and the ParaView export shows the
+    3D positions and the fragment id of every element."""
+    import meshio
+    from click.testing import CliRunner
+
+    from impactdem.analysis.fragments import fragments
+    from impactdem.cli import main
+    from impactdem.io.netcdf import open_run
+
+    scene = tension3d.EXAMPLE
+    out = tmp_path / "bar.nc"
+    r = CliRunner().invoke(main, ["run", str(scene), "--output", str(out),
+                                  "--set", "lattice.elements_across=4"])
+    assert r.exit_code == 0, r.output
+    r = CliRunner().invoke(main, ["fragments", str(out)])
+    assert r.exit_code == 0, r.output
+    assert "fragments: 17" in r.output
+    ds = open_run(out)
+    fr = fragments(ds)
+    assert float(fr["mass"].sum()) == pytest.approx(float(ds["mass"].sum()), rel=1e-12)
+    z = np.sort(fr["centroid"].sel(axis="z").values)
+    assert np.allclose(np.diff(z), np.diff(z).mean(), rtol=0.05)  # one slab per plane
+    vtk = tmp_path / "vtk"
+    r = CliRunner().invoke(main, ["export", str(out), "--vtk", str(vtk)])
+    assert r.exit_code == 0, r.output
+    mesh = meshio.read(sorted(vtk.glob("*.vtu"))[-1])
+    assert np.allclose(mesh.points, ds["position"].isel(time=-1).values)
+    assert np.array_equal(mesh.point_data["fragment"].astype(np.int64), fr["label"].values)

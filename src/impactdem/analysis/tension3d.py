@@ -11,9 +11,14 @@ volumes, L the lattice's length; the box is tiled exactly, so V / L = W^2).
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 
 from . import scenes
+
+#: The scene file of this bar (K = 6, paper-3d), for `impactdem run`.
+EXAMPLE = Path(__file__).resolve().parents[3] / "examples" / "tension_failure_3d.toml"
 
 SIGMA_T = 100e6  # Pa
 E, RHO, NU = 200e9, 8000.0, 0.2
@@ -52,7 +57,8 @@ def first_break(data: dict, steps: int = 10, safety: float = 0.5) -> dict:
     """Load the bar of ``data`` until the first link breaks. Returns ``peak``: the largest
     |nominal stress| [Pa] sampled every ``steps`` steps before the break, ``heights``: the
     reference z of the broken links' midpoints [m], ``normals``: their reference directions,
-    ``modes``, and the simulation (to run on)."""
+    ``modes`` of the links broken first (at the earliest break time), ``area`` [m^2] and the
+    simulation (to run on)."""
     sim = scenes.make(data)
     a, lat = sim.arrays, sim.lattice
     top = lat.faces["zmax"]
@@ -66,7 +72,9 @@ def first_break(data: dict, steps: int = 10, safety: float = 0.5) -> dict:
         nominal.append(abs(float(np.sum(a["f"][top, 2]))) / area)
         if sim.time > T:
             raise RuntimeError("no break before the end of the loading")
-    broken = np.flatnonzero(a["intact"] == 0)
+    # advance() runs its steps through the break events: the first break is the earliest
+    bt = a["break_time"]
+    broken = np.flatnonzero((a["intact"] == 0) & (bt == np.nanmin(bt)))
     ends = a["X"][lat.links[broken]]
     d = ends[:, 1] - ends[:, 0]
     return {"peak": max(nominal[:-1]), "heights": 0.5 * (ends[:, 0, 2] + ends[:, 1, 2]),

@@ -1,0 +1,97 @@
+"""3D bar in uniaxial tension and compression to failure (docs/validation.md §13.12).
+
+    NUMBA_NUM_THREADS=1 python benchmarks/tension_3d.py [--across 4 8 12] [--transits 40]
+
+For each link law (paper-3d, mls-stress-3d, elastic material, uniform strength m = 0) and
+resolution K (grid steps across the 2 mm side): the nominal stress at the first break over
+sigma_t (tension, frictionless driven end faces) and over sigma_c (compression, element mode),
+the share of first-broken links that cross a plane normal to the load at 45 degrees, and, after
+running on to the end of the loading (twice the failure strain), the fragment count; then the
+bar with its bottom face clamped (all components): nominal at the first break and the first
+separation (fragment count and sizes, the heights of the links that separate the pieces). CPU
+seconds per case.
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+
+import numpy as np
+
+from impactdem.analysis import tension3d
+from impactdem.analysis.fragments import fragment_labels
+
+SIGMA_C = 3.0 * tension3d.SIGMA_T
+
+
+def labels(sim) -> np.ndarray:
+    a = sim.arrays
+    return fragment_labels(a["mass"].size, a["links"], a["intact"].astype(bool))
+
+
+def tension_case(law: str, K: int, transits: float) -> dict:
+    t0 = time.process_time()
+    data = tension3d.bar(law, across=K, transits=transits)
+    r = tension3d.first_break(data)
+    sim = r["sim"]
+    nz = np.abs(r["normals"][:, 2])
+    normal = float(np.mean(np.isclose(nz, 2 ** -0.5, atol=1e-6)))
+    T = data["time"]["end"]
+    sim.advance(max(0, int((T - sim.time) / (0.5 * sim.dt_crit))), 0.5 * sim.dt_crit)
+    return {"n": sim.lattice.n_elements, "peak": r["peak"] / tension3d.SIGMA_T,
+            "normal": normal, "first": len(r["modes"]),
+            "fragments": int(labels(sim).max()) + 1, "cpu": time.process_time() - t0}
+
+
+def compression_case(law: str, K: int, transits: float) -> dict:
+    t0 = time.process_time()
+    r = tension3d.first_break(tension3d.bar(law, across=K, transits=transits, sign=-1.0,
+                                            strength=SIGMA_C, compressive=SIGMA_C))
+    return {"peak": r["peak"] / SIGMA_C, "modes": sorted(set(r["modes"].tolist())),
+            "cpu": time.process_time() - t0}
+
+
+def clamped_case(law: str, K: int, transits: float) -> dict:
+    t0 = time.process_time()
+    data = tension3d.bar(law, across=K, transits=transits)
+    data["boundary"][0]["components"] = ["all"]
+    r = tension3d.first_break(data)
+    sim, a = r["sim"], r["sim"].arrays
+    T = data["time"]["end"]
+    lab = labels(sim)
+    while lab.max() == 0 and sim.time < T:
+        sim.advance(10, 0.5 * sim.dt_crit)
+        lab = labels(sim)
+    L = a["links"][a["intact"] == 0]
+    sep = L[lab[L[:, 0]] != lab[L[:, 1]]]
+    z = np.unique(np.round(0.5 * (a["X"][sep[:, 0], 2] + a["X"][sep[:, 1], 2]) * 1e3, 3))
+    sizes = np.sort(np.bincount(lab))[::-1]
+    return {"peak": r["peak"] / tension3d.SIGMA_T, "pieces": int(lab.max()) + 1,
+            "sizes": sizes[:3].tolist(), "z_mm": z.tolist(), "cpu": time.process_time() - t0}
+
+
+def main() -> None:
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--across", type=int, nargs="+", default=[4, 8, 12])
+    p.add_argument("--transits", type=float, default=40.0)
+    p.add_argument("--laws", nargs="+", default=["paper-3d", "mls-stress-3d"])
+    args = p.parse_args()
+    print("| link law | K | elements | tension: nominal / sigma_t | first broken (45 deg) | "
+          "fragments at T | compression: nominal / sigma_c (modes) | clamped bottom: "
+          "nominal / sigma_t, first separation (sizes, z [mm]) | CPU s |")
+    print("|---|---|---|---|---|---|---|---|---|")
+    for law in args.laws:
+        for K in args.across:
+            t = tension_case(law, K, args.transits)
+            c = compression_case(law, K, args.transits)
+            g = clamped_case(law, K, args.transits)
+            print(f"| {law} | {K} | {t['n']} | {t['peak']:.4f} | {t['first']} "
+                  f"({100 * t['normal']:.0f} %) | {t['fragments']} | {c['peak']:.4f} "
+                  f"({', '.join(map(str, c['modes']))}) | {g['peak']:.4f}, {g['pieces']} "
+                  f"({g['sizes']}, {g['z_mm']}) | {t['cpu'] + c['cpu'] + g['cpu']:.0f} |",
+                  flush=True)
+
+
+if __name__ == "__main__":
+    main()

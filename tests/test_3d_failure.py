@@ -4,6 +4,8 @@ and fragments of 3D runs (docs/validation.md §13.12, docs/theory.md §11.7)."""
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import pytest
 from hypothesis import given
@@ -289,3 +291,27 @@ def test_fragments_and_vtk_of_a_3d_run_from_the_command_line(tmp_path):
     mesh = meshio.read(sorted(vtk.glob("*.vtu"))[-1])
     assert np.allclose(mesh.points, ds["position"].isel(time=-1).values)
     assert np.array_equal(mesh.point_data["fragment"].astype(np.int64), fr["label"].values)
+
+
+@pytest.mark.slow
+def test_weibull_first_break_falls_with_volume_as_the_weakest_link_law():
+    """paper-3d bars of side 1 and 4 mm at the same grid step (volumes 1 : 64), Weibull m = 10
+    with V0 fixed, 12 seeds each: the mean nominal stress at the first break is the weakest-link
+    mean sigma_t Gamma(1 + 1/m) S^(-1/m) (S the eligible links' summed V_l / V0, benchmarks/
+    tension_3d_weibull.py) within 3 standard errors, and the large bar is weaker by that law's
+    factor (64^(-1/10) = 0.66 for similar bars; measured 0.62 -> 0.41 sigma_t, 16 seeds,
+    docs/validation.md §13.13). ~10 CPU-s."""
+    import importlib.util
+    from pathlib import Path
+
+    path = Path(__file__).resolve().parents[1] / "benchmarks" / "tension_3d_weibull.py"
+    spec = importlib.util.spec_from_file_location("tension_3d_weibull", path)
+    bench = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(bench)
+    small, large = (bench.study(w, 10.0, 12) for w in (1e-3, 4e-3))
+    for r in (small, large):
+        assert abs(r["mean"] - r["predicted"]) < 3.0 * r["sem"]
+    ratio = large["mean"] / small["mean"]
+    err = ratio * math.hypot(small["sem"] / small["mean"], large["sem"] / large["mean"])
+    assert abs(ratio - large["predicted"] / small["predicted"]) < 3.0 * err
+    assert ratio < 0.8  # clearly weaker: the size effect is seen, not within the noise

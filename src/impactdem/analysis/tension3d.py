@@ -26,15 +26,17 @@ W = 2e-3  # m
 
 
 def bar(law: str = "paper-3d", across: int = 4, transits: float = 40.0, sign: float = 1.0,
-        strength: float = SIGMA_T, compressive: float | None = None, **failure) -> dict:
-    """Scene data of the bar (``across`` grid steps h over W) pulled (sign +1) or pushed (-1)
-    to twice the failure strain of ``strength`` over ``transits`` axial wave transits L / c0
-    (velocity ramped over the first fifth), both end faces driven at +-v/2 in z."""
-    length = 4.0 * W
+        strength: float = SIGMA_T, compressive: float | None = None, width: float = W,
+        **failure) -> dict:
+    """Scene data of the bar (side ``width`` [m], default W, length 4 x width; ``across`` grid
+    steps h over the side) pulled (sign +1) or pushed (-1) to twice the failure strain of
+    ``strength`` over ``transits`` axial wave transits L / c0 (velocity ramped over the first
+    fifth), both end faces driven at +-v/2 in z."""
+    length = 4.0 * width
     c0 = (E / RHO) ** 0.5
     T = transits * length / c0
     v = 2.0 * strength / E * length / T
-    data = {"name": "tension_3d", "body": {"shape": "box", "lx": W, "ly": W, "lz": length},
+    data = {"name": "tension_3d", "body": {"shape": "box", "lx": width, "ly": width, "lz": length},
             "lattice": {"model": "fcc", "elements_across": across},
             "material": {"model": "elastic", "density": RHO, "youngs_modulus": E,
                          "poisson_ratio": NU},

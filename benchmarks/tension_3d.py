@@ -6,10 +6,11 @@ For each link law (paper-3d, mls-stress-3d, elastic material, uniform strength m
 resolution K (grid steps across the 2 mm side): the nominal stress at the first break over
 sigma_t (tension, frictionless driven end faces) and over sigma_c (compression, element mode),
 the share of first-broken links that cross a plane normal to the load at 45 degrees, and, after
-running on to the end of the loading (twice the failure strain), the fragment count; then the
-bar with its bottom face clamped (all components): nominal at the first break and the first
-separation (fragment count and sizes, the heights of the links that separate the pieces). CPU
-seconds per case.
+running on to the end of the loading (twice the failure strain), the fragment count, the free
+elements (no strain fit), the fracture energy over the boundary work and the energy balance
+(total / boundary work); then the bar with its bottom face clamped (all components): nominal
+at the first break and the first separation (fragment count and sizes, the heights of the
+links that separate the pieces). CPU seconds per case.
 """
 
 from __future__ import annotations
@@ -38,10 +39,15 @@ def tension_case(law: str, K: int, transits: float) -> dict:
     nz = np.abs(r["normals"][:, 2])
     normal = float(np.mean(np.isclose(nz, 2 ** -0.5, atol=1e-6)))
     T = data["time"]["end"]
-    sim.advance(max(0, int((T - sim.time) / (0.5 * sim.dt_crit))), 0.5 * sim.dt_crit)
+    while sim.time < T:  # the broken lattice's stable step is recalibrated every 200 steps
+        dt = 0.5 * sim.calibrate_time_step(n_iter=30)
+        sim.advance(max(1, min(200, int((T - sim.time) / dt))), dt)
+    e = sim.energies()
     return {"n": sim.lattice.n_elements, "peak": r["peak"] / tension3d.SIGMA_T,
             "normal": normal, "first": len(r["modes"]),
-            "fragments": int(labels(sim).max()) + 1, "cpu": time.process_time() - t0}
+            "fragments": int(labels(sim).max()) + 1, "free": int(sim.arrays["free"].sum()),
+            "balance": e["total"] / e["boundary_work"],
+            "fracture": e["fracture"] / e["boundary_work"], "cpu": time.process_time() - t0}
 
 
 def compression_case(law: str, K: int, transits: float) -> dict:
@@ -78,7 +84,8 @@ def main() -> None:
     p.add_argument("--laws", nargs="+", default=["paper-3d", "mls-stress-3d"])
     args = p.parse_args()
     print("| link law | K | elements | tension: nominal / sigma_t | first broken (45 deg) | "
-          "fragments at T | compression: nominal / sigma_c (modes) | clamped bottom: "
+          "fragments, free elements, fracture / work, balance at T | compression: "
+          "nominal / sigma_c (modes) | clamped bottom: "
           "nominal / sigma_t, first separation (sizes, z [mm]) | CPU s |")
     print("|---|---|---|---|---|---|---|---|---|")
     for law in args.laws:
@@ -87,7 +94,9 @@ def main() -> None:
             c = compression_case(law, K, args.transits)
             g = clamped_case(law, K, args.transits)
             print(f"| {law} | {K} | {t['n']} | {t['peak']:.4f} | {t['first']} "
-                  f"({100 * t['normal']:.0f} %) | {t['fragments']} | {c['peak']:.4f} "
+                  f"({100 * t['normal']:.0f} %) | {t['fragments']}, {t['free']}, "
+                  f"{t['fracture']:.2f}, "
+                  f"{100 * t['balance']:+.2f} % | {c['peak']:.4f} "
                   f"({', '.join(map(str, c['modes']))}) | {g['peak']:.4f}, {g['pieces']} "
                   f"({g['sizes']}, {g['z_mm']}) | {t['cpu'] + c['cpu'] + g['cpu']:.0f} |",
                   flush=True)

@@ -1,6 +1,7 @@
 """3D bar in uniaxial tension and compression to failure (docs/validation.md §13.12).
 
     NUMBA_NUM_THREADS=1 python benchmarks/tension_3d.py [--across 4 8 12] [--transits 40]
+    NUMBA_NUM_THREADS=1 python benchmarks/tension_3d.py --sweep --across 8 --laws mls-stress-3d
 
 For each link law (paper-3d, mls-stress-3d, elastic material, uniform strength m = 0) and
 resolution K (grid steps across the 2 mm side): the nominal stress at the first break over
@@ -77,12 +78,47 @@ def clamped_case(law: str, K: int, transits: float) -> dict:
             "sizes": sizes[:3].tolist(), "z_mm": z.tolist(), "cpu": time.process_time() - t0}
 
 
+def post_failure(law: str, K: int, safety: float, every: int, transits: float) -> dict:
+    """The bar run on from its first break to the end of the loading with the step
+    ``safety`` x the power-iteration limit, recalibrated every ``every`` steps."""
+    data = tension3d.bar(law, across=K, transits=transits)
+    sim = tension3d.first_break(data)["sim"]
+    T = data["time"]["end"]
+    while sim.time < T:
+        dt = safety * sim.calibrate_time_step(n_iter=30)
+        sim.advance(max(1, min(every, int((T - sim.time) / dt))), dt)
+    e = sim.energies()
+    return {"balance": e["total"] / e["boundary_work"],
+            "kinetic": e["kinetic"] / e["boundary_work"],
+            "fracture": e["fracture"] / e["boundary_work"],
+            "fragments": int(labels(sim).max()) + 1}
+
+
+def sweep(law: str, K: int, transits: float) -> None:
+    """``--sweep``: the post-failure outcome against the step (chaotic fragmentation)."""
+    print(f"{law}, K = {K}: after the first break, against the step")
+    print("| safety | recalibrated every | balance | kinetic / work | fracture / work | "
+          "fragments |")
+    print("|---|---|---|---|---|---|")
+    for safety, every in ((0.5, 200), (0.25, 50), (0.1, 20)):
+        r = post_failure(law, K, safety, every, transits)
+        print(f"| {safety} | {every} | {100 * r['balance']:+.2f} % | {r['kinetic']:.2f} | "
+              f"{r['fracture']:.2f} | {r['fragments']} |", flush=True)
+
+
 def main() -> None:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--across", type=int, nargs="+", default=[4, 8, 12])
     p.add_argument("--transits", type=float, default=40.0)
     p.add_argument("--laws", nargs="+", default=["paper-3d", "mls-stress-3d"])
+    p.add_argument("--sweep", action="store_true",
+                   help="instead: the post-failure outcome of each law and K against the step")
     args = p.parse_args()
+    if args.sweep:
+        for law in args.laws:
+            for K in args.across:
+                sweep(law, K, args.transits)
+        return
     print("| link law | K | elements | tension: nominal / sigma_t | first broken (45 deg) | "
           "fragments, free elements, fracture / work, balance at T | compression: "
           "nominal / sigma_c (modes) | clamped bottom: "

@@ -21,8 +21,9 @@ axisymmetry with the load along z (axis 2):
   mode counts before the peak and in total);
 - the burst of the elastic energy (t10, t90, effective rate) and the energy partition from
   the elastic maximum to 5 D/c_L after t90, with its balance error;
-- fragments (connected components of the intact links, analysis/fragments.fragment_labels):
-  count, volume-equivalent diameter (6 V / pi)^(1/3) with V = m / rho, N(>s), the mass sum.
+- fragments (analysis/fragments.fragments: connected components of the intact links):
+  count, volume-equivalent diameter (6 V / pi)^(1/3) of the reference volume, N(>s), the
+  mass sum.
 """
 
 from __future__ import annotations
@@ -36,7 +37,7 @@ import xarray as xr
 from ..models.failure.kernels import COMPRESSION, TENSION
 from ..params import param
 from . import pcff
-from .fragments import fragment_labels, intact_links, size_distribution
+from .fragments import fragments, size_distribution
 from .pcff_scene import ALUMINA, REFERENCE_RADIUS, SIGMA_C, SIGMA_T
 
 AXIS = 2  # the load axis z
@@ -225,19 +226,15 @@ def energy_partition(ds: xr.Dataset, start: int, end: int) -> dict:
 
 
 def fragment_statistics(ds: xr.Dataset, time: int = -1, *, debris_elements: int = 2) -> dict:
-    """Fragments at frame ``time``: count, volume-equivalent diameters (6 m / (pi rho))^(1/3)
-    [m] (mean, sd, mass-weighted mean), debris (at most ``debris_elements`` elements) count
-    and mass fraction, largest mass fraction, the mass sum and the specimen mass [kg],
-    N(>s) (sizes, counts)."""
-    t = float(np.asarray(ds["time"].values)[time])
-    links = np.asarray(ds["link_elements"].values, dtype=np.int64)
-    mass = np.asarray(ds["mass"].values, dtype=float)
-    labels = fragment_labels(mass.size, links, intact_links(ds, t))
-    m = np.bincount(labels, weights=mass)
-    n_el = np.bincount(labels)
-    rho = specimen(ds)["rho"]
-    s = (6.0 * m / (math.pi * rho)) ** (1.0 / 3.0)
-    debris = n_el <= debris_elements
+    """Fragments at frame ``time`` (analysis/fragments.fragments: connected components of the
+    intact links; size the volume-equivalent diameter (6 V / pi)^(1/3) of the fragment's
+    reference volume [m]): count, mean, sd and mass-weighted mean size, debris (at most
+    ``debris_elements`` elements) count and mass fraction, largest mass fraction, the mass sum
+    and the specimen mass [kg], N(>s) (sizes, counts), the sizes and masses."""
+    fr = fragments(ds, time)
+    s = np.asarray(fr["size"].values, dtype=float)
+    m = np.asarray(fr["mass"].values, dtype=float)
+    debris = np.asarray(fr["elements"].values) <= debris_elements
     ss, nn = size_distribution(s)
     return {"count": int(s.size), "mean_size": float(s.mean()),
             "sd_size": float(s.std(ddof=1)) if s.size > 1 else 0.0,
@@ -248,7 +245,8 @@ def fragment_statistics(ds: xr.Dataset, time: int = -1, *, debris_elements: int 
             "non_debris_count": int((~debris).sum()),
             "non_debris_mean_size": float(s[~debris].mean()) if (~debris).any()
             else float("nan"),
-            "mass_sum": float(m.sum()), "body_mass": float(mass.sum()),
+            "mass_sum": float(m.sum()),
+            "body_mass": float(np.asarray(ds["mass"].values, dtype=float).sum()),
             "n_greater": (ss, nn), "sizes": s, "masses": m}
 
 

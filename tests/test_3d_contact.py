@@ -26,7 +26,7 @@ R = 0.5e-3  # m
 MASS = RHO * 4.0 * math.sqrt(2.0) * R ** 3  # one FCC cell [kg]
 
 
-def pair_impact(v_rel, normal, mu=0.0, e=1.0, steps_per_contact=30):
+def pair_impact(v_rel, normal, mu=0.0, e=1.0, steps_per_contact=30, hertz=False):
     """Two equal elements, j starting two contact durations short of touching along ``normal``
     from i, relative
     velocity v_rel [m/s] of j against i (each gets half, opposite). Returns (v before, v after
@@ -42,7 +42,8 @@ def pair_impact(v_rel, normal, mu=0.0, e=1.0, steps_per_contact=30):
     v = np.array([-0.5 * np.asarray(v_rel, float), 0.5 * np.asarray(v_rel, float)])
     v0 = v.copy()
     dt = math.pi / (steps_per_contact * omega_c)
-    params = np.array([0.0, 2 * R, damping_ratio(e), mu, mindlin_ratio(NU), 1.0, 0.0])
+    params = np.array([0.0, 2 * R, damping_ratio(e), mu, mindlin_ratio(NU), 1.0,
+                       1.0 if hertz else 0.0])
     pairs = np.array([[0, 1]], dtype=np.int64)
     rng = np.array([2 * R])
     hist = np.zeros((1, 3))
@@ -133,6 +134,53 @@ def test_oblique_impact_tangential_impulse_never_exceeds_mu_normal(ratio):
     assert np.linalg.norm(jt) <= 0.5 * jn * (1 + 1e-9)
     if ratio == 0.02:
         assert np.linalg.norm(jt) < 0.9 * 0.5 * jn
+
+
+def test_hertz_impact_is_elastic_and_its_potential_is_booked():
+    """normal = "hertz" at e = 1: rebound / impact speed 1 within 1 % (200 steps per linear
+    contact time: the Hertz contact is shorter at this speed), the potential (2/5 f delta)
+    is reported during the contact, and the kinetic energy comes back to 0.2 %."""
+    n = np.array([0.0, 0.0, 1.0])
+    v0, v, energy, pmax, _, _ = pair_impact(-3.0 * n, n, steps_per_contact=200, hertz=True)
+    assert -((v[1] - v[0]) @ n) / ((v0[1] - v0[0]) @ n) == pytest.approx(1.0, rel=0.01)
+    assert pmax > 0.1 * kinetic(v0)
+    assert kinetic(v) == pytest.approx(kinetic(v0), rel=2e-3)
+    assert energy[5] == 0.0
+
+
+def _rotation(axis, angle):
+    a = np.asarray(axis, float) / np.linalg.norm(axis)
+    k = np.array([[0, -a[2], a[1]], [a[2], 0, -a[0]], [-a[1], a[0], 0]])
+    return np.eye(3) + math.sin(angle) * k + (1 - math.cos(angle)) * k @ k
+
+
+@pytest.mark.parametrize("which", ["in the n-xi plane", "about xi"])
+def test_tangential_spring_follows_a_rigid_rotation_of_the_pair(which):
+    """A pair in contact with a loaded tangential spring xi (below the cap), turned rigidly by
+    0.3 rad (positions only, no step: dt = 0 adds no slip): the spring is projected onto the
+    new tangent plane and keeps its length, so the contact force turns with the pair,
+    f' = Q f to 1e-12 relative, for rotations in the plane of n and xi and about xi (a twist
+    about n itself is not seen: a point-mass law has no spin; docs/theory.md §11.8)."""
+    n = np.array([1.0, 2.0, 2.0]) / 3.0
+    xi = np.cross(n, [1.0, 0.0, 0.0])
+    xi *= 1e-3 * R / np.linalg.norm(xi)
+    axis = np.cross(n, xi) if which == "in the n-xi plane" else xi
+    Q = _rotation(axis, 0.3)
+    kappa = np.full(2, fcc_half_link_stiffness(E, NU, R))
+    params = np.array([0.0, 2 * R, 0.0, 0.5, mindlin_ratio(NU), 1.0, 0.0])
+    pairs = np.array([[0, 1]], dtype=np.int64)
+    forces = []
+    for rot in (np.eye(3), Q):
+        x = np.array([np.zeros(3), 1.99 * R * (rot @ n)])
+        f = np.zeros((2, 3))
+        hist = xi[None, :].copy()  # stored in the old tangent plane in both cases
+        spring_dashpot_coulomb3(x, np.zeros((2, 3)), f, np.full(2, MASS), pairs,
+                                np.array([2 * R]), hist, kappa, np.zeros(9), params, 0.0)
+        ft = f[1] - (f[1] @ (rot @ n)) * (rot @ n)
+        fn = f[1] @ (rot @ n)
+        assert np.linalg.norm(ft) < 0.5 * fn  # below the cap: the spring is elastic
+        forces.append(f[1].copy())
+    assert np.allclose(forces[1], Q @ forces[0], rtol=0, atol=1e-12 * np.linalg.norm(forces[0]))
 
 
 def slide_block(mu=0.3, g=2e5, speed=2.0, samples=300):

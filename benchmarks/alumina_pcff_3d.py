@@ -8,6 +8,9 @@ impactdem.analysis.pcff3d) is run for each seed of the link strengths; runs are 
 in ``--out`` (a finished run file is reused; delete it to rerun). Prints the mean +- sd over the
 seeds beside the axisymmetric numbers of validation §11.12 (quoted, not re-run).
 ``--write-example`` writes examples/alumina_pcff_3d.toml from the same builder.
+``--surface-check`` prints the failure criterion's virial stress of the bulk and the surface
+cells under a uniform affine uniaxial compression (eps_zz = -1e-3, lateral +nu eps) of the
+lattice at ``--radius``, no run.
 """
 
 from __future__ import annotations
@@ -113,6 +116,45 @@ def table(sums: list[dict]) -> dict:
     }
 
 
+def surface_check(radius: float, eps: float = 1e-3) -> None:
+    """Virial stress (the max-stress criterion's, models/failure) of the bulk cells (12 links)
+    and the surface cells (fewer) under the affine field eps_zz = -eps, eps_xx = eps_yy =
+    nu eps about the axis: a uniform state, so every cell should read the same stress."""
+    from impactdem.analysis import scenes
+
+    cfg = pcff3d.PCFF3DConfig(section_radius=radius, tensile_strength=1e13,
+                              compressive_strength=1e14, weibull_modulus=0.0)
+    data = pcff3d.pcff3d_scene(cfg)
+    data["boundary"] = []
+    del data["contact"]
+    sim = scenes.make(data)
+    a = sim.arrays
+    X, nu, E = a["X"], cfg_nu(), 370e9
+    a["x"][:] = X
+    a["x"][:, 2] = X[:, 2] * (1.0 - eps)
+    a["x"][:, :2] = X[:, :2] * (1.0 + nu * eps)  # the axis is x = y = 0
+    sim.compute_forces()
+    sim.module.failure(0.0, 0.0, *sim.args())  # fills the criterion's stress; nothing breaks
+    sig = a["failure.sigma"]
+    mats = sig[:, [0, 3, 5, 3, 1, 4, 5, 4, 2]].reshape(-1, 3, 3)
+    top = np.linalg.eigvalsh(mats)[:, 2] / (E * eps)
+    star = np.bincount(a["links"].ravel(), minlength=X.shape[0])
+    print(f"affine uniaxial compression eps {eps:g}, R {radius * 1e6:.0f} um "
+          "(stresses / (E eps)):")
+    for name, sel in (("bulk, 12 links", star == 12), ("surface, < 12 links", star < 12)):
+        zz = sig[sel, 2] / (E * eps)
+        print(f"  {name}: {int(sel.sum())} cells, sigma_zz mean {zz.mean():.3f} "
+              f"(range {zz.min():.3f} .. {zz.max():.3f}), largest principal max "
+              f"{top[sel].max():+.3f}, cells with a tensile principal stress "
+              f"{int(np.sum(top[sel] > 0))}")
+
+
+def cfg_nu() -> float:
+    from impactdem.analysis.pcff_scene import ALUMINA
+
+    return ALUMINA["poisson_ratio"]
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--seeds", type=int, default=5)
@@ -123,7 +165,11 @@ def main(argv=None) -> int:
     ap.add_argument("--out", type=Path, default=Path("/tmp/alumina_pcff_3d"))
     ap.add_argument("--json", type=Path, default=None)
     ap.add_argument("--write-example", action="store_true")
+    ap.add_argument("--surface-check", action="store_true")
     args = ap.parse_args(argv)
+    if args.surface_check:
+        surface_check(args.radius)
+        return 0
     if args.write_example:
         from impactdem.io.tomlwrite import dumps
 

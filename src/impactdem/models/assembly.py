@@ -1,7 +1,8 @@
 """Shape ``bodies``: several bodies in one scene (a projectile and a target, stacked blocks).
 
 Each part is a shape table (``shape = "..."`` and that shape's keys) with an optional ``name``
-(default ``body<k>``) and initial ``velocity`` [m/s] (default: ``initial.velocity``). A part may
+(default ``body<k>``) and initial ``velocity`` [m/s] (default: ``initial.velocity``; a 3D part's
+``velocity`` (x, y, z) is its shape's own key). 2D and 3D (FCC) parts alike. A part may
 also carry its own ``lattice``, ``material``, ``strain_recovery``, ``link_law`` and ``failure``
 tables (the body's own resolution, material and formulation): such a table is laid over the
 scene's section of the same name (its keys replace the scene's), unless it names another model,
@@ -50,9 +51,13 @@ def _part_shape(k: int, part: dict):
     entry = get_plugins().registry.get("shape", part["shape"], f"{key}.shape")
     if entry.cls is Assembly:
         raise SceneError(f"{key}.shape", "a part cannot itself be a 'bodies' shape")
-    shape = structure(entry.cls, part, key, skip=("shape", *PART_KEYS))
-    velocity = coerce(part["velocity"], tuple[float, float], f"{key}.velocity") \
-        if "velocity" in part else None
+    # a 3D shape carries its own velocity (x, y, z); a 2D part's is the part's (two components)
+    own_velocity = attrs.has(entry.cls) and "velocity" in attrs.fields_dict(entry.cls)
+    skip = ("shape", *(k for k in PART_KEYS if not (own_velocity and k == "velocity")))
+    shape = structure(entry.cls, part, key, skip=skip)
+    velocity = None
+    if "velocity" in part and not own_velocity:
+        velocity = coerce(part["velocity"], tuple[float, float], f"{key}.velocity")
     if velocity is not None and not all(math.isfinite(c) for c in velocity):
         raise SceneError(f"{key}.velocity", "must be finite [m/s]", value=list(velocity))
     name = coerce(part.get("name", f"body{k}"), str, f"{key}.name")
@@ -121,23 +126,29 @@ class Assembly(Model):
         return tuple(r[1] for r in self._resolved)
 
     @property
-    def origin(self) -> tuple[float, float]:
-        lo = np.min([s.origin for s in self.shapes], axis=0)
-        return float(lo[0]), float(lo[1])
+    def origin(self) -> tuple[float, ...]:
+        """Lower corner of the bodies' bounding box [m] (2 or 3 components)."""
+        return tuple(float(c) for c in np.min([s.origin for s in self.shapes], axis=0))
 
     @property
-    def extent(self) -> tuple[float, float]:
+    def extent(self) -> tuple[float, ...]:
         hi = np.max([np.add(s.origin, s.extent) for s in self.shapes], axis=0)
-        lo = self.origin
-        return float(hi[0] - lo[0]), float(hi[1] - lo[1])
+        return tuple(float(h - lo) for h, lo in zip(hi, self.origin, strict=True))
 
     @property
     def thickness(self) -> float:
         return getattr(self.shapes[0], "thickness", 1.0)
 
     def initial_velocity(self, lattice: LatticeData, default) -> np.ndarray:
-        """(n, 2) initial velocities [m/s]: each body's own, or ``default``."""
-        v = np.empty((lattice.n_elements, 2))
+        """(n, d) initial velocities [m/s]: each body's own, or ``default`` (2D); in 3D each
+        body's shape carries its ``velocity`` (x, y, z) and ``default`` must be zero."""
+        d = lattice.positions.shape[1]
+        v = np.empty((lattice.n_elements, d))
+        if d == 3:
+            for k, shape in enumerate(self.shapes):
+                sub = lattice.parts[k]
+                v[lattice.body == k] = shape.initial_velocity(sub, default)
+            return v
         v[:] = default
         for k, (_, _, vel, _) in enumerate(self._resolved):
             if vel is not None:
@@ -176,8 +187,13 @@ def concatenate(parts: list[LatticeData], names: list[str]) -> LatticeData:
     first = parts[0]
     radii = np.concatenate([p.radii() for p in parts])
     uniform = radii.size == 0 or bool(np.all(radii == radii[0]))
-    return LatticeData(
-        space=first.space, positions=np.concatenate([p.positions for p in parts]),
+    extra = {}
+    if getattr(first, "surface_offsets", None) is not None:  # 3D (LatticeData3D)
+        extra = {"link_weight": np.concatenate([p.link_weight for p in parts]),
+                 "surface_offsets": np.concatenate([p.surface_offsets for p in parts]),
+                 "spacing": min(p.spacing for p in parts)}
+    return type(first)(
+        **extra, space=first.space, positions=np.concatenate([p.positions for p in parts]),
         section_radius=float(radii.min()) if radii.size else first.section_radius,
         element_radius=None if uniform else radii, parts=tuple(parts),
         volume=np.concatenate([p.volume for p in parts]),

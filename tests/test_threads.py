@@ -83,9 +83,13 @@ for name, make in (("taylor", taylor), ("elastic", elastic), ("fracture", fractu
                        "energy": [e[k] for k in sorted(e)],
                        "events": [list(ev) for ev in getattr(sim, "events", [])]}
     result[name] = runs
-# the run's own thread choice (engine/thread_choice.py), made to switch at every chunk
-import impactdem.engine.thread_choice as tc
-tc.ThreadChoice.__init__.__defaults__ = (1, 1, 1)
+# the run's own thread choice (engine/thread_choice.py), made to probe at every chunk, in pieces
+# of 7 steps cut out of the chunks
+import functools
+import impactdem.engine.simulation as simulation_module
+from impactdem.engine.thread_choice import ThreadChoice
+simulation_module.ThreadChoice = functools.partial(ThreadChoice, samples=1, hold=1, max_hold=1,
+                                                   probe_steps=7)
 numba.set_num_threads(2)
 sim, go = taylor()
 sim.module = codegen.build(sim.kernels, sim.arg_names, parallel=True)
@@ -135,9 +139,10 @@ def test_one_and_two_threads_give_bit_identical_motion(runs, scene):
 
 
 def test_thread_count_chosen_between_chunks_keeps_the_motion(runs):
-    """The default run switches between 1 and 2 threads between chunks (here at every chunk):
-    the parallel module moves the elements bit for bit alike at either count, so the positions
-    and velocities equal the 2-thread run's exactly, and both counts took steps."""
+    """The default run switches between 1 and 2 threads (here it probes at every chunk, in
+    7-step pieces cut out of the chunk at the chunk's dt): the parallel module moves the elements
+    bit for bit alike at either count and a chunk cut in pieces steps as the whole chunk, so the
+    positions and velocities equal the 2-thread run's exactly, and both counts took steps."""
     chosen, p2 = runs["chosen"], runs["taylor"]["p2"]
     assert chosen["x"] == p2["x"] and chosen["v"] == p2["v"]
     assert chosen["steps_at"]["1"] > 0 and chosen["steps_at"]["2"] > 0

@@ -697,14 +697,17 @@ class Simulation:
                     dt = remaining / n
                 self.dt = dt
                 dt_min = min(dt_min, dt)
-                if choice is not None:
-                    choice.before_chunk()
-                t, taken, broke, moved = self.module.run(n, self.time, dt, *self.args())
-                if choice is not None:
-                    choice.after_chunk(taken)
-                self.time = float(t)
-                frame_steps += taken
-                self._after_chunk(broke, moved)
+                while n > 0:  # the chunk, in pieces when the thread choice probes
+                    piece = n if choice is None else choice.before_chunk(n)
+                    t, taken, broke, moved = self.module.run(piece, self.time, dt, *self.args())
+                    if choice is not None:
+                        choice.after_chunk(taken)
+                    self.time = float(t)
+                    frame_steps += taken
+                    n -= taken
+                    self._after_chunk(broke, moved)
+                    if broke or moved:
+                        break  # the chunk ended early: the next one re-plans the step
             self.time = float(times[k])
             n_steps += frame_steps
             e = self.energies()

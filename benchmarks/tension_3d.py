@@ -2,6 +2,7 @@
 
     NUMBA_NUM_THREADS=1 python benchmarks/tension_3d.py [--across 4 8 12] [--transits 40]
     NUMBA_NUM_THREADS=1 python benchmarks/tension_3d.py --sweep --across 8 --laws mls-stress-3d
+    NUMBA_NUM_THREADS=1 python benchmarks/tension_3d.py --trace --across 12 --laws mls-stress-3d
 
 For each link law (paper-3d, mls-stress-3d, elastic material, uniform strength m = 0) and
 resolution K (grid steps across the 2 mm side): the nominal stress at the first break over
@@ -106,6 +107,28 @@ def sweep(law: str, K: int, transits: float) -> None:
               f"{r['fracture']:.2f} | {r['fragments']} |", flush=True)
 
 
+def trace(law: str, K: int, transits: float, chunks: int = 8) -> None:
+    """``--trace``: after the first break, every 200 steps (safety 0.5, recalibrated): kinetic
+    energy and fracture bucket over the boundary work, free elements, the range of det F of
+    the elements with a fit, the largest speed."""
+    data = tension3d.bar(law, across=K, transits=transits)
+    sim = tension3d.first_break(data)["sim"]
+    a = sim.arrays
+    print(f"{law}, K = {K}: after the first break")
+    print("| t [us] | kinetic / work | fracture / work | free | det F of fitted elements | "
+          "max speed [m/s] |")
+    print("|---|---|---|---|---|---|")
+    for _ in range(chunks):
+        dt = 0.5 * sim.calibrate_time_step(n_iter=30)
+        sim.advance(200, dt)
+        e = sim.energies()
+        fit = a["free"] == 0
+        J = np.linalg.det(a["F"][fit]) if "F" in a else np.ones(1)
+        print(f"| {sim.time * 1e6:.2f} | {e['kinetic'] / e['boundary_work']:.3f} | "
+              f"{e['fracture'] / e['boundary_work']:.3f} | {int((~fit).sum())} | "
+              f"{J.min():.3f} - {J.max():.3f} | {np.abs(a['v']).max():.1f} |", flush=True)
+
+
 def main() -> None:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--across", type=int, nargs="+", default=[4, 8, 12])
@@ -113,7 +136,14 @@ def main() -> None:
     p.add_argument("--laws", nargs="+", default=["paper-3d", "mls-stress-3d"])
     p.add_argument("--sweep", action="store_true",
                    help="instead: the post-failure outcome of each law and K against the step")
+    p.add_argument("--trace", action="store_true",
+                   help="instead: the energies after the first break, every 200 steps")
     args = p.parse_args()
+    if args.trace:
+        for law in args.laws:
+            for K in args.across:
+                trace(law, K, args.transits)
+        return
     if args.sweep:
         for law in args.laws:
             for K in args.across:

@@ -145,8 +145,12 @@ def test_virial_stress_of_an_affine_state_is_the_lattice_stress_everywhere():
     a["x"][:] = a["X"] @ F.T
     sim.compute_forces()
     sig = np.zeros((lat.n_elements, 6))
+    none = (np.zeros((1, 6, 6)), np.zeros(lat.n_elements, dtype=np.int64))  # no T correction
     virial_stress3(a["x"], a["links"], a["intact"], a["link_f"], a["volume"], halved_axes(lat),
-                   sig)
+                   *none, sig)
+    # what the failure criterion runs (the surface correction of virial3d included): the same
+    sim.module.failure(0.0, 0.0, *sim.args())
+    assert np.allclose(a["failure.sigma"], sig, rtol=0.0, atol=1e-9 * np.abs(sig).max())
     top = lat.faces["zmax"]
     axial = -float(a["f"][top, 2].sum()) / tension3d.W ** 2
     # uniform to round-off; equal to the nominal (force / reference section) to the strain
@@ -158,8 +162,40 @@ def test_virial_stress_of_an_affine_state_is_the_lattice_stress_everywhere():
     assert corner.size == 8
     raw = np.zeros_like(sig)
     virial_stress3(a["x"], a["links"], a["intact"], a["link_f"], a["volume"],
-                   np.zeros(lat.n_elements, dtype=np.int64), raw)
+                   np.zeros(lat.n_elements, dtype=np.int64), *none, raw)
     assert np.abs(raw[corner, 5]).max() > 0.2 * axial  # what the completion removes
+
+
+def test_curved_surface_cells_read_a_uniform_strain_as_the_bulk():
+    """The alumina cylinder (whole cylinder-3d, paper-3d) at the affine field of uniaxial
+    compression: every cell's criterion stress equals the bulk's (models/failure/virial3d.py);
+    the uncorrected virial of the curved-surface cells reads 0.2-1.0 of the bulk's sigma_zz and
+    a principal tension (measured up to +0.09 E eps), where the weakest links broke first."""
+    from impactdem.analysis import pcff3d
+
+    cfg = pcff3d.PCFF3DConfig(section_radius=5e-4, tensile_strength=1e13,
+                              compressive_strength=1e14, weibull_modulus=0.0)
+    data = pcff3d.pcff3d_scene(cfg)
+    data["boundary"] = []
+    del data["contact"]
+    sim = scenes.make(data)
+    a, lat = sim.arrays, sim.lattice
+    eps, nu = 1e-4, data["material"]["poisson_ratio"]
+    a["x"][:] = a["X"] * np.array([1.0 + nu * eps, 1.0 + nu * eps, 1.0 - eps])
+    sim.compute_forces()
+    sim.module.failure(0.0, 0.0, *sim.args())
+    sig = a["failure.sigma"]
+    star = np.bincount(lat.links.ravel(), minlength=lat.n_elements)
+    bulk = star == 12
+    zz = sig[bulk, 2].mean()
+    assert np.ptp(sig[bulk, 2]) < 1e-6 * abs(zz)
+    # corrected surface cells: the bulk's stress to the strain's second order (1e-4), the
+    # few cells the correction leaves to the mirror rule (edges whose stars cannot see all six
+    # components) within 1 %
+    assert np.abs(sig[~bulk, 2] / zz - 1.0).max() < 1e-2
+    mats = sig[:, [0, 3, 5, 3, 1, 4, 5, 4, 2]].reshape(-1, 3, 3)
+    assert np.linalg.eigvalsh(mats)[:, 2].max() < 0.0  # no cell reads a tension
+    assert a["failure.use_T"].sum() > 0.2 * (~bulk).sum()
 
 
 def test_cohesive_is_refused_in_3d_by_name():

@@ -114,7 +114,7 @@ def gershgorin_min(s00, s11, s22, s01, s12, s02):
 
 
 @njit(cache=True)
-def virial_stress3(x, links, intact, link_f, volume, halved, sigma):
+def virial_stress3(x, links, intact, link_f, volume, halved, T, use_T, sigma):
     """Element stress of 3D link-force laws from the link forces (returns 0 breaks):
     sigma_i = sym(sum_l f_l (x) d_l) / (2 V_i), f_l the link's (weighted) force on its first
     element and d_l = x_j - x_i (both ends get the same term), written as (xx, yy, zz, xy, yz,
@@ -155,6 +155,12 @@ def virial_stress3(x, links, intact, link_f, volume, halved, sigma):
         c = 0.5 / volume[i]
         for k in range(6):
             sigma[i, k] *= c
+        if use_T[i]:  # a surface cell: its star's response mapped to the bulk's (virial3d)
+            s0, s1, s2 = sigma[i, 0], sigma[i, 1], sigma[i, 2]
+            s3, s4, s5 = sigma[i, 3], sigma[i, 4], sigma[i, 5]
+            for k in range(6):
+                sigma[i, k] = (T[i, k, 0] * s0 + T[i, k, 1] * s1 + T[i, k, 2] * s2
+                               + T[i, k, 3] * s3 + T[i, k, 4] * s4 + T[i, k, 5] * s5)
         cut = halved[i]
         if cut:
             if cut & 3:  # x or y cut: no xy

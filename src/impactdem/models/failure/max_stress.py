@@ -45,6 +45,7 @@ from .kernels import (
     virial_stress,
 )
 from .kernels3d import element_stress_check3, virial_stress3
+from .virial3d import surface_correction
 
 
 def is_3d(lattice) -> bool:
@@ -174,10 +175,20 @@ class MaxStress(Model):
                                  f"{law.name!r} provides none", value="max-stress")
             return name, [], "element Cauchy stresses (3D)"
         arrays["sigma"] = np.zeros((lat.n_elements, 6))
-        arrays["halved"] = halved_axes(lat)
+        arrays["halved"] = halved = halved_axes(lat)
+        affine = getattr(law, "affine_link_forces", None)
+        what = "virial stress of the links (3D)"
+        if affine is not None:  # curved-surface cells read a uniform strain as the bulk does
+            arrays["T"], arrays["use_T"], n_fixed = surface_correction(ctx, affine, halved)
+            what += f", {n_fixed} surface cells corrected for their partial stars"
+        else:
+            arrays["T"], arrays["use_T"] = np.zeros((1, 6, 6)), np.zeros(lat.n_elements,
+                                                                          dtype=np.int64)
+            what += " (the link law gives no affine_link_forces: surface cells uncorrected)"
         kernel = Kernel("failure", virial_stress3, ("x", "links", "intact", "link_f", "volume",
-                                                    "self.halved", "self.sigma"))
-        return "self.sigma", [kernel], "virial stress of the links (3D)"
+                                                    "self.halved", "self.T", "self.use_T",
+                                                    "self.sigma"))
+        return "self.sigma", [kernel], what
 
     def setup(self, ctx: SetupContext) -> Setup:
         lat = ctx.lattice

@@ -116,6 +116,28 @@ class Paper3DLinks(Model):
                      derived=derived, state=())
 
 
+def affine_link_forces(self, ctx: SetupContext, strain: np.ndarray) -> np.ndarray:
+    """(n_links, 3) force of every link on its first element [N] under the small affine
+    displacement u = strain . X of the reference lattice (the springs are linear): what the
+    failure criterion's virial stress reads of a uniform strain, cell by cell (its surface
+    correction, models/failure/virial3d.py)."""
+    lat, mat = ctx.lattice, ctx.material
+    E, nu = mat.youngs_modulus, mat.poisson_ratio
+    X, links = lat.positions, lat.links
+    D = X[links[:, 1]] - X[links[:, 0]]
+    L0 = np.linalg.norm(D, axis=1)
+    n = D / L0[:, None]
+    w = getattr(lat, "link_weight", None)
+    w = np.ones(lat.n_links) if w is None else w
+    kn = normal_stiffness(E, nu, 2.0 * lat.section_radius) * w
+    u = D @ np.asarray(strain, dtype=float).T
+    un = np.einsum("la,la->l", u, n)
+    return (kn * un)[:, None] * n + (shear_ratio(nu) * kn)[:, None] * (u - un[:, None] * n)
+
+
+Paper3DLinks.affine_link_forces = affine_link_forces
+
+
 def _no_2d_kit(cls):
     """The link-law kit runs on a 2D patch; paper-3d is checked in tests/test_3d_links.py."""
     return []

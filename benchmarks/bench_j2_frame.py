@@ -1,5 +1,8 @@
 """The J2 Hencky update before and after issue 12 (principal frame without atan2/cos/sin), on
-the same arrays in one process: the stress kernel alone and the whole Mode H step.
+the same arrays in one process: the stress kernel alone and the whole Mode H step. Since the
+vectorised update (models/j2_blocks.py) "new" is the scalar update it replaced
+(plasticity.j2_hencky_stress_scalar), and the step module is the engine's with the legacy kernel
+in place of the vectorised one (so "whole step" compares legacy against vectorised).
 
 The Taylor bar of examples/taylor_bar.toml at ``--across`` columns is stepped 3 us into the
 impact (plastic). ``LEGACY_*`` below are verbatim copies of models/plasticity.py at commit
@@ -29,7 +32,8 @@ from numba import njit
 
 from impactdem.config import scene_from_dict
 from impactdem.engine import Simulation
-from impactdem.models.plasticity import _FM, j2_hencky_stress
+from impactdem.models.plasticity import _FM
+from impactdem.models.plasticity import j2_hencky_stress_scalar as j2_hencky_stress
 from impactdem.plugins import get_plugins
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -158,7 +162,7 @@ def LEGACY_j2_hencky_stress(F, P, sigma, state, volume, energy, params):
 
 
 def _legacy_module(source: str, directory: Path):
-    src = source.replace("from impactdem.models.plasticity import j2_hencky_stress as k1",
+    src = source.replace("from impactdem.models.j2_blocks import j2_hencky_stress as k1",
                          "from bench_j2_frame import LEGACY_j2_hencky_stress as k1")
     if src == source:
         raise SystemExit("the scene's step does not call j2_hencky_stress")

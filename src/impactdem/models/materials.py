@@ -11,7 +11,8 @@ import numpy as np
 from ..contracts.material import Material, YieldLaw
 from ..interfaces import Kernel, Setup, SetupContext
 from ..params import ParamError, in_range, param, positive
-from .plasticity import INF_YIELD, j2_hencky_stress
+from .j2_blocks import j2_hencky_stress
+from .plasticity import INF_YIELD
 
 
 @attrs.frozen

@@ -23,7 +23,7 @@ from __future__ import annotations
 
 import math
 
-from numba import njit, prange
+from numba import njit
 
 INF_YIELD = 1e300
 """Yield stress the legacy ``yield_parameters()`` reports for a material that never yields."""
@@ -134,12 +134,12 @@ def hencky_commit(F, P, sigma, state, i, K, mu, c2, s2, mean, d1, d2, d3, plasti
 
 
 # fastmath without nnan/ninf: NaN and Inf still reach the health check (7 % faster, measured)
-def j2_hencky_stress(F, P, sigma, state, volume, energy, params):
-    """Stress update of every element; returns the stored elastic energy [J].
+def j2_hencky_stress_scalar(F, P, sigma, state, volume, energy, params):
+    """Stress update of every element, one element at a time with libm's log/exp (the update
+    before the vectorised :func:`j2_hencky_stress`; its reference in the tests and benchmarks).
+    Returns the stored elastic energy [J]; adds the plastic work [J] to energy[4].
 
     params: bulk modulus K, shear modulus mu, yield stress, plastic modulus H [Pa].
-    Adds the plastic work of this update to energy[4]. Element-parallel (the parallel variant
-    sums the energies per thread: equal to the serial sums to round-off).
     """
     K = params[0]
     mu = params[1]
@@ -147,26 +147,34 @@ def j2_hencky_stress(F, P, sigma, state, volume, energy, params):
     H = params[3]
     e_total = 0.0
     wp = 0.0
-    for i in prange(F.shape[0]):
-        c2, s2, mean, d1, d2, d3 = hencky_trial(F, state, i)
-        q = 2.0 * mu * math.sqrt(1.5 * (d1 * d1 + d2 * d2 + d3 * d3))
-        eps_p = state[i, 4]
-        yld = y0 + H * eps_p
-        plastic = q > yld
-        if plastic:
-            dg = (q - yld) / (3.0 * mu + H)
-            s = 1.0 - 3.0 * mu * dg / q
-            d1 *= s
-            d2 *= s
-            d3 *= s
-            wp += volume[i] * dg * (yld + 0.5 * H * dg)
-            state[i, 4] = eps_p + dg
-        e_total += volume[i] * hencky_commit(F, P, sigma, state, i, K, mu, c2, s2, mean,
-                                             d1, d2, d3, plastic)
+    for i in range(F.shape[0]):
+        e, w = _scalar_element(F, P, sigma, state, volume, i, K, mu, y0, H)
+        e_total += e
+        wp += w
     energy[4] += wp
     return e_total
 
 
-#: the variant the parallel step module calls (engine/codegen.py); compiled into the cached step
-j2_hencky_stress_parallel = njit(fastmath=_FM, parallel=True)(j2_hencky_stress)
-j2_hencky_stress = njit(cache=True, fastmath=_FM)(j2_hencky_stress)
+@njit(cache=True, fastmath=_FM, inline="always")
+def _scalar_element(F, P, sigma, state, volume, i, K, mu, y0, H):
+    """One element's update (libm log/exp); returns (stored energy, plastic work) [J]."""
+    c2, s2, mean, d1, d2, d3 = hencky_trial(F, state, i)
+    q = 2.0 * mu * math.sqrt(1.5 * (d1 * d1 + d2 * d2 + d3 * d3))
+    eps_p = state[i, 4]
+    yld = y0 + H * eps_p
+    plastic = q > yld
+    wp = 0.0
+    if plastic:
+        dg = (q - yld) / (3.0 * mu + H)
+        s = 1.0 - 3.0 * mu * dg / q
+        d1 *= s
+        d2 *= s
+        d3 *= s
+        wp = volume[i] * dg * (yld + 0.5 * H * dg)
+        state[i, 4] = eps_p + dg
+    e = volume[i] * hencky_commit(F, P, sigma, state, i, K, mu, c2, s2, mean,
+                                  d1, d2, d3, plastic)
+    return e, wp
+
+
+j2_hencky_stress_scalar = njit(cache=True, fastmath=_FM)(j2_hencky_stress_scalar)

@@ -45,13 +45,16 @@ ROOT = Path(__file__).resolve().parents[1]
 @njit(fastmath=_FM)
 def strain_stress_j2(x, X, F, ptr, idx, grad, sign, sparams, P, sigma, state, volume, energy,
                      mparams):
-    """apply_gradient + j2_hencky_stress in one pass (same row helpers, so bit-identical)."""
+    """apply_gradient + the scalar J2 update in one pass (same row helpers; bit-identical to the
+    phases before the J2 update was vectorised, models/j2_blocks.py: now it differs by
+    round-off)."""
     axisymmetric = sparams[0] > 0.0
     K, mu, y0, H = mparams[0], mparams[1], mparams[2], mparams[3]
     e_total = 0.0
     wp = 0.0
+    u = x - X  # the displacements apply_gradient forms (the same values)
     for i in range(x.shape[0]):
-        gradient_row(x, X, F, ptr, idx, grad, sign, axisymmetric, i)
+        gradient_row(u, x, X, F, ptr, idx, grad, sign, axisymmetric, i)
         c2, s2, mean, d1, d2, d3 = hencky_trial(F, state, i)
         q = 2.0 * mu * math.sqrt(1.5 * (d1 * d1 + d2 * d2 + d3 * d3))
         eps_p = state[i, 4]

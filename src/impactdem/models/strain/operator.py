@@ -194,23 +194,26 @@ def splice_rows(ptr, idx, grad, sign, rows, sub_ptr, sub_idx, sub_grad, sub_sign
     return new_ptr, out_idx, out_grad, out_sign
 
 
-@njit(cache=True)
-def gradient_row(x, X, F, ptr, idx, grad, sign, axisymmetric, i):
-    """Write F[i] (3, 3) from positions x: row i of :func:`apply_gradient`, shared with the fused
-    Mode H element pass (engine/element_pass.py). Deliberately a separate function without
-    fastmath and not ``inline="always"``: numba would compile an inlined copy with the caller's
-    fastmath flags, LLVM's inlining keeps these instructions' own flags, so every caller gets
-    bit-identical F."""
-    uix = x[i, 0] - X[i, 0]
-    uiy = x[i, 1] - X[i, 1]
+_FM = {"nsz", "arcp", "contract", "reassoc"}  # without nnan/ninf: NaN reaches the health check
+
+
+@njit(inline="always")
+def gradient_row(u, x, X, F, ptr, idx, grad, sign, axisymmetric, i):
+    """Write F[i] (3, 3) from the displacements u = x - X (n, 2) [m]: row i of
+    :func:`apply_gradient` (also the fused element pass of benchmarks/bench_fused.py).
+    ``inline="always"``: compiled with the caller's fastmath flags (``apply_gradient``'s serial
+    and parallel variants have the same). As a separate call it cost 26 ns per element against
+    13 inlined (Taylor bar K = 24, docs/performance.md "Vectorised J2 update ...")."""
+    uix = u[i, 0]
+    uiy = u[i, 1]
     g00 = 0.0
     g01 = 0.0
     g10 = 0.0
     g11 = 0.0
     for k in range(ptr[i], ptr[i + 1]):
         j = idx[k]
-        dux = sign[k] * (x[j, 0] - X[j, 0]) - uix
-        duy = x[j, 1] - X[j, 1] - uiy
+        dux = sign[k] * u[j, 0] - uix
+        duy = u[j, 1] - uiy
         g00 += dux * grad[k, 0]
         g01 += dux * grad[k, 1]
         g10 += duy * grad[k, 0]
@@ -228,17 +231,26 @@ def gradient_row(x, X, F, ptr, idx, grad, sign, axisymmetric, i):
 
 def apply_gradient(x, X, F, ptr, idx, grad, sign, params):
     """Write F (n, 3, 3) from positions x; params[0] > 0 in axisymmetry (phase ``strain``).
-    A gather (each element reads its stencil, writes only its own F): element-parallel."""
+    A gather (each element reads its stencil, writes only its own F): element-parallel. The
+    displacements u = x - X are formed once per element into a scratch array (a row reads u[j],
+    16 B, instead of x[j] and X[j] and their difference); fastmath (reassociated row sums) changes
+    F by round-off (2.2e-16) against the update before (docs/performance.md "Vectorised J2 update
+    ...")."""
     axisymmetric = params[0] > 0.0
-    for i in prange(x.shape[0]):
-        gradient_row(x, X, F, ptr, idx, grad, sign, axisymmetric, i)
+    n = x.shape[0]
+    u = np.empty((n, 2))
+    for i in prange(n):
+        u[i, 0] = x[i, 0] - X[i, 0]
+        u[i, 1] = x[i, 1] - X[i, 1]
+    for i in prange(n):
+        gradient_row(u, x, X, F, ptr, idx, grad, sign, axisymmetric, i)
     return 0.0
 
 
 #: the variant the parallel step module calls (engine/codegen.py: ``<kernel>_parallel``); not
 #: cached on its own, it is compiled into the cached step module
-apply_gradient_parallel = njit(parallel=True)(apply_gradient)
-apply_gradient = njit(cache=True)(apply_gradient)
+apply_gradient_parallel = njit(fastmath=_FM, parallel=True)(apply_gradient)
+apply_gradient = njit(cache=True, fastmath=_FM)(apply_gradient)
 
 
 def gradient(ptr, idx, grad, sign, u: np.ndarray) -> np.ndarray:

@@ -36,6 +36,7 @@ def _block(F, P, sigma, state, volume, i0, i1, K, mu, y0, H, w):
     """Update elements i0 .. i1-1 through the scratch ``w`` (_NROW, BLOCK); returns
     (stored energy, plastic work) [J] of the block."""
     nb = i1 - i0
+    r3muH = 1.0 / (3.0 * mu + H)
     for j in range(nb):  # gather into rows (structure of arrays)
         i = i0 + j
         w[0, j] = F[i, 0, 0]
@@ -74,8 +75,9 @@ def _block(F, P, sigma, state, volume, i0, i1, K, mu, y0, H, w):
         h = 0.5 * (b00 - b11)
         d = math.sqrt(h * h + b01 * b01)
         iso = d > 0.0
-        c2 = h / d if iso else 1.0
-        s2 = b01 / d if iso else 0.0
+        rd = 1.0 / d
+        c2 = h * rd if iso else 1.0
+        s2 = b01 * rd if iso else 0.0
         x1 = m + d
         x2 = m - d
         ok = log_in_range(x1) & log_in_range(x2) & log_in_range(btt)
@@ -91,7 +93,7 @@ def _block(F, P, sigma, state, volume, i0, i1, K, mu, y0, H, w):
         q = 2.0 * mu * math.sqrt(1.5 * (d1 * d1 + d2 * d2 + d3 * d3))
         yld = y0 + H * eps_p
         plastic = q > yld
-        dg = (q - yld) / (3.0 * mu + H) if plastic else 0.0
+        dg = (q - yld) * r3muH if plastic else 0.0
         s = 1.0 - 3.0 * mu * dg / q
         d1 = d1 * s if plastic else d1
         d2 = d2 * s if plastic else d2
@@ -100,8 +102,9 @@ def _block(F, P, sigma, state, volume, i0, i1, K, mu, y0, H, w):
         w[24, j] = eps_p + dg if plastic else eps_p
         # commit (as hencky_commit)
         det = f00 * f11 - f01 * f10
-        idet = 1.0 / det
-        iftt = 1.0 / ftt
+        rj = 1.0 / (det * ftt)  # one division for 1/det and 1/F_tt
+        idet = ftt * rj
+        iftt = det * rj
         cc = 0.5 * (1.0 + c2)
         ss = 0.5 * (1.0 - c2)
         cs = 0.5 * s2
@@ -171,26 +174,20 @@ def _block(F, P, sigma, state, volume, i0, i1, K, mu, y0, H, w):
     return e_total, wp
 
 
+@njit(cache=True, fastmath=_VFM, error_model="numpy")
 def j2_hencky_stress(F, P, sigma, state, volume, energy, params):
     """Stress update of every element (vectorised, blocks of :data:`BLOCK`); returns the stored
     elastic energy [J] and adds the plastic work [J] to energy[4].
 
-    params: bulk modulus K, shear modulus mu, yield stress, plastic modulus H [Pa]. The parallel
-    variant runs the blocks on the threads and sums the energies per thread (equal to the serial
-    sums to round-off); P, sigma and state do not depend on the thread count.
+    params: bulk modulus K, shear modulus mu, yield stress, plastic modulus H [Pa].
     """
-    K = params[0]
-    mu = params[1]
-    y0 = params[2]
-    H = params[3]
     n = F.shape[0]
-    nblock = (n + BLOCK - 1) // BLOCK
+    w = np.empty((_NROW, BLOCK))  # one scratch for all blocks (1.5 ns per element less)
     e_total = 0.0
     wp = 0.0
-    for b in prange(nblock):
-        w = np.empty((_NROW, BLOCK))
-        i0 = b * BLOCK
-        e, dw = _block(F, P, sigma, state, volume, i0, min(i0 + BLOCK, n), K, mu, y0, H, w)
+    for i0 in range(0, n, BLOCK):
+        e, dw = _block(F, P, sigma, state, volume, i0, min(i0 + BLOCK, n), params[0], params[1],
+                       params[2], params[3], w)
         e_total += e
         wp += dw
     energy[4] += wp
@@ -198,6 +195,21 @@ def j2_hencky_stress(F, P, sigma, state, volume, energy, params):
 
 
 #: the variant the parallel step module calls (engine/codegen.py); compiled into the cached step
-j2_hencky_stress_parallel = njit(fastmath=_VFM, error_model="numpy",
-                                 parallel=True)(j2_hencky_stress)
-j2_hencky_stress = njit(cache=True, fastmath=_VFM, error_model="numpy")(j2_hencky_stress)
+@njit(fastmath=_VFM, error_model="numpy", parallel=True)
+def j2_hencky_stress_parallel(F, P, sigma, state, volume, energy, params):
+    """:func:`j2_hencky_stress` with the blocks on the threads (a scratch per block); the
+    energies are summed per thread (equal to the serial sums to round-off); P, sigma and state
+    do not depend on the thread count."""
+    n = F.shape[0]
+    nblock = (n + BLOCK - 1) // BLOCK
+    e_total = 0.0
+    wp = 0.0
+    for b in prange(nblock):
+        w = np.empty((_NROW, BLOCK))
+        i0 = b * BLOCK
+        e, dw = _block(F, P, sigma, state, volume, i0, min(i0 + BLOCK, n), params[0], params[1],
+                       params[2], params[3], w)
+        e_total += e
+        wp += dw
+    energy[4] += wp
+    return e_total

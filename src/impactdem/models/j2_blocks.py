@@ -110,7 +110,8 @@ def _block(F, P, sigma, state, volume, i0, i1, K, mu, y0, H, w):
         cs = 0.5 * s2
         l1 = exp_small(2.0 * (mean + d1))
         l2 = exp_small(2.0 * (mean + d2))
-        l3 = exp_small(2.0 * (mean + d3))
+        # the return keeps tr(e): l1 l2 l3 = det b_e = x1 x2 btt (one exp fewer, 1 ns)
+        l3 = (x1 * x2 * btt) / (l1 * l2)
         n00 = l1 * cc + l2 * ss
         n11 = l1 * ss + l2 * cc
         n01 = (l1 - l2) * cs

@@ -12,8 +12,8 @@ Variants (the step module's import lines are swapped, nothing else):
 The Taylor bar of examples/taylor_bar.toml at ``--across`` columns is stepped 3 us into the
 impact; each variant then runs ``--steps`` steps from the same state, minimum of ``--repeat``
 samples of CPU time (time.process_time: on a shared machine the wall time also counts the time
-the process waits for a core); positions after 200 steps are compared with ``as is``. Load
-average printed.
+the process waits for a core), and the strain gather kernel alone, as is and legacy, likewise;
+positions after 200 steps are compared with ``as is``. Load average printed.
 
     NUMBA_NUM_THREADS=1 python benchmarks/bench_mode_h_s16.py [--across 24] [--repeat 25]
 """
@@ -35,6 +35,7 @@ from numba import njit, prange
 
 from impactdem.config import scene_from_dict
 from impactdem.engine import Simulation
+from impactdem.models.strain import operator
 from impactdem.plugins import get_plugins
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -127,7 +128,19 @@ def main() -> None:
             print(f"  x after 200 steps, {name} against as is: max difference "
                   f"{np.abs(x200[name] - x200['as is']).max():.2e} m")
         best = dict.fromkeys(mods, math.inf)
+        g_args = [sim.arrays[k] for k in ("x", "X")] + [sim.arrays["F"].copy()] + [
+            sim.arrays[k] for k in ("strain.ptr", "strain.idx", "strain.grad", "strain.sign",
+                                    "strain_recovery.params")]
+        gather = {"apply_gradient as is": operator.apply_gradient,
+                  "LEGACY_apply_gradient": LEGACY_apply_gradient}
+        t_gather = dict.fromkeys(gather, math.inf)
         for _ in range(opt.repeat):
+            for name, fn in gather.items():
+                fn(*g_args)
+                t0 = time.process_time()
+                for _ in range(50):
+                    fn(*g_args)
+                t_gather[name] = min(t_gather[name], (time.process_time() - t0) / 50)
             for name, mod in mods.items():
                 a = fresh()
                 mod.run(2, sim.time, sim.dt, *a)
@@ -138,6 +151,8 @@ def main() -> None:
     for name, t in best.items():
         print(f"  {name:10s} {1e9 * t / n:6.1f} ns per element-step = {n / t:.3g} "
               f"element-steps/s ({t / best['before']:.3f} of before)")
+    for name, t in t_gather.items():
+        print(f"  strain gather alone, {name}: {1e9 * t / n:5.1f} ns per element")
     print(f"load average after: {os.getloadavg()}")
 
 

@@ -194,16 +194,13 @@ def splice_rows(ptr, idx, grad, sign, rows, sub_ptr, sub_idx, sub_grad, sub_sign
     return new_ptr, out_idx, out_grad, out_sign
 
 
-_FM = {"nsz", "arcp", "contract", "reassoc"}  # without nnan/ninf: NaN reaches the health check
-
-
 @njit(inline="always")
 def gradient_row(u, x, X, F, ptr, idx, grad, sign, axisymmetric, i):
     """Write F[i] (3, 3) from the displacements u = x - X (n, 2) [m]: row i of
     :func:`apply_gradient` (also the fused element pass of benchmarks/bench_fused.py).
     ``inline="always"``: compiled with the caller's fastmath flags (``apply_gradient``'s serial
-    and parallel variants have the same). As a separate call it cost 26 ns per element against
-    13 inlined (Taylor bar K = 24, docs/performance.md "Vectorised J2 update ...")."""
+    and parallel variants have the same: none). As a separate call it cost 26 ns per element
+    against 13 inlined with fastmath (Taylor bar K = 24)."""
     uix = u[i, 0]
     uiy = u[i, 1]
     g00 = 0.0
@@ -233,9 +230,10 @@ def apply_gradient(x, X, F, ptr, idx, grad, sign, params):
     """Write F (n, 3, 3) from positions x; params[0] > 0 in axisymmetry (phase ``strain``).
     A gather (each element reads its stencil, writes only its own F): element-parallel. The
     displacements u = x - X are formed once per element into a scratch array (a row reads u[j],
-    16 B, instead of x[j] and X[j] and their difference); fastmath (reassociated row sums) changes
-    F by round-off (2.2e-16) against the update before (docs/performance.md "Vectorised J2 update
-    ...")."""
+    16 B, instead of x[j] and X[j] and their difference): F is bit-identical to the gather before
+    (docs/performance.md, "Mode H at 1e7 element-steps/s"). No fastmath: fused multiply-adds
+    would be 2.5 ns per element faster but change F by round-off, which moves the end of the
+    wall contact of tests/test_verification_wall.py by 0.9 % (a grazing re-contact)."""
     axisymmetric = params[0] > 0.0
     n = x.shape[0]
     u = np.empty((n, 2))
@@ -249,8 +247,8 @@ def apply_gradient(x, X, F, ptr, idx, grad, sign, params):
 
 #: the variant the parallel step module calls (engine/codegen.py: ``<kernel>_parallel``); not
 #: cached on its own, it is compiled into the cached step module
-apply_gradient_parallel = njit(fastmath=_FM, parallel=True)(apply_gradient)
-apply_gradient = njit(cache=True, fastmath=_FM)(apply_gradient)
+apply_gradient_parallel = njit(parallel=True)(apply_gradient)
+apply_gradient = njit(cache=True)(apply_gradient)
 
 
 def gradient(ptr, idx, grad, sign, u: np.ndarray) -> np.ndarray:

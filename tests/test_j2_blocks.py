@@ -11,7 +11,6 @@ the vector log/exp add at most 1 ulp of the strains. Elastic elements' state is 
 from __future__ import annotations
 
 import numpy as np
-import pytest
 
 from impactdem.models.j2_blocks import BLOCK, j2_hencky_stress, j2_hencky_stress_parallel
 from impactdem.models.plasticity import j2_hencky_stress_scalar
@@ -77,7 +76,6 @@ def test_out_of_range_isotropic_and_nan_elements():
     assert np.isfinite(nan[0][10:]).all()
 
 
-@pytest.mark.slow  # compiles the parallel variant alone (35 s); test_threads runs it in the step
 def test_parallel_variant_equals_serial():
     F, state, volume = _elements(5 * BLOCK + 3, seed=4)
     ser = _run(j2_hencky_stress, F, state, volume)

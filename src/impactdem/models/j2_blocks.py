@@ -21,20 +21,31 @@ import math
 import numpy as np
 from numba import njit, prange
 
-from .plasticity import _scalar_element
+from .plasticity import _FM, _scalar_element
 from .vector_math import exp_small, log_in_range, log_near1
 
 BLOCK = 128
 """Elements per block: the scratch (30 rows x BLOCK doubles = 30 kB) stays in the L1 cache."""
 
 _NROW = 30
+
+
+@njit(cache=True, fastmath=_FM)
+def _libm_element(F, P, sigma, state, volume, i, K, mu, y0, H):
+    """The scalar update of one element (libm log/exp): the fall-back outside the vector range
+    (a separate function, not inlined into the block)."""
+    return _scalar_element(F, P, sigma, state, volume, i, K, mu, y0, H)
+
+
 _VFM = {"nsz", "contract"}  # no reassoc / arcp: the fdlibm evaluation order is kept (§6.1)
 
 
-@njit(cache=True, fastmath=_VFM, error_model="numpy", inline="always")
-def _block(F, P, sigma, state, volume, i0, i1, K, mu, y0, H, w):
-    """Update elements i0 .. i1-1 through the scratch ``w`` (_NROW, BLOCK); returns
-    (stored energy, plastic work) [J] of the block."""
+@njit(cache=True, fastmath=_VFM, error_model="numpy")
+def _block(F, P, sigma, state, volume, i0, i1, K, mu, y0, H):
+    """Update elements i0 .. i1-1 through a scratch ``w`` (_NROW, BLOCK); returns
+    (stored energy, plastic work) [J] of the block. Not inlined into the drivers: inlined, the
+    default Taylor bar's cold set-up took 22.5 s (the step compiling it) against 8.2 s."""
+    w = np.empty((_NROW, BLOCK))  # its own: LLVM then knows it aliases nothing (vectorises)
     nb = i1 - i0
     r3muH = 1.0 / (3.0 * mu + H)
     for j in range(nb):  # gather into rows (structure of arrays)
@@ -152,7 +163,7 @@ def _block(F, P, sigma, state, volume, i0, i1, K, mu, y0, H, w):
     for j in range(nb):  # scatter back
         i = i0 + j
         if w[26, j] == 0.0:  # out of the vector log's range (or NaN): libm path
-            e, dw = _scalar_element(F, P, sigma, state, volume, i, K, mu, y0, H)
+            e, dw = _libm_element(F, P, sigma, state, volume, i, K, mu, y0, H)
             e_total += e
             wp += dw
             continue
@@ -183,12 +194,11 @@ def j2_hencky_stress(F, P, sigma, state, volume, energy, params):
     params: bulk modulus K, shear modulus mu, yield stress, plastic modulus H [Pa].
     """
     n = F.shape[0]
-    w = np.empty((_NROW, BLOCK))  # one scratch for all blocks (1.5 ns per element less)
     e_total = 0.0
     wp = 0.0
     for i0 in range(0, n, BLOCK):
         e, dw = _block(F, P, sigma, state, volume, i0, min(i0 + BLOCK, n), params[0], params[1],
-                       params[2], params[3], w)
+                       params[2], params[3])
         e_total += e
         wp += dw
     energy[4] += wp
@@ -206,10 +216,9 @@ def j2_hencky_stress_parallel(F, P, sigma, state, volume, energy, params):
     e_total = 0.0
     wp = 0.0
     for b in prange(nblock):
-        w = np.empty((_NROW, BLOCK))
         i0 = b * BLOCK
         e, dw = _block(F, P, sigma, state, volume, i0, min(i0 + BLOCK, n), params[0], params[1],
-                       params[2], params[3], w)
+                       params[2], params[3])
         e_total += e
         wp += dw
     energy[4] += wp

@@ -1,0 +1,90 @@
+"""A proposed change of the lead's engine/codegen.py measured on a throw-away copy of the step
+module: the half-kick factor 0.5 dt / m_i computed once per call of ``run`` (dt and the masses
+do not change within a call) instead of twice per element and step (two divisions per
+element-step). The same numbers, so the positions must be bit-identical.
+
+    NUMBA_NUM_THREADS=1 python benchmarks/bench_kick_s16.py [--across 24] [--repeat 30]
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib.util
+import math
+import os
+import tempfile
+import time
+import tomllib
+from pathlib import Path
+
+import numpy as np
+
+from impactdem.config import scene_from_dict
+from impactdem.engine import Simulation
+from impactdem.plugins import get_plugins
+
+ROOT = Path(__file__).resolve().parents[1]
+KICK = "            a = 0.5 * dt / mass[i]\n"
+START = "    taken = 0\n    nb = 0\n    moved = 0\n    for step in range(n_steps):\n"
+
+
+def _hoisted(source: str, directory: Path):
+    if source.count(KICK) != 2 or START not in source:
+        raise SystemExit("the step module's run loop is not the expected one")
+    src = source.replace(KICK, "            a = half_dt_m[i]\n")
+    src = src.replace(START, "    half_dt_m = 0.5 * dt / mass\n" + START)
+    path = directory / "impactdem_step_kick_s16.py"
+    path.write_text(src)
+    spec = importlib.util.spec_from_file_location(path.stem, path)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--across", type=int, default=24)
+    ap.add_argument("--repeat", type=int, default=30)
+    ap.add_argument("--steps", type=int, default=60)
+    opt = ap.parse_args()
+    print(f"load average before: {os.getloadavg()}")
+    data = tomllib.loads((ROOT / "examples" / "taylor_bar.toml").read_text())
+    data["lattice"]["elements_across"] = opt.across
+    sim = Simulation(scene_from_dict(data, get_plugins().registry))
+    sim.advance(max(1, round(3e-6 / sim.dt)), sim.dt)
+    n = sim.lattice.n_elements
+    with tempfile.TemporaryDirectory() as tmp:
+        mods = {"as is": sim.module,
+                "kick hoisted": _hoisted(Path(sim.module.SOURCE_PATH).read_text(), Path(tmp))}
+        args = sim.args()
+        ix, iv = sim.arg_names.index("x"), sim.arg_names.index("v")
+
+        def fresh():
+            return [a.copy() if isinstance(a, np.ndarray) else a for a in args]
+
+        out = {}
+        for name, mod in mods.items():
+            a = fresh()
+            mod.run(200, sim.time, sim.dt, *a)
+            out[name] = (a[ix], a[iv])
+        same = all(np.array_equal(p, q) for p, q in zip(out["as is"], out["kick hoisted"],
+                                                         strict=True))
+        print(f"  x, v after 200 steps: {'bit-identical' if same else 'DIFFER'}")
+        best = dict.fromkeys(mods, math.inf)
+        for _ in range(opt.repeat):
+            for name, mod in mods.items():
+                a = fresh()
+                mod.run(2, sim.time, sim.dt, *a)
+                t0 = time.process_time()
+                mod.run(opt.steps, sim.time, sim.dt, *a)
+                best[name] = min(best[name], (time.process_time() - t0) / opt.steps)
+    print(f"Taylor bar K = {opt.across} ({n} rings), CPU time, min of {opt.repeat}:")
+    for name, t in best.items():
+        print(f"  {name:13s} {1e9 * t / n:6.1f} ns per element-step = {n / t:.3g} "
+              f"element-steps/s")
+    print(f"  hoisted / as is: {best['kick hoisted'] / best['as is']:.3f}")
+    print(f"load average after: {os.getloadavg()}")
+
+
+if __name__ == "__main__":
+    main()

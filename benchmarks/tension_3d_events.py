@@ -59,7 +59,7 @@ def main() -> None:
                        "rest": a["energy"][elastic] - el0 - (w1.sum() - w0.sum()),
                        "new_free": int(((a["free"] == 1) & (free0 == 0)).sum()),
                        "dW": w1 - w0, "F0": F0, "F1": a["F"].copy(), "before": before,
-                       "after": new == 1})
+                       "after": new == 1, "free": a["free"].copy(), "x": a["x"].copy()})
 
     S.Simulation._links_broken = recorded
     data = tension3d.bar("mls-stress-3d", across=args.across)
@@ -92,6 +92,15 @@ def main() -> None:
               f"{int((touch & e['before']).sum())} / {int((touch & e['after']).sum())} | "
               f"{ev[2] / ev[0]:.2f} | {e['F0'][i, 2, 2]:.5f} -> {e['F1'][i, 2, 2]:.5f} | "
               f"{e['dW'][i] / work:+.4f} |")
+    i = int(np.argmax(e["dW"]))
+    touch = (L[:, 0] == i) | (L[:, 1] == i)
+    nb = np.where(L[touch, 0] == i, L[touch, 1], L[touch, 0])
+    u = e["x"] - a["X"]
+    print(f"element {i}: its link neighbours (free / intact after the event / displacement "
+          f"relative to it [um])")
+    for j, ok in zip(nb, e["after"][touch], strict=True):
+        print(f"  {j} at {np.round(a['X'][j] * 1e3, 2).tolist()}: free {int(e['free'][j])}, "
+              f"intact {int(ok)}, du {np.round((u[j] - u[i]) * 1e6, 2).tolist()}")
 
 
 if __name__ == "__main__":

@@ -3,6 +3,7 @@
     NUMBA_NUM_THREADS=1 python benchmarks/tension_3d.py [--across 4 8 12] [--transits 40]
     NUMBA_NUM_THREADS=1 python benchmarks/tension_3d.py --sweep --across 8 --laws mls-stress-3d
     NUMBA_NUM_THREADS=1 python benchmarks/tension_3d.py --trace --across 12 --laws mls-stress-3d
+    ... --sweep --fitted-only ...    # the same with fits over fitted neighbours only (experiment)
 
 For each link law (paper-3d, mls-stress-3d, elastic material, uniform strength m = 0) and
 resolution K (grid steps across the 2 mm side): the nominal stress at the first break over
@@ -95,6 +96,30 @@ def post_failure(law: str, K: int, safety: float, every: int, transits: float) -
             "fragments": int(labels(sim).max()) + 1}
 
 
+def fit_fitted_neighbours_only() -> None:
+    """``--fitted-only``: an experiment on the engine (not the library's behaviour): the strain
+    rebuild after breaks fits (and counts for the 6-link threshold) only the links to elements
+    that keep a fit, repeated until no more elements go free; Simulation._rebuild_strain is
+    wrapped for this process only."""
+    from impactdem.engine import simulation as S
+    from impactdem.models.strain.operator import FLAG_NONE
+
+    original = S.Simulation._rebuild_strain
+
+    def rebuild(strain, lattice, arrays, intact, new_links, link_law, put):
+        free = arrays["strain.flag"] >= FLAG_NONE
+        links = arrays["links"]
+        for _ in range(20):
+            use = intact & ~(free[links[:, 0]] | free[links[:, 1]])
+            original(strain, lattice, arrays, use, new_links, link_law, put)
+            now = arrays["strain.flag"] >= FLAG_NONE
+            if np.array_equal(now, free):
+                break
+            free = now
+
+    S.Simulation._rebuild_strain = staticmethod(rebuild)
+
+
 def sweep(law: str, K: int, transits: float) -> None:
     """``--sweep``: the post-failure outcome against the step (chaotic fragmentation)."""
     print(f"{law}, K = {K}: after the first break, against the step")
@@ -138,7 +163,11 @@ def main() -> None:
                    help="instead: the post-failure outcome of each law and K against the step")
     p.add_argument("--trace", action="store_true",
                    help="instead: the energies after the first break, every 200 steps")
+    p.add_argument("--fitted-only", action="store_true",
+                   help="experiment: fits after breaks use only links to fitted elements")
     args = p.parse_args()
+    if args.fitted_only:
+        fit_fitted_neighbours_only()
     if args.trace:
         for law in args.laws:
             for K in args.across:

@@ -47,7 +47,7 @@ def fragments_command(run_path, time_index):
     body = fr.attrs["body_mass_kg"]
     total = float(fr["mass"].sum())
     size = fr["size"].values
-    axisym = fr.attrs["space"] == "axisymmetric"
+    solid = fr.attrs["space"] in ("axisymmetric", "3d")  # size: (6V/pi)^(1/3)
     click.echo(f"{run_path}: frame {fr.attrs['time_index']} at t = {fr.attrs['time_s']:.6g} s")
     click.echo(f"  fragments: {fr.sizes['fragment']}")
     rel = abs(total - body) / body if body else 0.0
@@ -58,7 +58,7 @@ def fragments_command(run_path, time_index):
         click.echo(f"  largest fragment: {fr['mass'].values[big]:.6g} kg "
                    f"({100 * fr['mass'].values[big] / body:.4g} % of the body), "
                    f"{int(fr['elements'].values[big])} elements")
-        what = "sphere-equivalent diameter (6V/pi)^(1/3)" if axisym else "sqrt(4A/pi)"
+        what = "sphere-equivalent diameter (6V/pi)^(1/3)" if solid else "sqrt(4A/pi)"
         click.echo(f"  size ({what}): mean {size.mean():.6g} m, median {np.median(size):.6g} m")
         click.echo("  N(>=s):")
         click.echo(f"    {'s [m]':>12s}  {'N':>8s}")

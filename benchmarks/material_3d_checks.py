@@ -1,4 +1,4 @@
-"""The measured numbers of docs/validation.md §13.12 (3D material updates):
+"""The measured numbers of docs/validation.md §13.16 (3D material updates):
 
     NUMBA_NUM_THREADS=1 python benchmarks/material_3d_checks.py
 

@@ -1,4 +1,4 @@
-"""FCC lattice volumes of the 3D CSG and polyhedron shapes (docs/validation.md §13.12):
+"""FCC lattice volumes of the 3D CSG and polyhedron shapes (docs/validation.md §13.16):
 
     python benchmarks/shapes_3d_volumes.py
 

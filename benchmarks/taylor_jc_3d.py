@@ -1,5 +1,5 @@
 """Johnson-Cook copper Taylor bar in 3D (quarter model) beside the axisymmetric JC run
-(issue 13: plugin materials in 3D; docs/validation.md §13.12).
+(issue 13: plugin materials in 3D; docs/validation.md §13.16).
 
     NUMBA_NUM_THREADS=1 python benchmarks/taylor_jc_3d.py N [--axisym K] [--fit] [--json out]
 

@@ -3,7 +3,7 @@
 A cell on a curved surface (the side of a cylinder-3d, a sphere) has fewer than 12 links and a
 clipped volume, so the virial sym(sum_l f_l (x) d_l) / (2 V_i) of its links is not the stress
 of a uniform strain: under uniform axial compression of the alumina cylinder it read 0.18-1.0 of
-the bulk's sigma_zz and a spurious tension of up to 0.09 E eps (validation §13.16), where the
+the bulk's sigma_zz and a spurious tension of up to 0.09 E eps (validation §13.15), where the
 weakest links broke first. Every cell whose virial response differs from the bulk's and whose
 star sees all six strain components (the smallest singular value of its response at least
 ``RCOND`` of the largest) gets
@@ -15,7 +15,7 @@ with C_i (6 x 6) the cell's virial response to the six unit strains (from the li
 reads the bulk's stress exactly. A cell halved by a planar face then drops the shear across the
 face, as before (kernels3d.virial_stress3); cells whose stars cannot see every component (box
 edges and corners: three to six half-weighted links) keep the mirror-completed star alone,
-which is exact there for the states symmetric about the faces (docs/theory.md §11.8).
+which is exact there for the states symmetric about the faces (docs/theory.md §11.7).
 """
 
 from __future__ import annotations

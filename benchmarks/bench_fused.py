@@ -21,23 +21,19 @@ over the element arrays.
 from __future__ import annotations
 
 import argparse
-import importlib.util
 import math
 import os
 import re
 import tempfile
 import time
-import tomllib
 from pathlib import Path
 
 import numpy as np
 from numba import njit
 
-from impactdem.config import scene_from_dict
-from impactdem.engine import Simulation
+from impactdem.bench import import_source, plastic_taylor
 from impactdem.models.plasticity import _FM, hencky_commit, hencky_trial
 from impactdem.models.strain.operator import gradient_row
-from impactdem.plugins import get_plugins
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -87,12 +83,7 @@ def fused_module(source: str, directory: Path):
     src = src.replace(m.group(0), f"    energy[1] += kf({args})\n")
     m = re.search(r"    k0\((.*)\)\n    k1\((.*)\)\n", src)
     src = src.replace(m.group(0), f"    kf({args})\n")
-    path = directory / "impactdem_step_fused_bench.py"
-    path.write_text(src)
-    spec = importlib.util.spec_from_file_location(path.stem, path)
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
+    return import_source(src, directory, "impactdem_step_fused_bench")
 
 
 def main() -> None:
@@ -102,10 +93,7 @@ def main() -> None:
     ap.add_argument("--steps", type=int, default=60)
     opt = ap.parse_args()
     print(f"load average before: {os.getloadavg()}")
-    data = tomllib.loads((ROOT / "examples" / "taylor_bar.toml").read_text())
-    data["lattice"]["elements_across"] = opt.across
-    sim = Simulation(scene_from_dict(data, get_plugins().registry))
-    sim.advance(max(1, round(3e-6 / sim.dt)), sim.dt)
+    sim = plastic_taylor(opt.across)
     import sys
 
     sys.path.insert(0, str(Path(__file__).resolve().parent))

@@ -18,23 +18,19 @@ place (ns per element-step); minimum of ``--repeat`` samples, load average print
 from __future__ import annotations
 
 import argparse
-import importlib.util
 import math
 import os
 import sys
 import tempfile
 import time
-import tomllib
 from pathlib import Path
 
 import numpy as np
 from numba import njit
 
-from impactdem.config import scene_from_dict
-from impactdem.engine import Simulation
+from impactdem.bench import import_source, plastic_taylor
 from impactdem.models.plasticity import _FM
 from impactdem.models.plasticity import j2_hencky_stress_scalar as j2_hencky_stress
-from impactdem.plugins import get_plugins
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -166,12 +162,7 @@ def _legacy_module(source: str, directory: Path):
                          "from bench_j2_frame import LEGACY_j2_hencky_stress as k1")
     if src == source:
         raise SystemExit("the scene's step does not call j2_hencky_stress")
-    path = directory / "impactdem_step_legacy_j2.py"
-    path.write_text(src)
-    spec = importlib.util.spec_from_file_location(path.stem, path)
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
+    return import_source(src, directory, "impactdem_step_legacy_j2")
 
 
 def main() -> None:
@@ -181,10 +172,7 @@ def main() -> None:
     ap.add_argument("--steps", type=int, default=60)
     opt = ap.parse_args()
     print(f"load average before: {os.getloadavg()}")
-    data = tomllib.loads((ROOT / "examples" / "taylor_bar.toml").read_text())
-    data["lattice"]["elements_across"] = opt.across
-    sim = Simulation(scene_from_dict(data, get_plugins().registry))
-    sim.advance(max(1, round(3e-6 / sim.dt)), sim.dt)
+    sim = plastic_taylor(opt.across)
     a = sim.arrays
     F, volume, params = a["F"], a["volume"], a["material.params"]
     state0 = a["material.state"].copy()

@@ -9,19 +9,15 @@ element-step). The same numbers, so the positions must be bit-identical.
 from __future__ import annotations
 
 import argparse
-import importlib.util
 import math
 import os
 import tempfile
 import time
-import tomllib
 from pathlib import Path
 
 import numpy as np
 
-from impactdem.config import scene_from_dict
-from impactdem.engine import Simulation
-from impactdem.plugins import get_plugins
+from impactdem.bench import import_source, plastic_taylor
 
 ROOT = Path(__file__).resolve().parents[1]
 KICK = "            a = 0.5 * dt / mass[i]\n"
@@ -33,12 +29,7 @@ def _hoisted(source: str, directory: Path):
         raise SystemExit("the step module's run loop is not the expected one")
     src = source.replace(KICK, "            a = half_dt_m[i]\n")
     src = src.replace(START, "    half_dt_m = 0.5 * dt / mass\n" + START)
-    path = directory / "impactdem_step_kick_s16.py"
-    path.write_text(src)
-    spec = importlib.util.spec_from_file_location(path.stem, path)
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
+    return import_source(src, directory, "impactdem_step_kick_s16")
 
 
 def main() -> None:
@@ -48,10 +39,7 @@ def main() -> None:
     ap.add_argument("--steps", type=int, default=60)
     opt = ap.parse_args()
     print(f"load average before: {os.getloadavg()}")
-    data = tomllib.loads((ROOT / "examples" / "taylor_bar.toml").read_text())
-    data["lattice"]["elements_across"] = opt.across
-    sim = Simulation(scene_from_dict(data, get_plugins().registry))
-    sim.advance(max(1, round(3e-6 / sim.dt)), sim.dt)
+    sim = plastic_taylor(opt.across)
     n = sim.lattice.n_elements
     with tempfile.TemporaryDirectory() as tmp:
         mods = {"as is": sim.module,

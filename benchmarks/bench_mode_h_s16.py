@@ -21,22 +21,18 @@ positions after 200 steps are compared with ``as is``. Load average printed.
 from __future__ import annotations
 
 import argparse
-import importlib.util
 import math
 import os
 import sys
 import tempfile
 import time
-import tomllib
 from pathlib import Path
 
 import numpy as np
 from numba import njit, prange
 
-from impactdem.config import scene_from_dict
-from impactdem.engine import Simulation
+from impactdem.bench import import_source, plastic_taylor
 from impactdem.models.strain import operator
-from impactdem.plugins import get_plugins
 
 ROOT = Path(__file__).resolve().parents[1]
 J2_NEW = "from impactdem.models.j2_blocks import j2_hencky_stress as k"
@@ -86,12 +82,7 @@ def _variant(source: str, directory: Path, name: str, swaps):
         if new not in src:
             raise SystemExit(f"the scene's step has no line {new!r}")
         src = src.replace(new, old)
-    path = directory / f"impactdem_step_s16_{name}.py"
-    path.write_text(src)
-    spec = importlib.util.spec_from_file_location(path.stem, path)
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
+    return import_source(src, directory, f"impactdem_step_s16_{name}")
 
 
 def main() -> None:
@@ -101,10 +92,7 @@ def main() -> None:
     ap.add_argument("--steps", type=int, default=60)
     opt = ap.parse_args()
     print(f"load average before: {os.getloadavg()}")
-    data = tomllib.loads((ROOT / "examples" / "taylor_bar.toml").read_text())
-    data["lattice"]["elements_across"] = opt.across
-    sim = Simulation(scene_from_dict(data, get_plugins().registry))
-    sim.advance(max(1, round(3e-6 / sim.dt)), sim.dt)
+    sim = plastic_taylor(opt.across)
     n = sim.lattice.n_elements
     sys.path.insert(0, str(Path(__file__).resolve().parent))
     with tempfile.TemporaryDirectory() as tmp:

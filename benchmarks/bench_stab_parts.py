@@ -19,17 +19,14 @@ import argparse
 import math
 import os
 import time
-import tomllib
 from pathlib import Path
 
 import numpy as np
 from numba import njit
 
-from impactdem.config import scene_from_dict
-from impactdem.engine import Simulation
+from impactdem.bench import plastic_taylor
 from impactdem.engine.schedule import link_schedule
 from impactdem.models.links.mls_stress import stabilisation_link
-from impactdem.plugins import get_plugins
 
 ROOT = Path(__file__).resolve().parents[1]
 FM = {"nsz", "arcp", "contract", "reassoc"}
@@ -121,10 +118,7 @@ def main() -> None:
     ap.add_argument("--repeat", type=int, default=30)
     opt = ap.parse_args()
     print(f"load average before: {os.getloadavg()}")
-    data = tomllib.loads((ROOT / "examples" / "taylor_bar.toml").read_text())
-    data["lattice"]["elements_across"] = opt.across
-    sim = Simulation(scene_from_dict(data, get_plugins().registry))
-    sim.advance(max(1, round(3e-6 / sim.dt)), sim.dt)
+    sim = plastic_taylor(opt.across)
     a = sim.arrays
     n = a["x"].shape[0]
     links = a["links"]

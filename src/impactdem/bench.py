@@ -58,6 +58,39 @@ def best_seconds(fn, repeat: int, min_time: float = 0.05) -> float:
     return best
 
 
+def plastic_taylor(across: int, after_s: float = 3e-6):
+    """The default Taylor bar (examples/taylor_bar.toml) at ``across`` columns, stepped
+    ``after_s`` [s] into the impact (plastic flow at the corner): the state the step-cost
+    benchmarks time."""
+    import tomllib
+    from pathlib import Path
+
+    from .config import scene_from_dict
+    from .engine import Simulation
+    from .plugins import get_plugins
+
+    root = Path(__file__).resolve().parents[2]
+    data = tomllib.loads((root / "examples" / "taylor_bar.toml").read_text())
+    data["lattice"]["elements_across"] = across
+    sim = Simulation(scene_from_dict(data, get_plugins().registry))
+    sim.advance(max(1, round(after_s / sim.dt)), sim.dt)
+    return sim
+
+
+def import_source(source: str, directory, stem: str):
+    """Write ``source`` to ``directory/stem.py`` and import it (a throw-away variant of a step
+    module, for a benchmark that times it beside the engine's)."""
+    import importlib.util
+    from pathlib import Path
+
+    path = Path(directory) / f"{stem}.py"
+    path.write_text(source)
+    spec = importlib.util.spec_from_file_location(stem, path)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
 def bench_simulation(n_links: int):
     """A free plane-strain square block with ~``n_links`` links, slightly strained at random."""
     from .config import scene_from_dict

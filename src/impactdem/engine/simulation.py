@@ -685,45 +685,47 @@ class Simulation:
             e = self.energies()
         choice = ThreadChoice(threads.current()) if self._thread_choice else None
         t0 = _time.perf_counter()
-        for k in range(start, times.size):
-            frame_steps = 0
-            first = k > 1
-            while self.time < times[k] * (1.0 - 1e-12):
-                dt = self.stable_dt(recalibrate=first)
-                first = False
-                remaining = times[k] - self.time
-                n = min(chunk, max(1, math.ceil(remaining / dt - 1e-9)))
-                if n * dt >= remaining * (1.0 - 1e-12):
-                    dt = remaining / n
-                self.dt = dt
-                dt_min = min(dt_min, dt)
-                while n > 0:  # the chunk, in pieces when the thread choice probes
-                    piece = n if choice is None else choice.before_chunk(n)
-                    t, taken, broke, moved = self.module.run(piece, self.time, dt, *self.args())
-                    if choice is not None:
-                        choice.after_chunk(taken)
-                    self.time = float(t)
-                    frame_steps += taken
-                    n -= taken
-                    self._after_chunk(broke, moved)
-                    if broke or moved:
-                        break  # the chunk ended early: the next one re-plans the step
-            self.time = float(times[k])
-            n_steps += frame_steps
-            e = self.energies()
-            health.check(self, e, self.time)
-            if writer is not None:
-                writer.write_frame(self, e)
-            if checkpoint is not None and (k % max(1, self.scene.output.checkpoint_every) == 0
-                                           or k == times.size - 1):
-                checkpoint(self, k, self._driver_state(health, n_steps, dt_min))
-            if progress is not None:
-                progress(self.time, frame_steps)
-            if stop_after_frame is not None and k >= stop_after_frame:
-                break
+        try:
+            for k in range(start, times.size):
+                frame_steps = 0
+                first = k > 1
+                while self.time < times[k] * (1.0 - 1e-12):
+                    dt = self.stable_dt(recalibrate=first)
+                    first = False
+                    remaining = times[k] - self.time
+                    n = min(chunk, max(1, math.ceil(remaining / dt - 1e-9)))
+                    if n * dt >= remaining * (1.0 - 1e-12):
+                        dt = remaining / n
+                    self.dt = dt
+                    dt_min = min(dt_min, dt)
+                    while n > 0:  # the chunk, in pieces when the thread choice probes
+                        piece = n if choice is None else choice.before_chunk(n)
+                        t, taken, broke, moved = self.module.run(piece, self.time, dt, *self.args())
+                        if choice is not None:
+                            choice.after_chunk(taken)
+                        self.time = float(t)
+                        frame_steps += taken
+                        n -= taken
+                        self._after_chunk(broke, moved)
+                        if broke or moved:
+                            break  # the chunk ended early: the next one re-plans the step
+                self.time = float(times[k])
+                n_steps += frame_steps
+                e = self.energies()
+                health.check(self, e, self.time)
+                if writer is not None:
+                    writer.write_frame(self, e)
+                if checkpoint is not None and (k % max(1, self.scene.output.checkpoint_every) == 0
+                                               or k == times.size - 1):
+                    checkpoint(self, k, self._driver_state(health, n_steps, dt_min))
+                if progress is not None:
+                    progress(self.time, frame_steps)
+                if stop_after_frame is not None and k >= stop_after_frame:
+                    break
+        finally:  # numba back at the count the run started with, however it ends
+            if choice is not None:
+                choice.restore()
         wall = _time.perf_counter() - t0
-        if choice is not None:
-            choice.restore()
         summary = {"steps": n_steps, "dt": self.dt, "dt_min": dt_min, "wall_time_s": wall,
                    "element_steps_per_s": n_steps * self.lattice.n_elements / max(wall, 1e-12),
                    "energy": e, "energy_balance_error": health.balance_error(e),

@@ -499,10 +499,10 @@ def test_estimate_of_a_lattice_that_cannot_be_coarsened(monkeypatch):
     assert np.isnan(e.seconds_per_element_step) and e.steps_initial > 0
 
 
-def test_health_warns_once_on_energy_lost_or_created_at_breaks():
-    """The health check stops on energy growth; an energy loss beyond 10 % of the largest
-    energy, or a fracture bucket below -10 % (breaks that put energy in), is warned of once
-    each: the run goes on (bounded lossy runs exist) but says its results are suspect."""
+def test_health_warns_once_when_breaks_put_energy_in():
+    """The health check stops on energy growth; a fracture bucket below -10 % of the largest
+    energy (topology events that left more potential energy than they removed) is warned of
+    once: the run goes on, but says its results are suspect."""
     import warnings
 
     from impactdem.engine.simulation import HealthMonitor
@@ -514,10 +514,8 @@ def test_health_warns_once_on_energy_lost_or_created_at_breaks():
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         health.check(sim, base, 0.0)
-        health.check(sim, dict(base, total=0.95), 1e-6)  # -5 %: within the band
+        health.check(sim, dict(base, fracture=-0.05), 1e-6)  # -5 %: within the band
         assert not caught
-        health.check(sim, dict(base, total=0.85), 2e-6)  # -15 %: warned
-        health.check(sim, dict(base, total=0.80), 3e-6)  # once
-        assert len(caught) == 1 and "fell by 15" in str(caught[0].message)
-        health.check(sim, dict(base, total=0.80, fracture=-0.2), 4e-6)
-        assert len(caught) == 2 and "fracture energy is negative" in str(caught[1].message)
+        health.check(sim, dict(base, fracture=-0.2), 2e-6)
+        health.check(sim, dict(base, fracture=-0.3), 3e-6)  # once
+        assert len(caught) == 1 and "fracture energy is negative" in str(caught[0].message)

@@ -869,17 +869,17 @@ class HealthMonitor:
     """NaN/Inf, energy-growth and lattice-inversion checks at every frame (stop instead of
     writing garbage)."""
 
-    #: Warn (once) when the total energy has fallen by more than this fraction of the largest
-    #: energy of the run (energy lost unbooked: the integration or a model is wrong), or when the
-    #: fracture bucket is below minus this fraction (topology events put energy in: a break that
-    #: leaves more potential energy than it removes). Not a stop: lossy but bounded runs exist
-    #: (the axisymmetric PCFF bursts lose 1-2.5 %, validation §11.12); mls-stress-3d after its
-    #: first break reached -33 % (validation §13.12) and went unflagged before.
-    LOSS_WARNING = 0.1
+    #: Warn (once) when the fracture bucket is below minus this fraction of the largest energy
+    #: of the run: topology events put energy in (a break that leaves more potential energy than
+    #: it removes; mls-stress-3d after its first break reached -2.4 x the work, validation
+    #: §13.12). Not a stop: small negative fracture is known where crushed elements' pairs
+    #: enter contact overlapped (-2.4 % of the input, validation §11.5). The total's fall is not
+    #: used: constraints that hold elements fixed remove energy that is not booked.
+    NEGATIVE_FRACTURE_WARNING = 0.1
 
     def __init__(self, growth: float, inversion: str = "off", sim=None):
         self.growth = growth
-        self.warned = set()
+        self.warned = False
         self.e0 = None
         self.scale = 0.0
         self.inversion = inversion
@@ -933,23 +933,20 @@ class HealthMonitor:
             warnings.warn(msg, RuntimeWarning, stacklevel=2)
         self.inverted = max(self.inverted, count)
 
-    def _warn_losses(self, e: dict, err: float, t: float) -> None:
+    def _warn_negative_fracture(self, e: dict, t: float) -> None:
+        fracture = e.get("fracture", 0.0)
+        if self.warned or self.scale <= 0.0 \
+                or fracture >= -self.NEGATIVE_FRACTURE_WARNING * self.scale:
+            return
         import warnings
 
-        lim = self.LOSS_WARNING
-        fracture = e.get("fracture", 0.0)
-        for key, bad, msg in (
-                ("loss", err < -lim, f"total energy fell by {-100 * err:.3g} % of the largest "
-                 f"energy of the run without being booked"),
-                ("fracture", self.scale > 0 and fracture < -lim * self.scale,
-                 f"the fracture energy is negative ({fracture:.4g} J, "
-                 f"{100 * fracture / max(self.scale, 1e-300):.3g} % of the largest energy): "
-                 f"topology events left more potential energy than they removed")):
-            if bad and key not in self.warned:
-                self.warned.add(key)
-                warnings.warn(f"t = {t:.6g} s: {msg}. The results are suspect: lower "
-                              f"time.safety_factor, refine, or check the model combination "
-                              f"(docs/validation.md §13.12)", RuntimeWarning, stacklevel=3)
+        self.warned = True
+        warnings.warn(f"t = {t:.6g} s: the fracture energy is negative ({fracture:.4g} J, "
+                      f"{100 * fracture / self.scale:.3g} % of the largest energy of the run): "
+                      f"topology events left more potential energy than they removed, so the "
+                      f"results are suspect (docs/validation.md §13.12); lower "
+                      f"time.safety_factor, refine, or check the model combination",
+                      RuntimeWarning, stacklevel=3)
 
     def balance_error(self, e: dict) -> float:
         return (e["total"] - self.e0) / self.scale if self.scale > 0 else 0.0
@@ -970,7 +967,7 @@ class HealthMonitor:
         self.scale = max(self.scale, e["kinetic"] + e["elastic"] + e["boundary_potential"],
                          abs(e["boundary_work"]), abs(e["plastic_work"]))
         err = self.balance_error(e)
-        self._warn_losses(e, err, t)
+        self._warn_negative_fracture(e, t)
         if err > self.growth:
             raise HealthError(f"t = {t:.6g} s: total energy grew by {100 * err:.3g} % of the "
                               f"largest energy in the run (limit health.energy_growth = "

@@ -104,20 +104,26 @@ def lattice_tetrahedra(n: int, links: np.ndarray) -> tuple[np.ndarray, np.ndarra
 
 
 @njit(cache=True)
+def _volume6(x, tets, t):
+    """6 V_t = (x_b - x_a) . ((x_c - x_a) x (x_d - x_a)) [m^3] of tetrahedron t."""
+    a, b, c, d = tets[t, 0], tets[t, 1], tets[t, 2], tets[t, 3]
+    u0 = x[b, 0] - x[a, 0]
+    u1 = x[b, 1] - x[a, 1]
+    u2 = x[b, 2] - x[a, 2]
+    v0 = x[c, 0] - x[a, 0]
+    v1 = x[c, 1] - x[a, 1]
+    v2 = x[c, 2] - x[a, 2]
+    w0 = x[d, 0] - x[a, 0]
+    w1 = x[d, 1] - x[a, 1]
+    w2 = x[d, 2] - x[a, 2]
+    return u0 * (v1 * w2 - v2 * w1) + u1 * (v2 * w0 - v0 * w2) + u2 * (v0 * w1 - v1 * w0)
+
+
+@njit(cache=True)
 def signed_volumes6(x, tets, out):
-    """out[t] = 6 V_t = (x_b - x_a) . ((x_c - x_a) x (x_d - x_a)) [m^3]."""
+    """out[t] = 6 V_t (:func:`_volume6`) of every tetrahedron [m^3]."""
     for t in range(tets.shape[0]):
-        a, b, c, d = tets[t, 0], tets[t, 1], tets[t, 2], tets[t, 3]
-        u0 = x[b, 0] - x[a, 0]
-        u1 = x[b, 1] - x[a, 1]
-        u2 = x[b, 2] - x[a, 2]
-        v0 = x[c, 0] - x[a, 0]
-        v1 = x[c, 1] - x[a, 1]
-        v2 = x[c, 2] - x[a, 2]
-        w0 = x[d, 0] - x[a, 0]
-        w1 = x[d, 1] - x[a, 1]
-        w2 = x[d, 2] - x[a, 2]
-        out[t] = u0 * (v1 * w2 - v2 * w1) + u1 * (v2 * w0 - v0 * w2) + u2 * (v0 * w1 - v1 * w0)
+        out[t] = _volume6(x, tets, t)
 
 
 @njit(cache=True)
@@ -137,18 +143,7 @@ def inverted_tetrahedra(x, tets, ref_sign, tet_links, intact, check_intact, flip
                     break
             if not ok:
                 continue
-        a, b, c, d = tets[t, 0], tets[t, 1], tets[t, 2], tets[t, 3]
-        u0 = x[b, 0] - x[a, 0]
-        u1 = x[b, 1] - x[a, 1]
-        u2 = x[b, 2] - x[a, 2]
-        v0 = x[c, 0] - x[a, 0]
-        v1 = x[c, 1] - x[a, 1]
-        v2 = x[c, 2] - x[a, 2]
-        w0 = x[d, 0] - x[a, 0]
-        w1 = x[d, 1] - x[a, 1]
-        w2 = x[d, 2] - x[a, 2]
-        v6 = u0 * (v1 * w2 - v2 * w1) + u1 * (v2 * w0 - v0 * w2) + u2 * (v0 * w1 - v1 * w0)
-        if v6 * ref_sign[t] <= 0.0:
+        if _volume6(x, tets, t) * ref_sign[t] <= 0.0:
             flipped[t] = True
             if first < 0:
                 first = t

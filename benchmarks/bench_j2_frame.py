@@ -21,14 +21,10 @@ import argparse
 import math
 import os
 import sys
-import tempfile
-import time
 from pathlib import Path
 
-import numpy as np
 from numba import njit
 
-from impactdem.bench import import_source, plastic_taylor
 from impactdem.models.plasticity import _FM
 from impactdem.models.plasticity import j2_hencky_stress_scalar as j2_hencky_stress
 
@@ -157,14 +153,6 @@ def LEGACY_j2_hencky_stress(F, P, sigma, state, volume, energy, params):
     return e_total
 
 
-def _legacy_module(source: str, directory: Path):
-    src = source.replace("from impactdem.models.j2_blocks import j2_hencky_stress as k1",
-                         "from bench_j2_frame import LEGACY_j2_hencky_stress as k1")
-    if src == source:
-        raise SystemExit("the scene's step does not call j2_hencky_stress")
-    return import_source(src, directory, "impactdem_step_legacy_j2")
-
-
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--across", type=int, default=24)
@@ -172,52 +160,14 @@ def main() -> None:
     ap.add_argument("--steps", type=int, default=60)
     opt = ap.parse_args()
     print(f"load average before: {os.getloadavg()}")
-    sim = plastic_taylor(opt.across)
-    a = sim.arrays
-    F, volume, params = a["F"], a["volume"], a["material.params"]
-    state0 = a["material.state"].copy()
-    n = F.shape[0]
-
-    def kernel_args():
-        return (F, np.zeros((n, 3, 3)), np.zeros((n, 4)), state0.copy(), volume,
-                np.zeros_like(a["energy"]), params)
-
-    new, old = kernel_args(), kernel_args()
-    e_new, e_old = j2_hencky_stress(*new), LEGACY_j2_hencky_stress(*old)
-    for k, name in ((1, "P"), (2, "sigma"), (3, "state")):
-        err = np.abs(new[k] - old[k]).max() / np.abs(old[k]).max()
-        print(f"  {name}: new within {err:.1e} of legacy (relative to the largest entry)")
-        assert err < 1e-13
-    assert abs(e_new - e_old) <= 1e-13 * abs(e_old)
-    print(f"  plastic elements in this state: {(state0[:, 4] > 0).mean():.0%}")
+    # the step module's legacy variant imports LEGACY_j2_hencky_stress from this file
     sys.path.insert(0, str(Path(__file__).resolve().parent))
-    with tempfile.TemporaryDirectory() as tmp:
-        mods = {"new": sim.module, "legacy": _legacy_module(
-            Path(sim.module.SOURCE_PATH).read_text(), Path(tmp))}
-        args = sim.args()
-        kern = {"new": j2_hencky_stress, "legacy": LEGACY_j2_hencky_stress}
-        t_kernel = dict.fromkeys(mods, math.inf)
-        t_step = dict.fromkeys(mods, math.inf)
-        for _ in range(opt.repeat):
-            for name, mod in mods.items():
-                ka = kernel_args()
-                kern[name](*ka)
-                t0 = time.perf_counter()
-                for _ in range(20):
-                    kern[name](*ka)
-                t_kernel[name] = min(t_kernel[name], (time.perf_counter() - t0) / 20)
-                s = [v.copy() if isinstance(v, np.ndarray) else v for v in args]
-                mod.run(2, sim.time, sim.dt, *s)
-                t0 = time.perf_counter()
-                mod.run(opt.steps, sim.time, sim.dt, *s)
-                t_step[name] = min(t_step[name], (time.perf_counter() - t0) / opt.steps)
-    print(f"Taylor bar K = {opt.across} ({n} rings), 1 process, min of {opt.repeat}:")
-    for name in mods:
-        print(f"  {name:7s} stress kernel {1e9 * t_kernel[name] / n:6.1f} ns per element; whole "
-              f"step {1e9 * t_step[name] / n:6.1f} ns per element-step = "
-              f"{n / t_step[name]:.3g} element-steps/s")
-    print(f"  new / legacy time: stress kernel {t_kernel['new'] / t_kernel['legacy']:.3f}, "
-          f"whole step {t_step['new'] / t_step['legacy']:.3f}")
+    from bench_j2_vector import NEW, compare
+
+    compare(opt, {"new": j2_hencky_stress, "legacy": LEGACY_j2_hencky_stress},
+            (NEW.replace(" as k", " as k1"),
+             "from bench_j2_frame import LEGACY_j2_hencky_stress as k1"),
+            "impactdem_step_legacy_j2", 1e-13)
     print(f"load average after: {os.getloadavg()}")
 
 

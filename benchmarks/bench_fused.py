@@ -32,7 +32,7 @@ import numpy as np
 from numba import njit
 
 from impactdem.bench import import_source, plastic_taylor
-from impactdem.models.plasticity import _FM, hencky_commit, hencky_trial
+from impactdem.models.plasticity import _FM, _scalar_element
 from impactdem.models.strain.operator import gradient_row
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -51,21 +51,9 @@ def strain_stress_j2(x, X, F, ptr, idx, grad, sign, sparams, P, sigma, state, vo
     u = x - X  # the displacements apply_gradient forms (the same values)
     for i in range(x.shape[0]):
         gradient_row(u, x, X, F, ptr, idx, grad, sign, axisymmetric, i)
-        c2, s2, mean, d1, d2, d3 = hencky_trial(F, state, i)
-        q = 2.0 * mu * math.sqrt(1.5 * (d1 * d1 + d2 * d2 + d3 * d3))
-        eps_p = state[i, 4]
-        yld = y0 + H * eps_p
-        plastic = q > yld
-        if plastic:
-            dg = (q - yld) / (3.0 * mu + H)
-            s = 1.0 - 3.0 * mu * dg / q
-            d1 *= s
-            d2 *= s
-            d3 *= s
-            wp += volume[i] * dg * (yld + 0.5 * H * dg)
-            state[i, 4] = eps_p + dg
-        e_total += volume[i] * hencky_commit(F, P, sigma, state, i, K, mu, c2, s2, mean,
-                                             d1, d2, d3, plastic)
+        e, w = _scalar_element(F, P, sigma, state, volume, i, K, mu, y0, H)
+        e_total += e
+        wp += w
     energy[4] += wp
     return e_total
 

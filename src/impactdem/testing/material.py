@@ -70,14 +70,14 @@ class StressDriver:
     """The material's ``stress`` kernels on ``n`` independent elements."""
 
     def __init__(self, material, n: int = N_ELEMENTS):
-        lat = _points(n)
+        lat = self.lattice(n)
         self.material = material
         self.arrays = {"x": lat.positions.copy(), "X": lat.positions.copy(),
                        "volume": lat.volume.copy(), "energy": np.zeros(8),
-                       "F": np.tile(np.eye(3), (n, 1, 1))}
+                       "F": np.tile(np.eye(3), (n, 1, 1)), **self.extra_arrays(n)}
         ctx = SetupContext(scene=None, lattice=lat, material=material, arrays=self.arrays,
                            models={}, key="material")
-        self.setup = setup = material.stress_setup(ctx)
+        self.setup = setup = self.stress_setup(material, ctx)
         self.arrays.update(setup.shared)
         for name, arr in setup.arrays.items():
             self.arrays[f"{PREFIX}.{name}"] = arr
@@ -99,6 +99,25 @@ class StressDriver:
 
     def state(self) -> dict[str, np.ndarray]:
         return {k: v.copy() for k, v in self.arrays.items() if k.startswith(PREFIX + ".")}
+
+    def restore(self, saved: dict[str, np.ndarray], energy: np.ndarray) -> None:
+        for k, v in saved.items():
+            self.arrays[k][...] = v
+        self.arrays["energy"][:] = energy
+
+    # what the 3D driver (testing/material3d.py) changes: the points, the arrays the update
+    # reads besides F, and the material's method
+    @staticmethod
+    def lattice(n: int) -> LatticeData:
+        return _points(n)
+
+    @staticmethod
+    def extra_arrays(n: int) -> dict:
+        return {}
+
+    @staticmethod
+    def stress_setup(material, ctx):
+        return material.stress_setup(ctx)
 
     def output_array(self, name: str):
         """(array, column) of a declared output field, or None."""

@@ -33,8 +33,17 @@ from hypothesis import example, given
 from hypothesis import strategies as st
 
 from ..contracts.material import has_3d_update
-from ..interfaces import LatticeData, SetupContext, resolve
-from .material import DTS, LIMIT_TOL, N_ELEMENTS, OBJECTIVITY_TOL, STEPS, _rel, _settings
+from ..interfaces import LatticeData
+from .material import (
+    DTS,
+    LIMIT_TOL,
+    N_ELEMENTS,
+    OBJECTIVITY_TOL,
+    STEPS,
+    StressDriver,
+    _rel,
+    _settings,
+)
 
 LINEAR_TOL = 20.0
 YIELD_TOL_3D = 0.02
@@ -51,56 +60,21 @@ def _points3(n: int, seed: int = 0) -> LatticeData:
                        surface_offset=np.zeros(n), axis_names=("x", "y", "z"))
 
 
-class StressDriver3D:
-    """The material's 3D ``stress`` kernels on ``n`` independent elements."""
+class StressDriver3D(StressDriver):
+    """The material's 3D ``stress`` kernels on ``n`` independent elements (the 2D driver with
+    points in 3D, the strain-fit flags the 3D update reads, and ``stress_setup_3d``)."""
 
-    def __init__(self, material, n: int = N_ELEMENTS):
-        lat = _points3(n)
-        self.material = material
-        self.arrays = {"x": lat.positions.copy(), "X": lat.positions.copy(),
-                       "volume": lat.volume.copy(), "energy": np.zeros(8),
-                       "F": np.tile(np.eye(3), (n, 1, 1)),
-                       "strain.flag": np.zeros(n, np.int64)}
-        ctx = SetupContext(scene=None, lattice=lat, material=material, arrays=self.arrays,
-                           models={}, key="material")
-        self.setup = setup = material.stress_setup_3d(ctx)
-        self.arrays.update(setup.shared)
-        for name, arr in setup.arrays.items():
-            self.arrays[f"{PREFIX}.{name}"] = arr
-        self.kernels = [k for k in setup.kernels if k.phase == "stress"]
+    @staticmethod
+    def lattice(n: int) -> LatticeData:
+        return _points3(n)
 
-    def step(self, F: np.ndarray, dt: float) -> float:
-        """One update to F (n, 3, 3) over dt [s]; returns the stored energy [J]."""
-        self.arrays["F"][:] = F
-        e = 0.0
-        for k in self.kernels:
-            args = [dt if a == "dt" else 0.0 if a == "t" else self.arrays[resolve(PREFIX, a)]
-                    for a in k.args]
-            e += float(k.function(*args))
-        return e
+    @staticmethod
+    def extra_arrays(n: int) -> dict:
+        return {"strain.flag": np.zeros(n, np.int64)}
 
-    @property
-    def plastic_work(self) -> float:
-        return float(self.arrays["energy"][4])
-
-    def state(self) -> dict[str, np.ndarray]:
-        return {k: v.copy() for k, v in self.arrays.items() if k.startswith(PREFIX + ".")}
-
-    def restore(self, saved: dict[str, np.ndarray], energy: np.ndarray) -> None:
-        for k, v in saved.items():
-            self.arrays[k][...] = v
-        self.arrays["energy"][:] = energy
-
-    def output_array(self, name: str):
-        if name not in self.setup.outputs:
-            return None
-        arr, col = self.setup.outputs[name][:2]
-        return resolve(PREFIX, arr), col
-
-    def output(self, name: str) -> np.ndarray:
-        arr, col = self.output_array(name)
-        a = self.arrays[arr]
-        return (a if col is None else a[:, col]).copy()
+    @staticmethod
+    def stress_setup(material, ctx):
+        return material.stress_setup_3d(ctx)
 
     def sigma_tensor(self) -> np.ndarray:
         return tensor(self.arrays["sigma"])

@@ -47,7 +47,6 @@ from .material import (
 
 LINEAR_TOL = 20.0
 YIELD_TOL_3D = 0.02
-PREFIX = "material"
 VOIGT = ((0, 0), (1, 1), (2, 2), (0, 1), (1, 2), (0, 2))
 
 

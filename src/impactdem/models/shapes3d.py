@@ -30,6 +30,7 @@ import numpy as np
 from ..errors import SceneError
 from ..interfaces import Model
 from ..params import ParamError, finite, param, positive
+from .shapes import PART_OPS, _parts  # the 2D csg's part tables and operations
 
 SPACE = "3d"
 AXES = ("x", "y", "z")
@@ -467,28 +468,6 @@ class Polyhedron(_Cut3D, Model):
         return (p @ f[:, :3].T - f[:, 3]).max(axis=1)
 
 
-class _Table(dict):
-    """A part's table, hashable so that the frozen shape holding it stays hashable."""
-
-    def __hash__(self):
-        return hash(_tuples_of(self))
-
-
-def _tuples_of(v):
-    if isinstance(v, Mapping):
-        return tuple(sorted((k, _tuples_of(x)) for k, x in v.items()))
-    if isinstance(v, list | tuple):
-        return tuple(_tuples_of(x) for x in v)
-    return v
-
-
-def _parts(value):
-    if not isinstance(value, list | tuple):
-        return value
-    return tuple(_Table(p) if isinstance(p, Mapping) else p for p in value)
-
-
-PART_OPS = ("union", "difference", "intersection")
 #: keys of the body, not of a part
 BODY_KEYS = ("symmetry", "symmetry_point", "velocity")
 

@@ -25,6 +25,19 @@ def _break(l, t, mode, intact, break_time, break_mode):
 
 
 @njit(cache=True)
+def crush(i, t, eptr, elid, intact, break_time, break_mode):
+    """Element i fails in compression: every intact link of it breaks (mode 2); returns how
+    many (2D and 3D, kernels3d.py)."""
+    nb = 0
+    for k in range(eptr[i], eptr[i + 1]):
+        l = elid[k]
+        if intact[l]:
+            _break(l, t, COMPRESSION, intact, break_time, break_mode)
+            nb += 1
+    return nb
+
+
+@njit(cache=True)
 def virial_stress(x, X, links, intact, link_f, volume, F, sigma, params):
     """Element stress of link-force laws from the link forces (returns 0 breaks):
     sigma_i = sym(sum_l f_l (x) d_l) / (2 V_i), f_l the link's force on its first element and
@@ -214,11 +227,7 @@ def element_stress_check(t, x, X, links, intact, break_time, break_mode, sigma, 
         if free[i]:
             continue
         if smallest_principal(sigma, i) < -sc:
-            for k in range(eptr[i], eptr[i + 1]):
-                l = elid[k]
-                if intact[l]:
-                    _break(l, t, COMPRESSION, intact, break_time, break_mode)
-                    nb += 1
+            nb += crush(i, t, eptr, elid, intact, break_time, break_mode)
     for l in range(links.shape[0]):
         if intact[l] == 0:
             continue

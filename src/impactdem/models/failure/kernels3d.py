@@ -16,7 +16,7 @@ import math
 import numpy as np
 from numba import njit
 
-from .kernels import COMPRESSION, TENSION, _break
+from .kernels import TENSION, _break, crush
 
 #: Jacobi sweeps cap (3 x 3 converges quadratically: 4-6 sweeps to round-off).
 MAX_SWEEPS = 30
@@ -231,11 +231,7 @@ def element_stress_check3(t, x, X, links, intact, break_time, break_mode, sigma,
                           sigma[i, 5]) >= -sc:
             continue
         if smallest_principal3(sigma, i, w, v) < -sc:
-            for k in range(eptr[i], eptr[i + 1]):
-                l = elid[k]
-                if intact[l]:
-                    _break(l, t, COMPRESSION, intact, break_time, break_mode)
-                    nb += 1
+            nb += crush(i, t, eptr, elid, intact, break_time, break_mode)
     for l in range(links.shape[0]):
         if intact[l] == 0:
             continue

@@ -7,6 +7,30 @@ import math
 from numba import njit
 
 
+@njit(cache=True, inline="always")
+def normal_force(kn, delta, rng, vn, meff, zeta, dt, hertz):
+    """Normal force of a contact pair (2D and 3D kernels): (f_n >= 0 [N], the tangent stiffness
+    [N/m] (Hertz: 1.5 k_n s), the elastic energy [J], the damping dissipation over the step
+    [J]). Hertz has the linear stiffness at delta = 1 % of the range ``rng`` [m]."""
+    if hertz:
+        s = math.sqrt(delta / (0.01 * rng))
+        fel = kn * delta * s
+        e = 0.4 * fel * delta
+        kn = 1.5 * kn * s
+    else:
+        fel = kn * delta
+        e = 0.5 * fel * delta
+    # dashpot on the relative normal speed at the force time (t_n+1), predicted from the
+    # half-step speed with the elastic force: the leapfrog v is half a step old
+    c = 2.0 * zeta * math.sqrt(kn * meff)
+    fn = fel - c * (vn + 0.5 * dt * fel / meff) / (1.0 + 0.5 * dt * c / meff)
+    if fn < 0.0:
+        fn = 0.0
+    # the force acts over half of this step and half of the next: its work is taken with
+    # the relative normal speed at the force time, v_n + (dt/2) f_n / m_eff (second order)
+    return fn, kn, e, -(fn - fel) * (vn + 0.5 * dt * fn / meff) * dt
+
+
 @njit(cache=True)
 def spring_dashpot_coulomb(x, v, f, mass, pairs, pair_range, hist, kappa, energy, params,
                            dt):
@@ -61,23 +85,9 @@ def spring_dashpot_coulomb(x, v, f, mass, pairs, pair_range, hist, kappa, energy
         dvx = v[j, 0] - v[i, 0]
         dvy = v[j, 1] - v[i, 1]
         vn = dvx * nx + dvy * ny
-        if hertz:  # same stiffness as linear at delta = 1 % of the range
-            s = math.sqrt(delta / (0.01 * rng))
-            fel = kn * delta * s
-            e += 0.4 * fel * delta
-            kn = 1.5 * kn * s
-        else:
-            fel = kn * delta
-            e += 0.5 * fel * delta
-        # dashpot on the relative normal speed at the force time (t_n+1), predicted from the
-        # half-step speed with the elastic force: the leapfrog v is half a step old
-        c = 2.0 * zeta * math.sqrt(kn * meff)
-        fn = fel - c * (vn + 0.5 * dt * fel / meff) / (1.0 + 0.5 * dt * c / meff)
-        if fn < 0.0:
-            fn = 0.0
-        # the force acts over half of this step and half of the next: its work is taken with
-        # the relative normal speed at the force time, v_n + (dt/2) f_n / m_eff (second order)
-        damp -= (fn - fel) * (vn + 0.5 * dt * fn / meff) * dt
+        fn, kn, de, dd = normal_force(kn, delta, rng, vn, meff, zeta, dt, hertz)
+        e += de
+        damp += dd
         # tangential spring, rotated into the current tangent plane, then incremented
         tx = hist[p, 0]
         ty = hist[p, 1]
@@ -180,20 +190,9 @@ def spring_dashpot_coulomb3(x, v, f, mass, pairs, pair_range, hist, kappa, energ
         dvy = v[j, 1] - v[i, 1]
         dvz = v[j, 2] - v[i, 2]
         vn = dvx * nx + dvy * ny + dvz * nz
-        if hertz:  # same stiffness as linear at delta = 1 % of the range
-            s = math.sqrt(delta / (0.01 * rng))
-            fel = kn * delta * s
-            e += 0.4 * fel * delta
-            kn = 1.5 * kn * s
-        else:
-            fel = kn * delta
-            e += 0.5 * fel * delta
-        # dashpot on the relative normal speed at the force time, as in 2D
-        c = 2.0 * zeta * math.sqrt(kn * meff)
-        fn = fel - c * (vn + 0.5 * dt * fel / meff) / (1.0 + 0.5 * dt * c / meff)
-        if fn < 0.0:
-            fn = 0.0
-        damp -= (fn - fel) * (vn + 0.5 * dt * fn / meff) * dt
+        fn, kn, de, dd = normal_force(kn, delta, rng, vn, meff, zeta, dt, hertz)
+        e += de
+        damp += dd
         tx = hist[p, 0]
         ty = hist[p, 1]
         tz = hist[p, 2]

@@ -111,6 +111,10 @@ class Simulation:
         self.module = codegen.build(kernels, self.arg_names, dim=X.shape[1], parallel=parallel)
         # no count asked for: the run picks 1 or all threads by measured speed (thread_choice)
         self._thread_choice = parallel and threads.chosen_by_run()
+        #: between-chunk controllers the step's models offer (engine/controller.py); none for
+        #: most scenes, which then run no extra Python between chunks
+        self.controllers = [m.controller(p) for p, _, m in self.models
+                            if callable(getattr(m, "controller", None))]
         self.time = 0.0
         self._setup_time_step()
 
@@ -251,6 +255,8 @@ class Simulation:
             self.time = float(t)
             n_steps -= taken
             self._after_chunk(broke, moved)
+            for c in self.controllers:
+                c.after_chunk(self, broke)
         return self.time
 
     def link_loop(self, prefix: str = "link_law"):
@@ -707,6 +713,8 @@ class Simulation:
                         frame_steps += taken
                         n -= taken
                         self._after_chunk(broke, moved)
+                        for c in self.controllers:
+                            c.after_chunk(self, broke)
                         if broke or moved:
                             break  # the chunk ended early: the next one re-plans the step
                 self.time = float(times[k])
@@ -736,6 +744,8 @@ class Simulation:
         if choice is not None:
             summary["steps_per_thread_count"] = dict(choice.steps_at)
         summary.update(self.observables())
+        for c in self.controllers:
+            summary.update(c.report(self))
         return summary
 
     def _driver_state(self, health, n_steps: int, dt_min: float) -> dict:
@@ -753,6 +763,8 @@ class Simulation:
         if hasattr(self, "_intact_seen"):
             d["intact_seen"] = self._intact_seen
             d["events"] = np.asarray(self.events, dtype=float).reshape(-1, 3)
+        for i, c in enumerate(self.controllers):
+            d[f"controller{i}"] = c.state()
         return d
 
     def _restore_driver_state(self, health, meta: dict, driver: dict) -> tuple[int, float]:
@@ -771,6 +783,8 @@ class Simulation:
         if "intact_seen" in driver:
             self._intact_seen = driver["intact_seen"].astype(bool)
             self.events = [(float(t), int(l), int(m)) for t, l, m in driver["events"]]
+        for i, c in enumerate(self.controllers):
+            c.restore(driver[f"controller{i}"])
         return int(meta["n_steps"]), float(meta["dt_min"])
 
     def observables(self) -> dict:

@@ -11,6 +11,7 @@ BUILTIN_MODULES = (
     "shapes", "assembly", "lattices.hexagonal", "materials", "strain.least_squares", "strain.mls",
     "links.elastic", "links.paper", "links.mls_shear", "links.mls_stress",
     "failure.max_stress", "failure.cohesive", "contact.coulomb", "body_forces", "boundaries",
+    "relaxation",
     "shapes3d", "lattices.fcc", "strain.least_squares3d", "links.paper3d", "links.mls_stress3d",
     "boundaries3d",
 )

@@ -55,6 +55,12 @@ TABLES = {
                           ("mls-stress, R = 80 um", {"space": "axisymmetric",
                                                      "link_law": "mls-stress",
                                                      "section_radius": 0.08e-3})],
+    # the quasi-static route (docs/validation.md §11.2.1): hold and relax after isolated breaks
+    "quasi_static": [("none, v = 1 m/s", {}), ("relax, v = 1 m/s", {"quasi_static": "relax"}),
+                     ("relax, v = 1/3 m/s", {"quasi_static": "relax", "speed": 1.0 / 3.0})],
+    "quasi_static_r120": [("none, R = 120 um", {"section_radius": 0.12e-3}),
+                          ("relax, R = 120 um", {"section_radius": 0.12e-3,
+                                                 "quasi_static": "relax"})],
     "crushing": [("σ_t = σ_c, m = 0, v = 1 m/s", {"tensile_strength": 2.5e9,
                                                   "weibull_modulus": 0.0}),
                  ("σ_t = σ_c, m = 0, v = 1/3 m/s", {"tensile_strength": 2.5e9,
@@ -62,7 +68,11 @@ TABLES = {
                                                     "speed": 1.0 / 3.0})],
 }
 #: tables whose rows share the lattice and the link strengths seed by seed (paired comparison)
-PAIRED = {"speed", "friction", "axisym_law"}
+PAIRED = {"speed", "friction", "axisym_law", "quasi_static", "quasi_static_r120"}
+#: rows compared (paired by seed or by the means), by index in the table; default the first two
+COMPARED = {"quasi_static": [(0, 1), (1, 2)]}
+#: tables that print the quasi-static route's own columns
+RELAX_TABLES = {"quasi_static", "quasi_static_r120"}
 #: tables without strength scatter: every seed gives the same run, so one is run
 DETERMINISTIC = {"crushing"}
 
@@ -81,6 +91,8 @@ def run_file(out: Path, cfg: PCFFConfig) -> Path:
            f"_v{cfg.speed:.3g}_mu{cfg.friction:g}_{cfg.load_axis}_s{cfg.seed}")
     if cfg.link_law != "elastic":
         tag += f"_{cfg.link_law}"
+    if cfg.quasi_static != "none":
+        tag += f"_{cfg.quasi_static}"
     if cfg.tensile_strength != PCFFConfig().tensile_strength or cfg.weibull_modulus != 10.0:
         tag += f"_st{cfg.tensile_strength / 1e6:.0f}_m{cfg.weibull_modulus:g}"
     return out / f"{tag}.nc"
@@ -101,6 +113,9 @@ def observables(path: Path) -> dict:
     """The flat numbers of one run (SI, ratios as fractions)."""
     with xr.open_dataset(path) as ds:
         s = pcff.summary(ds)
+        attr = {k[8:]: float(v) for k, v in ds.attrs.items()
+                if k.startswith("summary_") and isinstance(v, int | float | np.number)}
+        work = float(ds["energy_boundary_work"].values[-1])
     pk, b, e, seq = s["peak"], s["burst"], s["energy"], s["sequence"]
     f, g, th = s["fragments"], s["fragments_final"], s["theory"]
     inp = e["stored_at_start"] + e["work_since"]
@@ -140,6 +155,12 @@ def observables(path: Path) -> dict:
         "gc_mm": th.get("glenn_chudnovsky", float("nan")) * 1e3,
         "zmr_mm": th.get("zmr", float("nan")) * 1e3,
         "final_strain": s["final_strain"],
+        "ke_over_u_events": pk["ke_over_elastic_at_events"],
+        "events_before_peak": pk["events_before_peak"],
+        "holds": attr.get("relax_holds", 0.0),
+        "hold_us": attr.get("relax_hold_time_s", 0.0) * 1e6,
+        "slow_us": attr.get("relax_slow_time_s", 0.0) * 1e6,
+        "damping_over_work": attr.get("relax_damping_work_J", 0.0) / work,
     }
 
 
@@ -191,6 +212,26 @@ COLUMNS = {
 }
 
 
+RELAX_COLUMNS = {
+    "quasi-static route": [("peak / σ_c", "peak_over_sigma_c", "{:.3f}"),
+                           ("max KE/U before peak", "ke_over_u", "{:.2e}"),
+                           ("KE/U at the start of each pre-peak event", "ke_over_u_events",
+                            "{:.2e}"),
+                           ("max KE/U before 1st break", "ke_over_u_intact", "{:.2e}"),
+                           ("events before peak", "events_before_peak", "{:.1f}"),
+                           ("links broken at peak", "links_broken_at_peak", "{:.1f}"),
+                           ("first break: tension", "first_mode_tension", "{:.2f}"),
+                           ("holds", "holds", "{:.1f}"), ("time held [µs]", "hold_us", "{:.2f}"),
+                           ("time below full speed [µs]", "slow_us", "{:.2f}"),
+                           ("damping work / boundary work", "damping_over_work", "{:.1e}"),
+                           ("burst t90−t10 [µs]", "duration_us", "{:.2f}"),
+                           ("fracture (burst)", "frac_fracture", "{:.3f}"),
+                           ("fragments at end", "n_final", "{:.1f}"),
+                           ("balance (run)", "run_balance", "{:.1e}"),
+                           ("wall [s]", "wall_s", "{:.1f}")],
+}
+
+
 def cell(rows: list[dict], key, fmt) -> str:
     if key is None:
         return None
@@ -199,7 +240,8 @@ def cell(rows: list[dict], key, fmt) -> str:
 
 def table(name: str, results: dict[str, list[dict]]) -> str:
     lines = []
-    for group, cols in COLUMNS.items():
+    groups = {**RELAX_COLUMNS, **COLUMNS} if name in RELAX_TABLES else COLUMNS
+    for group, cols in groups.items():
         head = ["row"] + [c[0] for c in cols]
         lines.append(f"\n**{name}: {group}**\n")
         lines.append("| " + " | ".join(head) + " |")
@@ -277,18 +319,20 @@ def main(argv=None) -> int:
         everything[name] = results
         print(table(name, results), flush=True)
         labels = list(results)
-        if len(labels) >= 2 and len(results[labels[0]]) == len(results[labels[1]]) > 1:
-            a, b = results[labels[0]], results[labels[1]]
+        for i, j in COMPARED.get(name, [(0, 1)]):
+            if j >= len(labels) or not len(results[labels[i]]) == len(results[labels[j]]) > 1:
+                continue
+            a, b = results[labels[i]], results[labels[j]]
             for key in ("peak_over_sigma_c", "n_final", "mean_final_mm"):
                 if name in PAIRED:  # same lattice and strengths in both rows
                     q = [y[key] / x[key] for x, y in zip(a, b, strict=True)]
-                    print(f"\npaired by seed, {labels[1]} / {labels[0]}, {key}: "
+                    print(f"\npaired by seed, {labels[j]} / {labels[i]}, {key}: "
                           f"{pm(q, '{:.3f}')}")
                 else:  # different lattices: difference of the means and its standard error
                     x = np.array([r[key] for r in a])
                     y = np.array([r[key] for r in b])
                     se = math.sqrt(x.var(ddof=1) / x.size + y.var(ddof=1) / y.size)
-                    print(f"\n{labels[1]} / {labels[0]}, {key}: {y.mean() / x.mean():.3f} "
+                    print(f"\n{labels[j]} / {labels[i]}, {key}: {y.mean() / x.mean():.3f} "
                           f"± {se / x.mean():.3f} (difference of the means ± standard error)")
         walls = {label: np.mean([r["wall_s"] for r in rows]) for label, rows in results.items()}
         print("\nwall time per run [s]: " + ", ".join(f"{k} {v:.1f}" for k, v in walls.items()))

@@ -5,16 +5,21 @@ Everything is read from a run file (xarray Dataset of ``impactdem run``) of the 
 fixed wall, its opposite end row driven towards it (the top row, or the right column of a
 plane-strain section loaded along x).
 
-- **Nominal stress** sigma(t) = P / A0 with the platen load P = (dW/dt) / v_top (W the boundary
-  work, v_top the speed of the driven row; frames closer than 1e-3 of the final speed are NaN)
-  and A0 = D x thickness (plane strain) or pi D^2/4. **Nominal strain** = downward displacement
+- **Nominal stress** sigma(t) = P / A0 with the platen load P the force of the specimen on the
+  driven row (the sum of the ``force`` field over the row, along the load axis: links, contact;
+  it is defined while the platen is held, route ``relax``), or in a run file without the force
+  field P = (dW/dt) / v_top (W the boundary work, v_top the speed of the driven row; frames
+  closer than 1e-3 of the final speed are NaN); A0 = D x thickness (plane strain) or pi D^2/4.
+  **Nominal strain** = downward displacement
   of the driven row / H (it includes the wall's penalty compliance). **Peak**: the largest
   nominal stress before 5 % of the links are broken (:func:`failure_frame`).
 - **Quasi-static check**: max of kinetic / elastic energy over the frames before the peak whose
   stress is above half the peak (below that the ratio is set by the ramp start, where the
   elastic energy is near zero); ``ke_over_elastic_intact``: the same over those frames before
   the first broken link (the loading alone, without the kinetic energy that early isolated
-  breaks release).
+  breaks release); ``ke_over_elastic_at_events``: the largest KE/U at the frame before each
+  pre-peak failure event (a cluster of breaks less than 3 D/c_L apart; the last one is the
+  start of the burst), i.e. the state every failure event starts from.
 - **Burst**: U(t) the elastic energy of the links; from its maximum U_pk at t_pk (before the
   failure frame), t10 and t90
   are the first frames at which U has lost 10 % and 90 % of its drop to the minimum after the
@@ -97,11 +102,15 @@ def scene_of(ds: xr.Dataset) -> dict:
     return tomllib.loads(ds.attrs.get("scene_toml", ""))
 
 
+#: boundary models that drive the platen row
+DRIVEN = ("velocity", "controlled-velocity")
+
+
 def _load_axis(scene: dict) -> int:
     """Index of the load axis: 0 when the driven face is ``right`` (plane strain along x),
     else 1 (y or z)."""
     for b in scene.get("boundary", []):
-        if b.get("model") == "velocity" and b.get("face") in ("right", "outer"):
+        if b.get("model") in DRIVEN and b.get("face") in ("right", "outer"):
             return 0
     return 1
 
@@ -139,17 +148,21 @@ def _driven(ds: xr.Dataset, axis: int) -> np.ndarray:
 
 def stress_strain(ds: xr.Dataset) -> dict:
     """Nominal curve: ``time`` [s], ``strain`` [1] (shortening positive), ``stress`` [Pa]
-    (compression positive), from the boundary work rate and the driven row (module doc)."""
+    (compression positive), from the driven row's force (or, in a run file without the force
+    field, the boundary work rate) and its displacement (module doc)."""
     sp = specimen(ds)
     t = np.asarray(ds["time"].values, dtype=float)
     a = sp["axis"]
     top = _driven(ds, a)
     y = np.asarray(ds["position"].values[:, top, a]).mean(axis=1)
-    v = -np.asarray(ds["velocity"].values[:, top, a]).mean(axis=1)
-    W = np.asarray(ds["energy_boundary_work"].values, dtype=float)
-    dW = np.gradient(W, t)
-    with np.errstate(invalid="ignore", divide="ignore"):
-        P = np.where(v > 1e-3 * abs(v[-1]), dW / v, np.nan)
+    if "force" in ds:
+        P = np.asarray(ds["force"].values[:, top, a]).sum(axis=1)
+    else:
+        v = -np.asarray(ds["velocity"].values[:, top, a]).mean(axis=1)
+        W = np.asarray(ds["energy_boundary_work"].values, dtype=float)
+        dW = np.gradient(W, t)
+        with np.errstate(invalid="ignore", divide="ignore"):
+            P = np.where(v > 1e-3 * abs(v[-1]), dW / v, np.nan)
     return {"time": t, "strain": (y[0] - y) / sp["H"], "stress": P / sp["area"]}
 
 
@@ -163,11 +176,15 @@ def failure_frame(ds: xr.Dataset, fraction: float = 0.05) -> int:
     return int(hit[0]) if hit.size else t.size - 1
 
 
-def peak(ds: xr.Dataset, curve: dict | None = None) -> dict:
+def peak(ds: xr.Dataset, curve: dict | None = None, cluster_gap: float | None = None) -> dict:
     """Peak nominal stress [Pa] (the largest up to the failure frame), its time [s] and nominal
-    strain, and the quasi-static ratio max KE/U over the loading frames above half the peak
-    (module doc)."""
+    strain, and the quasi-static ratios max KE/U over the loading frames above half the peak,
+    before the first break, and at the start of each pre-peak failure event (module doc;
+    events: breaks less than ``cluster_gap`` [s], default 3 D/c_L, apart are one)."""
     c = curve or stress_strain(ds)
+    if cluster_gap is None:
+        sp = specimen(ds)
+        cluster_gap = 3.0 * sp["D"] / sp["c_L"]
     last = failure_frame(ds)
     s = np.nan_to_num(c["stress"], nan=-np.inf)
     i = int(np.argmax(s[: last + 1]))
@@ -179,9 +196,18 @@ def peak(ds: xr.Dataset, curve: dict | None = None) -> dict:
     first = np.nanmin(bt) if np.isfinite(bt).any() else np.inf
     intact = sel[c["time"][sel] < first]
     ratio_intact = float(np.max(ke[intact] / u[intact])) if intact.size else float("nan")
-    return {"stress": float(s[i]), "time": float(c["time"][i]), "strain": float(c["strain"][i]),
-            "ke_over_elastic": ratio, "ke_over_elastic_intact": ratio_intact, "index": i,
-            "links_broken_at_peak": int(np.sum(bt <= c["time"][i]))}
+    # the state every pre-peak failure event starts from: the frame before the first break of
+    # each cluster (breaks less than cluster_gap apart), among the frames of ``sel``
+    t = c["time"]
+    pre = np.sort(bt[bt <= t[i]])
+    starts = pre[np.r_[True, np.diff(pre) > cluster_gap]] if pre.size else pre
+    before = np.searchsorted(t, starts) - 1
+    before = before[np.isin(before, sel)]
+    ratio_events = float(np.max(ke[before] / u[before])) if before.size else float("nan")
+    return {"stress": float(s[i]), "time": float(t[i]), "strain": float(c["strain"][i]),
+            "ke_over_elastic": ratio, "ke_over_elastic_intact": ratio_intact,
+            "ke_over_elastic_at_events": ratio_events, "events_before_peak": int(starts.size),
+            "index": i, "links_broken_at_peak": int(np.sum(bt <= t[i]))}
 
 
 def failure_sequence(ds: xr.Dataset, first: int = 10) -> dict:

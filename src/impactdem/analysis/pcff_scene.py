@@ -18,6 +18,15 @@ file (``examples/alumina_pcff*.toml`` are written from here by ``benchmarks/alum
   (the paper's eq. (1); nu = 0.22 <= 1/4 is stable), regular lattice.
 - **Contact** ``coulomb`` between unlinked elements with the same friction (fragments collide
   and slide) and quasi-static ``steps_per_contact = 2``.
+- **Quasi-static route** ``quasi_static``: ``none``, the platen at constant speed throughout;
+  ``relax``, the ``controlled-velocity`` boundary (models/relaxation.py): after an isolated
+  pre-peak break (none other within ``relax_window`` D/c_L) the platen stops over
+  ``relax_ramp`` H/c_0, the specimen is damped (c = pi c_0 / H) until KE/U <
+  ``relax_ke_ratio``, and the platen restarts over the same ramp; a cascade is never damped and
+  the controller is off after the peak (docs/theory.md §15). The run gets ``relax_budget``
+  H/c_0 more time for the holds.
+- **Output**: position, velocity and force every frame (the platen force is the driven row's
+  force, analysis/pcff.py).
 - **Time**: the run ends at ``end_strain`` x sigma_c/E of nominal strain (half the ramp
   counted); frames every ``frame_interval`` [s].
 - **Load axis** (plane strain): along x by default, across the lattice columns: the end faces
@@ -33,6 +42,7 @@ import math
 
 import attrs
 
+from ..errors import SceneError
 from ..params import param
 
 #: physics.md §5.2 defaults (SI)
@@ -42,6 +52,15 @@ SIGMA_T = 300e6        # Pa, characteristic link tensile strength
 SIGMA_C = 2.5e9        # Pa, element compressive strength
 K_IC = 4e6             # Pa m^0.5
 REFERENCE_RADIUS = 0.18e-3  # m, element radius at which sigma_t is the link strength
+
+
+ROUTES = ("none", "relax")
+
+
+def _route(inst, attribute, value):
+    if value not in ROUTES:
+        raise SceneError(attribute.name, "unknown quasi-static route", value=value,
+                         allowed=ROUTES)
 
 
 @attrs.frozen
@@ -73,6 +92,16 @@ class PCFFConfig:
     end_strain: float = param(1.8, units="1", doc="run to this multiple of the nominal strain "
                               "sigma_c / E (past the first load drop and the crushing peak)")
     frame_interval: float = param(0.25e-6, units="s", doc="time between output frames")
+    quasi_static: str = param("none", doc="none: the platen runs at constant speed throughout; "
+                              "relax: after an isolated pre-peak break the platen is held and "
+                              "the specimen damped until KE/U < relax_ke_ratio, then loading "
+                              "resumes (models/relaxation.py, docs/theory.md §15)",
+                              validator=_route)
+    relax_window: float = param(3.0, units="1", doc="relax: look-ahead after a break / (D / c_L)")
+    relax_ramp: float = param(1.0, units="1", doc="relax: platen stop / restart ramp / (H / c_0)")
+    relax_ke_ratio: float = param(1e-4, units="1", doc="relax: end a hold below this KE/U")
+    relax_budget: float = param(30.0, units="1", doc="relax: run time added for the holds / "
+                                "(H / c_0)")
 
     @property
     def reference_volume(self) -> float:
@@ -95,6 +124,19 @@ class PCFFConfig:
         return math.sqrt(ALUMINA["youngs_modulus"] / ALUMINA["density"])
 
     @property
+    def c_l(self) -> float:
+        """[m/s] P-wave speed sqrt((lambda + 2 mu) / rho)"""
+        E, nu = ALUMINA["youngs_modulus"], ALUMINA["poisson_ratio"]
+        return math.sqrt(E * (1 - nu) / ((1 + nu) * (1 - 2 * nu)) / ALUMINA["density"])
+
+    @property
+    def relax_damping(self) -> float:
+        """[1/s] hold damping c = pi c_0 / H: the angular frequency of the lowest axial mode
+        of the specimen between the platens, so that mode is damped at half its critical
+        value and every faster mode decays as exp(-c t / 2) (docs/theory.md §15)"""
+        return math.pi * self.c0 / self.height
+
+    @property
     def ramp_time(self) -> float:
         """[s]"""
         return self.ramp_transits * self.height / self.c0
@@ -109,7 +151,8 @@ class PCFFConfig:
     def end_time(self) -> float:
         """[s] when the nominal strain reaches ``end_strain`` sigma_c / E."""
         strain = self.end_strain * self.compressive_strength / ALUMINA["youngs_modulus"]
-        return 0.5 * self.ramp_time + strain * self.height / self.speed
+        extra = self.relax_budget * self.height / self.c0 if self.quasi_static == "relax" else 0
+        return 0.5 * self.ramp_time + strain * self.height / self.speed + extra
 
 
 def pcff_scene(cfg: PCFFConfig = PCFFConfig(), name: str = "alumina_pcff") -> dict:
@@ -150,8 +193,13 @@ def pcff_scene(cfg: PCFFConfig = PCFFConfig(), name: str = "alumina_pcff") -> di
              "components": [z], "ramp_time": cfg.ramp_time},
         ],
         "time": {"end": cfg.end_time},
-        "output": {"interval": cfg.frame_interval, "fields": ["position", "velocity"]},
+        "output": {"interval": cfg.frame_interval, "fields": ["position", "velocity", "force"]},
     }
+    if cfg.quasi_static == "relax":
+        data["boundary"][1].update(
+            model="controlled-velocity", window=cfg.relax_window * cfg.diameter / cfg.c_l,
+            hold_ramp=cfg.relax_ramp * cfg.height / cfg.c0, damping=cfg.relax_damping,
+            ke_ratio=cfg.relax_ke_ratio, min_hold=2.0 * cfg.height / cfg.c0)
     if axisym:
         data["strain_recovery"] = {"model": "least-squares"}
     return data

@@ -25,7 +25,7 @@ import numpy as np
 import xarray as xr
 
 from impactdem.analysis import pcff
-from impactdem.analysis.pcff_scene import PCFFConfig, pcff_scene, run_to_file
+from impactdem.analysis.pcff_scene import ALUMINA, PCFFConfig, pcff_scene, run_to_file
 
 R0 = 0.18e-3  # m, default element radius
 
@@ -56,9 +56,12 @@ TABLES = {
                                                      "link_law": "mls-stress",
                                                      "section_radius": 0.08e-3})],
     # the quasi-static route (docs/validation.md §11.2.1): hold and relax after isolated breaks
-    "quasi_static": [("none, v = 1 m/s", {}), ("relax, v = 1 m/s", {"quasi_static": "relax"}),
-                     ("relax, v = 1/3 m/s", {"quasi_static": "relax", "speed": 1.0 / 3.0})],
-    "quasi_static_r120": [("none, R = 120 um", {"section_radius": 0.12e-3}),
+    "quasi_static": [("none, v = 1 m/s", {"quasi_static": "none"}),
+                     ("relax, v = 1 m/s", {"quasi_static": "relax"}),
+                     ("relax, v = 1/3 m/s", {"quasi_static": "relax", "speed": 1.0 / 3.0}),
+                     ("none, v = 1/3 m/s", {"quasi_static": "none", "speed": 1.0 / 3.0})],
+    "quasi_static_r120": [("none, R = 120 um", {"section_radius": 0.12e-3,
+                                                "quasi_static": "none"}),
                           ("relax, R = 120 um", {"section_radius": 0.12e-3,
                                                  "quasi_static": "relax"})],
     "crushing": [("σ_t = σ_c, m = 0, v = 1 m/s", {"tensile_strength": 2.5e9,
@@ -70,7 +73,7 @@ TABLES = {
 #: tables whose rows share the lattice and the link strengths seed by seed (paired comparison)
 PAIRED = {"speed", "friction", "axisym_law", "quasi_static", "quasi_static_r120"}
 #: rows compared (paired by seed or by the means), by index in the table; default the first two
-COMPARED = {"quasi_static": [(0, 1), (1, 2)]}
+COMPARED = {"quasi_static": [(0, 1), (1, 2), (0, 3)]}
 #: tables that print the quasi-static route's own columns
 RELAX_TABLES = {"quasi_static", "quasi_static_r120"}
 #: tables without strength scatter: every seed gives the same run, so one is run
@@ -109,10 +112,11 @@ def ensure_run(out: Path, cfg: PCFFConfig) -> tuple[Path, float]:
     return path, time.perf_counter() - t0
 
 
-def observables(path: Path) -> dict:
-    """The flat numbers of one run (SI, ratios as fractions)."""
+def observables(path: Path, final_strain: float | None = None) -> dict:
+    """The flat numbers of one run (SI, ratios as fractions); ``final_strain``: read the run
+    only up to that nominal strain (``pcff.up_to_strain``)."""
     with xr.open_dataset(path) as ds:
-        s = pcff.summary(ds)
+        s = pcff.summary(ds if final_strain is None else pcff.up_to_strain(ds, final_strain))
         attr = {k[8:]: float(v) for k, v in ds.attrs.items()
                 if k.startswith("summary_") and isinstance(v, int | float | np.number)}
         work = float(ds["energy_boundary_work"].values[-1])
@@ -156,7 +160,9 @@ def observables(path: Path) -> dict:
         "zmr_mm": th.get("zmr", float("nan")) * 1e3,
         "final_strain": s["final_strain"],
         "ke_over_u_events": pk["ke_over_elastic_at_events"],
-        "events_before_peak": pk["events_before_peak"],
+        "ke_over_u_burst": pk["ke_over_elastic_before_burst"],
+        "above_1e3_us": pk["time_above_1e-3_before_burst"] * 1e6,
+        "events_to_burst": pk["events_to_burst"],
         "holds": attr.get("relax_holds", 0.0),
         "hold_us": attr.get("relax_hold_time_s", 0.0) * 1e6,
         "slow_us": attr.get("relax_slow_time_s", 0.0) * 1e6,
@@ -215,10 +221,13 @@ COLUMNS = {
 RELAX_COLUMNS = {
     "quasi-static route": [("peak / σ_c", "peak_over_sigma_c", "{:.3f}"),
                            ("max KE/U before peak", "ke_over_u", "{:.2e}"),
-                           ("KE/U at the start of each pre-peak event", "ke_over_u_events",
+                           ("max KE/U before the burst", "ke_over_u_burst", "{:.2e}"),
+                           ("time KE/U > 1e-3 before the burst [µs]", "above_1e3_us",
+                            "{:.2f}"),
+                           ("KE/U at the start of each event", "ke_over_u_events",
                             "{:.2e}"),
                            ("max KE/U before 1st break", "ke_over_u_intact", "{:.2e}"),
-                           ("events before peak", "events_before_peak", "{:.1f}"),
+                           ("events (the burst the last)", "events_to_burst", "{:.1f}"),
                            ("links broken at peak", "links_broken_at_peak", "{:.1f}"),
                            ("first break: tension", "first_mode_tension", "{:.2f}"),
                            ("holds", "holds", "{:.1f}"), ("time held [µs]", "hold_us", "{:.2f}"),
@@ -227,6 +236,7 @@ RELAX_COLUMNS = {
                            ("burst t90−t10 [µs]", "duration_us", "{:.2f}"),
                            ("fracture (burst)", "frac_fracture", "{:.3f}"),
                            ("fragments at end", "n_final", "{:.1f}"),
+                           ("final strain", "final_strain", "{:.5f}"),
                            ("balance (run)", "run_balance", "{:.1e}"),
                            ("wall [s]", "wall_s", "{:.1f}")],
 }
@@ -306,7 +316,10 @@ def main(argv=None) -> int:
             for seed in range(1 if name in DETERMINISTIC else args.seeds):
                 cfg = PCFFConfig(seed=seed, **kw)
                 path, wall = ensure_run(out, cfg)
-                r = observables(path)
+                # the relax route's runs have extra time for the holds: all rows of its tables
+                # are read at the platen travel of the plain route's end
+                r = observables(path, cfg.end_strain * cfg.compressive_strength
+                                / ALUMINA["youngs_modulus"] if name in RELAX_TABLES else None)
                 r["wall_s"] = wall
                 rows.append(r)
                 print(f"  {name} / {label} / seed {seed}: {path.name} ({wall:.1f} s)",

@@ -1,4 +1,4 @@
-"""Quasi-static relaxation route of the PCFF scene (docs/theory.md §15, validation §11.2.1):
+"""Quasi-static relaxation route of the PCFF scene (docs/theory.md §12, validation §11.2.1):
 the ``controlled-velocity`` boundary and its between-chunk controller, on the coarse
 plane-strain specimen of tests/test_alumina_pcff.py (R = 0.25 mm, ~5 s a run)."""
 

@@ -171,7 +171,9 @@ def _is_pcff(ds) -> bool:
         return False
     # compression: a driven face moving towards negative coordinates (the top row down, the
     # right column left); tension runs keep the deformed-section figure
-    if not any(b.get("model") == "velocity" and min(b.get("velocity", [0.0])) < 0.0
+    from .analysis.pcff import DRIVEN
+
+    if not any(b.get("model") in DRIVEN and min(b.get("velocity", [0.0])) < 0.0
                for b in scene.get("boundary", [])):
         return False
     return bool(np.isfinite(np.asarray(ds["break_time"].values, dtype=float)).any())

@@ -18,8 +18,12 @@ plane-strain section loaded along x).
   elastic energy is near zero); ``ke_over_elastic_intact``: the same over those frames before
   the first broken link (the loading alone, without the kinetic energy that early isolated
   breaks release); ``ke_over_elastic_at_events``: the largest KE/U at the frame before each
-  pre-peak failure event (a cluster of breaks less than 3 D/c_L apart; the last one is the
-  start of the burst), i.e. the state every failure event starts from.
+  failure event up to the failure frame (a cluster of breaks less than 3 D/c_L apart; the last
+  one is the burst), i.e. the state every failure event starts from;
+  ``ke_over_elastic_before_burst``: the max over the loading frames (above half the peak)
+  before the burst's first break, and the time spent above 1e-3 there. The burst may start a
+  frame before or a few frames after the force peak (its release waves need time to reach
+  the platen), so "before the peak" is read as "before the burst".
 - **Burst**: U(t) the elastic energy of the links; from its maximum U_pk at t_pk (before the
   failure frame), t10 and t90
   are the first frames at which U has lost 10 % and 90 % of its drop to the minimum after the
@@ -178,9 +182,10 @@ def failure_frame(ds: xr.Dataset, fraction: float = 0.05) -> int:
 
 def peak(ds: xr.Dataset, curve: dict | None = None, cluster_gap: float | None = None) -> dict:
     """Peak nominal stress [Pa] (the largest up to the failure frame), its time [s] and nominal
-    strain, and the quasi-static ratios max KE/U over the loading frames above half the peak,
-    before the first break, and at the start of each pre-peak failure event (module doc;
-    events: breaks less than ``cluster_gap`` [s], default 3 D/c_L, apart are one)."""
+    strain, and the quasi-static ratios max KE/U over the loading frames above half the peak
+    (before the peak, before the first break, before the burst) and at the start of each
+    failure event (module doc; events: breaks less than ``cluster_gap`` [s], default
+    3 D/c_L, apart are one)."""
     c = curve or stress_strain(ds)
     if cluster_gap is None:
         sp = specimen(ds)
@@ -196,17 +201,27 @@ def peak(ds: xr.Dataset, curve: dict | None = None, cluster_gap: float | None = 
     first = np.nanmin(bt) if np.isfinite(bt).any() else np.inf
     intact = sel[c["time"][sel] < first]
     ratio_intact = float(np.max(ke[intact] / u[intact])) if intact.size else float("nan")
-    # the state every pre-peak failure event starts from: the frame before the first break of
-    # each cluster (breaks less than cluster_gap apart), among the frames of ``sel``
+    # failure events up to the burst (clusters of breaks less than cluster_gap apart, up to the
+    # failure frame; the last one is the burst, which may start just before or after the force
+    # peak: its release waves need time to reach the platen), the state each starts from (the
+    # frame before its first break) and the loading before the burst
     t = c["time"]
-    pre = np.sort(bt[bt <= t[i]])
-    starts = pre[np.r_[True, np.diff(pre) > cluster_gap]] if pre.size else pre
+    brk = np.sort(bt[bt <= t[last]])
+    starts = brk[np.r_[True, np.diff(brk) > cluster_gap]] if brk.size else brk
+    t_burst = float(starts[-1]) if starts.size else float(t[i])
+    loaded = s > 0.5 * s[i]
     before = np.searchsorted(t, starts) - 1
-    before = before[np.isin(before, sel)]
+    before = before[(before >= 0) & loaded[np.maximum(before, 0)]]
     ratio_events = float(np.max(ke[before] / u[before])) if before.size else float("nan")
+    pre_burst = np.flatnonzero(loaded & (t < t_burst))
+    r = ke[pre_burst] / u[pre_burst]
+    dt_frame = float(np.median(np.diff(t))) if t.size > 1 else 0.0
     return {"stress": float(s[i]), "time": float(t[i]), "strain": float(c["strain"][i]),
             "ke_over_elastic": ratio, "ke_over_elastic_intact": ratio_intact,
-            "ke_over_elastic_at_events": ratio_events, "events_before_peak": int(starts.size),
+            "ke_over_elastic_at_events": ratio_events, "events_to_burst": int(starts.size),
+            "burst_start": t_burst,
+            "ke_over_elastic_before_burst": float(r.max()) if r.size else float("nan"),
+            "time_above_1e-3_before_burst": float(np.sum(r > 1e-3) * dt_frame),
             "index": i, "links_broken_at_peak": int(np.sum(bt <= t[i]))}
 
 
@@ -332,6 +347,25 @@ def fragment_statistics(ds: xr.Dataset, time: int = -1, *, debris_elements: int 
             float(m.max() / total), "mass_sum": total, "body_mass": fr.attrs["body_mass_kg"],
             "populations": pops, "fits": fits, "sizes": s, "masses": m,
             "labels": np.asarray(fr["label"].values)}
+
+
+def up_to_strain(ds: xr.Dataset, strain: float) -> xr.Dataset:
+    """The run up to the first frame at which the nominal strain reaches ``strain`` (all of it
+    if never), breaks after that frame undone (``break_time`` NaN, ``break_mode`` 0): runs that
+    spent time with the platen held (route ``relax``) compared at the same platen travel."""
+    eps = stress_strain(ds)["strain"]
+    hit = np.flatnonzero(eps >= strain * (1.0 - 1e-9))
+    k = int(hit[0]) if hit.size else eps.size - 1
+    out = ds.isel(time=slice(0, k + 1)).copy()
+    t_end = float(out["time"].values[-1])
+    bt = np.asarray(out["break_time"].values, dtype=float).copy()
+    late = bt > t_end
+    bt[late] = np.nan
+    bm = np.asarray(out["break_mode"].values).copy()
+    bm[late] = 0
+    out["break_time"] = (out["break_time"].dims, bt, out["break_time"].attrs)
+    out["break_mode"] = (out["break_mode"].dims, bm, out["break_mode"].attrs)
+    return out
 
 
 def summary(ds: xr.Dataset, *, tensile_strength: float | None = None,

@@ -23,8 +23,9 @@ file (``examples/alumina_pcff*.toml`` are written from here by ``benchmarks/alum
   pre-peak break (none other within ``relax_window`` D/c_L) the platen stops over
   ``relax_ramp`` H/c_0, the specimen is damped (c = pi c_0 / H) until KE/U <
   ``relax_ke_ratio``, and the platen restarts over the same ramp; a cascade is never damped and
-  the controller is off after the peak (docs/theory.md §15). The run gets ``relax_budget``
-  H/c_0 more time for the holds.
+  the controller is off after the peak (docs/theory.md §12). The run may get
+  ``relax_budget`` H/c_0 more time for the holds (default 0: a run with holds ends at a smaller
+  platen travel, by the time spent below full speed x ``speed``).
 - **Output**: position, velocity and force every frame (the platen force is the driven row's
   force, analysis/pcff.py).
 - **Time**: the run ends at ``end_strain`` x sigma_c/E of nominal strain (half the ramp
@@ -92,16 +93,19 @@ class PCFFConfig:
     end_strain: float = param(1.8, units="1", doc="run to this multiple of the nominal strain "
                               "sigma_c / E (past the first load drop and the crushing peak)")
     frame_interval: float = param(0.25e-6, units="s", doc="time between output frames")
-    quasi_static: str = param("none", doc="none: the platen runs at constant speed throughout; "
+    quasi_static: str = param("relax", doc="none: the platen runs at constant speed throughout; "
                               "relax: after an isolated pre-peak break the platen is held and "
                               "the specimen damped until KE/U < relax_ke_ratio, then loading "
-                              "resumes (models/relaxation.py, docs/theory.md §15)",
+                              "resumes (models/relaxation.py, docs/theory.md §12)",
                               validator=_route)
     relax_window: float = param(3.0, units="1", doc="relax: look-ahead after a break / (D / c_L)")
     relax_ramp: float = param(1.0, units="1", doc="relax: platen stop / restart ramp / (H / c_0)")
     relax_ke_ratio: float = param(1e-4, units="1", doc="relax: end a hold below this KE/U")
-    relax_budget: float = param(30.0, units="1", doc="relax: run time added for the holds / "
-                                "(H / c_0)")
+    relax_budget: float = param(0.0, units="1", doc="relax: run time added for the holds / "
+                                "(H / c_0); 0 keeps the frame grid of route none, so a run "
+                                "without a hold is the same run bit for bit (any other end time "
+                                "moves the frames, hence the steps, and the post-peak "
+                                "fragmentation differs chaotically: docs/validation.md §11.2.1)")
 
     @property
     def reference_volume(self) -> float:
@@ -133,7 +137,7 @@ class PCFFConfig:
     def relax_damping(self) -> float:
         """[1/s] hold damping c = pi c_0 / H: the angular frequency of the lowest axial mode
         of the specimen between the platens, so that mode is damped at half its critical
-        value and every faster mode decays as exp(-c t / 2) (docs/theory.md §15)"""
+        value and every faster mode decays as exp(-c t / 2) (docs/theory.md §12)"""
         return math.pi * self.c0 / self.height
 
     @property

@@ -7,7 +7,7 @@ engine's own. A controller acts on the run only through its model's state arrays
 kernels read), so a checkpoint holds everything: the arrays with the state, the controller's
 own scalars (``state()``) in the driver state.
 
-``QuasiStaticController`` (docs/theory.md §15): hold-and-relax of a driven face after isolated
+``QuasiStaticController`` (docs/theory.md §12): hold-and-relax of a driven face after isolated
 breaks, for ``models/relaxation.py``'s ``controlled-velocity`` boundary.
 """
 

@@ -1,6 +1,6 @@
 """Quasi-static relaxation boundary: a prescribed velocity whose speed factor and a whole-body
 damping are set between compiled chunks by a controller (engine/controller.py,
-docs/theory.md §15).
+docs/theory.md §12).
 
 ``controlled-velocity`` is the ``velocity`` boundary (same face, components, velocity and
 start-up ramp) with one more state array, ``control`` = [s0, s1, t0, t1, c, W_damp]:
@@ -96,7 +96,7 @@ class ControlledVelocity(PrescribedVelocity):
     ``hold_ramp`` s. A break during the hold ends the damping at once (a cascade stays
     dynamic); once ``off_fraction`` of the links are broken or the elastic energy has fallen
     below (1 - ``off_drop``) of its maximum (the peak is past) the controller is off for the
-    rest of the run (docs/theory.md §15)."""
+    rest of the run (docs/theory.md §12)."""
 
     name = "controlled-velocity"
 

@@ -25,7 +25,7 @@ file (``examples/alumina_pcff*.toml`` are written from here by ``benchmarks/alum
   ``relax_ke_ratio``, and the platen restarts over the same ramp; a cascade is never damped and
   the controller is off after the peak (docs/theory.md §12). The run may get
   ``relax_budget`` H/c_0 more time for the holds (default 0: a run with holds ends at a smaller
-  platen travel, by the time spent below full speed x ``speed``).
+  platen travel, by ``speed`` x the integral of (1 - speed factor) over time).
 - **Output**: position, velocity and force every frame (the platen force is the driven row's
   force, analysis/pcff.py).
 - **Time**: the run ends at ``end_strain`` x sigma_c/E of nominal strain (half the ramp

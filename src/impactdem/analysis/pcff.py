@@ -119,6 +119,21 @@ def _load_axis(scene: dict) -> int:
     return 1
 
 
+def p_wave_speed(mat: dict) -> float:
+    """c_L = sqrt((lambda + 2 mu) / rho) [m/s] of a scene's material table."""
+    E, nu, rho = mat["youngs_modulus"], mat["poisson_ratio"], mat["density"]
+    return math.sqrt(E * (1 - nu) / ((1 + nu) * (1 - 2 * nu)) / rho)
+
+
+def event_gap(ds: xr.Dataset, transits: float = 3.0) -> float:
+    """``transits`` x D / c_L [s], D the specimen's diameter (2 x the radius of a cylinder, the
+    smaller side of a rectangle): breaks closer in time than this are one failure event."""
+    sc = scene_of(ds)
+    body = sc["body"]
+    D = 2.0 * body["radius"] if "radius" in body else min(body["width"], body["height"])
+    return transits * D / p_wave_speed(sc["material"])
+
+
 def specimen(ds: xr.Dataset) -> dict:
     """Geometry and material of the run: D, H [m], cross-section A0 [m^2], volume [m^3],
     E [Pa], nu, rho [kg/m^3], c_L (P-wave speed, plane strain / 3D) [m/s], axisymmetric."""
@@ -135,11 +150,8 @@ def specimen(ds: xr.Dataset) -> dict:
         D, H = body["width"], body["height"]
         area = D * float(body.get("thickness", 1.0))
     E, nu, rho = mat["youngs_modulus"], mat["poisson_ratio"], mat["density"]
-    lam = E * nu / ((1 + nu) * (1 - 2 * nu))
-    mu = E / (2 * (1 + nu))
     return {"D": D, "H": H, "area": area, "axis": _load_axis(sc), "volume": area * H, "E": E,
-            "nu": nu, "rho": rho,
-            "c_L": math.sqrt((lam + 2 * mu) / rho), "axisymmetric": axisym,
+            "nu": nu, "rho": rho, "c_L": p_wave_speed(mat), "axisymmetric": axisym,
             "mass": float(ds["mass"].values.sum())}
 
 
@@ -185,11 +197,9 @@ def peak(ds: xr.Dataset, curve: dict | None = None, cluster_gap: float | None = 
     strain, and the quasi-static ratios max KE/U over the loading frames above half the peak
     (before the peak, before the first break, before the burst) and at the start of each
     failure event (module doc; events: breaks less than ``cluster_gap`` [s], default
-    3 D/c_L, apart are one)."""
+    :func:`event_gap`, 3 D/c_L, apart are one)."""
     c = curve or stress_strain(ds)
-    if cluster_gap is None:
-        sp = specimen(ds)
-        cluster_gap = 3.0 * sp["D"] / sp["c_L"]
+    cluster_gap = event_gap(ds) if cluster_gap is None else cluster_gap
     last = failure_frame(ds)
     s = np.nan_to_num(c["stress"], nan=-np.inf)
     i = int(np.argmax(s[: last + 1]))

@@ -18,7 +18,7 @@ import math
 import numpy as np
 
 from ..interfaces import ENERGY_BUCKETS
-from ..models.relaxation import DAMP_WORK, DAMPING, S0, S1, T0, T1
+from ..models.relaxation import DAMP_WORK, DAMPING, S0, S1, T0, T1, speed_factor
 
 LOAD, DOWN, HOLD, UP, OFF = range(5)
 PHASE_NAMES = ("load", "down", "hold", "up", "off")
@@ -45,7 +45,7 @@ class QuasiStaticController:
         self.broken = 0           # links broken so far
         self.holds = 0
         self.hold_time = 0.0      # [s] total time with the face at rest and damped
-        self.rest_time = 0.0      # [s] total time spent off full speed (ramps + holds)
+        self.slow_time = 0.0      # [s] total time spent off full speed (ramps + holds)
         self.t_slow = 0.0         # [s] start of the current slow-down
 
     # -- the schedule in the model's control array --------------------------------------------
@@ -53,13 +53,7 @@ class QuasiStaticController:
         return sim.arrays[f"{self.prefix}.control"]
 
     def _factor(self, sim, t: float) -> float:
-        c = self._control(sim)
-        if t <= c[T0]:
-            return float(c[S0])
-        if t >= c[T1]:
-            return float(c[S1])
-        u = (t - c[T0]) / (c[T1] - c[T0])
-        return float(c[S0] + (c[S1] - c[S0]) * 0.5 * (1.0 - math.cos(math.pi * u)))
+        return float(speed_factor(t, self._control(sim)))
 
     def _ramp_to(self, sim, t: float, target: float) -> None:
         """Speed factor from its value now to ``target`` over hold_ramp x |change| s."""
@@ -107,7 +101,7 @@ class QuasiStaticController:
                 self.phase = UP
         elif self.phase == UP and self._ramp_done(sim, t):
             self.phase = LOAD
-            self.rest_time += t - self.t_slow
+            self.slow_time += t - self.t_slow
 
     def _end_hold(self, sim, t: float) -> None:
         self._control(sim)[DAMPING] = 0.0
@@ -118,12 +112,12 @@ class QuasiStaticController:
             self._end_hold(sim, t)
         if self.phase != LOAD:
             self._ramp_to(sim, t, 1.0)
-            self.rest_time += t - self.t_slow  # the last ramp up not counted
+            self.slow_time += t - self.t_slow  # the last ramp up not counted
         self.phase = OFF
 
     # -- restart and report ---------------------------------------------------------------------
     _FIELDS = ("phase", "pending", "t_break", "t_hold", "u_max", "broken", "holds", "hold_time",
-               "rest_time", "t_slow")
+               "slow_time", "t_slow")
 
     def state(self) -> np.ndarray:
         return np.array([float(getattr(self, k)) for k in self._FIELDS])
@@ -137,6 +131,6 @@ class QuasiStaticController:
         """Scalars for the run summary: holds, time held and damped [s], time off full speed
         [s], damping work [J], final phase."""
         return {"relax_holds": self.holds, "relax_hold_time_s": self.hold_time,
-                "relax_slow_time_s": self.rest_time,
+                "relax_slow_time_s": self.slow_time,
                 "relax_damping_work_J": float(self._control(sim)[DAMP_WORK]),
                 "relax_phase": PHASE_NAMES[self.phase]}

@@ -387,8 +387,13 @@ class Simulation:
         keys = _pair_keys(links, len(X))
         order = np.argsort(keys)
         self._link_keys = keys[order]
-        self._link_rest = np.linalg.norm(X[links[order, 1]] - X[links[order, 0]], axis=1)
+        self._link_order = order
+        rest = np.linalg.norm(X[links[:, 1]] - X[links[:, 0]], axis=1)
+        self._link_rest = rest[order]
         self.state_names.update(("pairs", "pair_state", "pair_xref", "pair_range"))
+        if "intact" in a:  # links can break: the range their pairs will take (theory §10.2)
+            a["contact_rest"] = rest
+            self.state_names.add("contact_rest")
         self._rebuild_contacts()
 
     def _rebuild_contacts(self) -> None:
@@ -415,7 +420,9 @@ class Simulation:
     def _pair_ranges(self, pairs: np.ndarray) -> np.ndarray:
         """Contact range of every candidate pair [m] (docs/theory.md §10.2): the model's range
         2R; for a pair across a broken link its rest length if shorter (on a perturbed or fitted
-        lattice a broken link would otherwise start in contact, overlapping); for never-linked
+        lattice a broken link would otherwise start in contact, overlapping), or the distance
+        at which its contact pushes with the force the link had when it broke, if shorter still
+        (a link broken in compression: ``_touch_at_break``); for never-linked
         elements of one fragment (one body without failure) that lay within the model's
         ``neighbour_distance`` x 2R in the reference lattice, ``neighbour_range`` x 2R."""
         a, model = self.arrays, self.scene.contact
@@ -430,7 +437,8 @@ class Simulation:
         pos = np.minimum(np.searchsorted(self._link_keys, keys), len(self._link_keys) - 1)
         linked = self._link_keys[pos] == keys if len(self._link_keys) else \
             np.zeros(len(pairs), dtype=bool)
-        rng[linked] = np.minimum(rng[linked], self._link_rest[pos[linked]])
+        rest = a["contact_rest"][self._link_order] if "contact_rest" in a else self._link_rest
+        rng[linked] = np.minimum(rng[linked], rest[pos[linked]])
         factor = getattr(model, "neighbour_range", 1.0)
         if factor < 1.0:
             label = a["fragment"] if "fragment" in a else getattr(self.lattice, "body", None)
@@ -509,6 +517,7 @@ class Simulation:
         self._intact_seen = intact.copy()
         self._update_topology_outputs()  # fragment ids first: the contact list reads them
         if "pairs" in a:  # a broken link's pair may be in contact at once: after "before"
+            self._touch_at_break(new)
             self._rebuild_contacts()
         rebuilt = False
         if self.groups:
@@ -532,6 +541,31 @@ class Simulation:
         self.compute_forces()
         after = float(e[held].sum())
         e[ENERGY_BUCKETS.index("fracture")] += before - after
+
+    def _touch_at_break(self, new: np.ndarray) -> None:
+        """The pairs of links ``new`` that broke in compression start their contact from the
+        link's force, not from the range 2R (docs/theory.md §10.2): the range becomes the
+        distance at the break plus the overlap at which the contact pushes with the link's
+        compressive normal force (``overlap_for_force`` of the contact law; none: zero), when
+        that is shorter. Elastic links keep 2R (their contact spring is the link's); a
+        stress-based law, whose links carry almost nothing, starts touching, with no force and no
+        energy. With 2R, an element that crushed left its pairs overlapped by the compression: a
+        contact energy that appeared at the event (booked as negative fracture) and a force
+        jump that the next steps integrated with a loss of dt^2 |f|^2 / (8 m) per element
+        (docs/validation.md §11.12)."""
+        a = self.arrays
+        if "contact_rest" not in a or not new.size:
+            return
+        ends = a["links"][new]
+        dx = a["x"][ends[:, 1]] - a["x"][ends[:, 0]]
+        d = np.linalg.norm(dx, axis=1)
+        # the link's force on its first element, along +d in tension (the link loop's record)
+        push = np.maximum(0.0, -np.sum(a["link_f"][new] * dx, axis=1) / d)
+        rest = a["contact_rest"][new]
+        overlap = getattr(self.scene.contact, "overlap_for_force", None)
+        if overlap is not None and push.any():
+            d = d + overlap(a, ends, push, rest)
+        a["contact_rest"][new] = np.minimum(rest, d)
 
     @staticmethod
     def _rebuild_strain(strain, lattice, arrays, intact, new_links, link_law, put) -> None:

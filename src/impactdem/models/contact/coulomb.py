@@ -109,6 +109,23 @@ class CoulombContact(Model):
         """Contact range between element centres [m]: the elements touch at 2R."""
         return 2.0 * ctx.lattice.section_radius
 
+    def overlap_for_force(self, arrays: dict, pairs: np.ndarray, force: np.ndarray,
+                          rng: np.ndarray) -> np.ndarray:
+        """Overlap [m] at which the normal spring of each pair (i, j) of ``pairs`` pushes with
+        ``force`` >= 0 [N] at its contact range ``rng`` [m], in the current positions: the
+        engine starts the contact of a link broken in compression from the link's force
+        (docs/theory.md §10.2). Inverts the kernels' k_n delta (Hertz k_n delta^1.5 /
+        sqrt(0.01 rng)), k_n the series of the two half-links times the measure."""
+        x, kappa = arrays["x"], arrays["contact.kappa"]
+        i, j = pairs[:, 0], pairs[:, 1]
+        kn = kappa[i] * kappa[j] / (kappa[i] + kappa[j])
+        if x.shape[1] == 2:
+            params = arrays["contact.params"]
+            kn = kn * (np.pi * (x[i, 0] + x[j, 0]) if params[0] > 0.0 else params[5])
+        if self.normal == "hertz":
+            return (force * np.sqrt(0.01 * rng) / kn) ** (2.0 / 3.0)
+        return force / kn
+
     def setup(self, ctx: SetupContext) -> Setup:
         lat, mat = ctx.lattice, ctx.material
         three_d = lat.positions.shape[1] == 3

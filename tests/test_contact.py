@@ -171,3 +171,112 @@ def test_a_broken_link_on_a_perturbed_lattice_does_not_start_in_contact():
     assert 0.0 < e["fracture"] < e["boundary_work"]
     assert 0 < (sim.arrays["intact"] == 0).sum() < 0.5 * sim.arrays["intact"].size
     assert abs(summary["energy_balance_error"]) < 0.01
+
+
+def crush_one_element(law: str, space: str = "plane-strain", strain: float = 0.01):
+    """A block of ``tension``'s bar (10 elements across, with contact) compressed affinely and
+    isotropically in its plane by ``strain``, at rest; then an interior element crushes (all its
+    links break in compression, as ``max-stress`` breaks them) and the engine's topology event
+    runs. Returns (sim, energies (and forces "f") before, energies after, the crushed element's
+    pairs in the contact list)."""
+    import sys
+    from pathlib import Path
+
+    sys.path.insert(0, str(Path(__file__).resolve().parent))
+    from test_failure import tension
+
+    data = tension(law, space, across=10)
+    data["contact"] = {"model": "coulomb"}
+    data["boundary"] = []
+    sim = scenes.make(data)
+    a, lat = sim.arrays, sim.lattice
+    centre = a["X"].mean(axis=0)
+    a["x"][:] = centre + (1.0 - strain) * (a["X"] - centre)
+    sim._rebuild_contacts()
+    f = sim.compute_forces().copy()
+    before = dict(sim.energies(), f=f)
+    k = int(np.argmin(np.linalg.norm(a["X"] - centre, axis=1)))
+    mine = np.flatnonzero((a["links"] == k).any(axis=1))
+    assert mine.size == 6 and lat.n_elements > 100
+    a["intact"][mine] = 0
+    a["break_mode"][mine] = 2
+    a["break_time"][mine] = sim.time
+    sim._links_broken()
+    after = sim.energies()
+    keys = {tuple(sorted(p)) for p in a["links"][mine].tolist()}
+    pairs = np.array([p for p, q in enumerate(a["pairs"].tolist()) if tuple(sorted(q)) in keys])
+    assert pairs.size == 6
+    return sim, before, after, pairs
+
+
+@pytest.mark.parametrize("space", ["plane-strain", "axisymmetric"])
+def test_an_element_that_crushes_leaves_its_pairs_touching_not_overlapped(space):
+    """mls-stress: the load goes through the element stress, the links resist only non-affine
+    motion and carry nothing in an affine compression. When an element crushes, its six pairs
+    must enter contact touching (range = distance at the break, to round-off), not overlapped by
+    the 1 % compression: no contact energy and no contact force appear at the event, the
+    released energy (the strain energy the crushed element and its stencil lose) is positive
+    fracture, and the total is unchanged. With the range 2R the six contacts started at an
+    overlap of 2R x 1 % and stored more energy than the crush released: negative fracture
+    (docs/validation.md §11.12)."""
+    sim, before, after, pairs = crush_one_element("mls-stress", space)
+    a = sim.arrays
+    i, j = a["pairs"][pairs].T
+    d = np.linalg.norm(a["x"][j] - a["x"][i], axis=1)
+    assert np.allclose(a["pair_range"][pairs], d, rtol=1e-12, atol=0.0)
+    assert after["contact_potential"] == before["contact_potential"] == 0.0
+    assert after["fracture"] > 0.0
+    assert abs(after["total"] - before["total"]) <= 1e-12 * before["elastic"]
+
+
+def test_an_elastic_link_broken_in_compression_hands_its_force_to_the_contact():
+    """Elastic links (the paper's springs): the contact's normal spring is the link's normal
+    spring, so a pair whose link breaks in compression keeps the range 2R and its contact
+    pushes with the link's force: in an isotropic compression (no shear in the links) the forces
+    on every element are the same before and after the crush (relative 1e-9 of the largest
+    link force), and so is the energy: the fracture booked is zero to round-off of the strain
+    energy. A force jump at the event is what the step then integrates with a loss of
+    dt^2 |f|^2 / (8 m) per element."""
+    sim, before, after, pairs = crush_one_element("elastic")
+    a = sim.arrays
+    scale = np.abs(a["link_f"]).max()
+    assert np.abs(a["f"] - before["f"]).max() < 1e-9 * scale
+    assert np.allclose(a["pair_range"][pairs], 2.0 * sim.lattice.section_radius, rtol=1e-12)
+    assert abs(after["fracture"]) < 1e-9 * before["elastic"]
+    assert after["contact_potential"] > 0.0
+
+
+@pytest.mark.parametrize("normal", ["linear", "hertz"])
+def test_ring_contact_force_is_the_gradient_of_its_energy(normal):
+    """Axisymmetry: two rings in contact (frictionless, undamped) act over the circumference
+    pi (r_i + r_j), so their contact energy grows with the radii at a fixed overlap; the force
+    must be its exact gradient, including the pull -E / (r_i + r_j) of each ring towards the
+    axis. Checked against central differences of the kernel's energy in all four coordinates
+    (relative 1e-6 of the normal force; the missing term is 2.5e-3 of it here). Without it, a
+    crushed zone whose rings moved out at a fixed overlap gained energy no force paid for."""
+    from impactdem.models.contact.kernels import spring_dashpot_coulomb
+
+    R = 1e-3
+    x0 = np.array([[2.0e-3, 0.0], [2.0e-3 + 1.2 * R, 1.5 * R]])
+    x0[1] = x0[0] + (x0[1] - x0[0]) * (1.98 * R / np.linalg.norm(x0[1] - x0[0]))  # 1 % overlap
+    kappa = np.array([3e8, 5e8])
+    params = np.array([1.0, 2 * R, 0.0, 0.0, 0.8, 1.0, 1.0 if normal == "hertz" else 0.0])
+
+    def energy_and_force(x):
+        f = np.zeros_like(x)
+        e = spring_dashpot_coulomb(x, np.zeros_like(x), f, np.ones(2), np.array([[0, 1]]),
+                                   np.array([2 * R]), np.zeros((1, 3)), kappa, np.zeros(9),
+                                   params, 0.0)
+        return e, f
+
+    e0, f = energy_and_force(x0.copy())
+    assert e0 > 0.0
+    h = 1e-9 * R
+    grad = np.zeros_like(x0)
+    for k in range(2):
+        for c in range(2):
+            xp, xm = x0.copy(), x0.copy()
+            xp[k, c] += h
+            xm[k, c] -= h
+            grad[k, c] = (energy_and_force(xp)[0] - energy_and_force(xm)[0]) / (2 * h)
+    assert np.abs(f + grad).max() < 1e-6 * np.abs(f).max()

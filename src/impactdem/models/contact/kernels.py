@@ -125,7 +125,9 @@ def spring_dashpot_coulomb(x, v, f, mass, pairs, pair_range, hist, kappa, energy
                 # 1/2 kt (|xi_old|^2 - |xi|^2) when f_n falls at rest
                 fric += 0.5 * kt * ((ox * ox + oy * oy) - (tx * tx + ty * ty)
                                     + (ox + tx) * dux + (oy + ty) * duy)
-            e += 0.5 * kt * (tx * tx + ty * ty)
+            et = 0.5 * kt * (tx * tx + ty * ty)
+            e += et
+            de += et  # the pair's energy, for the ring term below
         else:
             tx = 0.0
             ty = 0.0
@@ -136,6 +138,14 @@ def spring_dashpot_coulomb(x, v, f, mass, pairs, pair_range, hist, kappa, energy
         f[i, 1] += -fn * ny + ft_y
         f[j, 0] -= -fn * nx + ft_x
         f[j, 1] -= -fn * ny + ft_y
+        if axisym:
+            # ring-ring contact acts over the circumference pi (r_i + r_j): its energy grows
+            # with the radii at a fixed overlap, and -dE/dr_i = -E / (r_i + r_j) pulls both
+            # rings towards the axis (without it, rings moving out at a fixed overlap gained
+            # contact energy that no force paid for: docs/theory.md §10.1)
+            fr = -de / (x[i, 0] + x[j, 0])
+            f[i, 0] += fr
+            f[j, 0] += fr
     energy[5] += damp
     energy[7] += fric
     return e

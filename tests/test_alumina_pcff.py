@@ -56,6 +56,7 @@ def test_quasi_static_before_the_first_break(crushing_run):
     velocity field of the platen alone gives (1/3) (H / (c_0 t))^2 ~ 2e-4 there)."""
     _, s = crushing_run
     assert s["peak"]["ke_over_elastic_intact"] < 1e-3
+    assert s["energy"]["end"]["fracture"] > 0.0
 
 
 def test_fragments_after_the_peak_and_masses_sum(crushing_run):
@@ -160,7 +161,10 @@ def test_axisymmetric_cylinder_bursts_with_hoop_cracking(axisymmetric_burst):
     through the burst: no ring centre comes closer to the axis than half R (the self-contact
     holds it at min(R, r0), the axis column at sqrt(3)/2 R; measured 0.85 R), the stored energy
     is released (measured 99.6 %), rings crack along meridians (hoop crack strain > 0), the
-    cylinder is in pieces and the balance closes within 1 % (measured -0.37 %)."""
+    cylinder is in pieces and the balance closes within 1 % (measured -0.27 %; -0.37 % before
+    crushed elements' pairs started touching instead of overlapped, validation §11.12). Since
+    then crushing books a positive fracture energy (measured +0.91 J; it was negative at finer
+    R when the pairs entered contact overlapped), which this test also holds."""
     ds, s = axisymmetric_burst
     R = COARSE["section_radius"]
     assert float(ds["position"].values[:, :, 0].min()) > 0.5 * R

@@ -920,8 +920,9 @@ class HealthMonitor:
     #: Warn (once) when the fracture bucket is below minus this fraction of the largest energy
     #: of the run: topology events put energy in (a break that leaves more potential energy than
     #: it removes; mls-stress-3d after its first break reached -2.4 x the work, validation
-    #: §13.12). Not a stop: small negative fracture is known where crushed elements' pairs
-    #: enter contact overlapped (-2.4 % of the input, validation §11.5). The total's fall is not
+    #: §13.12). Not a stop: a small negative fracture is known for crushed rings with elastic
+    #: links (their contacts hold slightly more than the links released: -2.3 % of the input,
+    #: validation §11.5, §11.12). The total's fall is not
     #: used: constraints that hold elements fixed remove energy that is not booked.
     NEGATIVE_FRACTURE_WARNING = 0.1
 

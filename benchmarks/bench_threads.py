@@ -139,33 +139,37 @@ def link_kernel(sim: Simulation, repeat: int) -> None:
 
 
 def scatter(sim: Simulation, repeat: int) -> None:
-    """Mode H's stress scatter: the serial scatter_dEdF against engine.parallel_scatter."""
-    from impactdem.engine.parallel_scatter import scatter_dEdF_parallel, scatter_dEdF_scheduled
-    from impactdem.engine.schedule import rows_schedule
+    """Mode H's stress fold-in and scatter: the serial kernel against its parallel variant (the
+    row colours of strain.rows, precomputed), and the plain scatter likewise."""
+    from impactdem.engine.parallel_scatter import scatter_dEdF_scheduled
+    from impactdem.models.links.mls_stress import (
+        element_stress_forces,
+        element_stress_forces_parallel,
+    )
     from impactdem.models.links.scatter import scatter_dEdF
 
     a = sim.arrays
     ops = [a[k] for k in ("strain.ptr", "strain.idx", "strain.grad", "strain.sign")]
+    mode_h = [a[k] for k in ("X", "f", "P", "volume")] + ops + [
+        a[k].copy() for k in ("link_law.dEdF",)] + [a["link_law.params"], a["strain.rows"]]
+    mode_h[1] = np.zeros_like(a["f"])
     T = a["link_law.dEdF"]
     f = np.zeros_like(a["f"])
     n = f.shape[0]
-    sched = rows_schedule(*ops[:2])[:3]
-
-    def pre(f, T, *ops):
-        scatter_dEdF_scheduled(f, T, *ops, *sched)
-
-    for name, fn, threads in (("serial scatter_dEdF", scatter_dEdF, 1),
-                              ("schedule on the spot", scatter_dEdF_parallel, 1),
-                              ("schedule on the spot", scatter_dEdF_parallel, 2),
-                              ("schedule precomputed", pre, 1),
-                              ("schedule precomputed", pre, 2)):
+    for name, fn, args, threads in (
+            ("serial scatter_dEdF", scatter_dEdF, (f, T, *ops), 1),
+            ("scatter, row colours", scatter_dEdF_scheduled, (f, T, *ops, a["strain.rows"]), 1),
+            ("scatter, row colours", scatter_dEdF_scheduled, (f, T, *ops, a["strain.rows"]), 2),
+            ("element_stress_forces", element_stress_forces, mode_h, 1),
+            ("  its parallel variant", element_stress_forces_parallel, mode_h, 1),
+            ("  its parallel variant", element_stress_forces_parallel, mode_h, 2)):
         numba.set_num_threads(threads)
-        fn(f, T, *ops)
+        fn(*args)
         best = math.inf
         for _ in range(repeat):
             t0 = time.perf_counter()
             for _ in range(20):
-                fn(f, T, *ops)
+                fn(*args)
             best = min(best, (time.perf_counter() - t0) / 20)
         print(f"  {name:22s} {threads} thread(s): {1e9 * best / n:.3g} ns/element")
 

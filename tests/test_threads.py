@@ -23,7 +23,14 @@ import numpy as np
 import pytest
 
 from impactdem.engine import threads
-from impactdem.engine.schedule import check_schedule, link_schedule, rows_schedule
+from impactdem.engine.schedule import (
+    check_schedule,
+    link_schedule,
+    pack_rows_schedule,
+    rows_schedule,
+    rows_schedule_fits,
+    unpack_rows_schedule,
+)
 from impactdem.errors import SceneError
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -67,8 +74,34 @@ def fracture():  # max-stress failure: a block stretched 0.2 % at t = 0 breaks a
     sim.arrays["x"][:] = sim.arrays["X"] * 1.002
     return sim, lambda: sim.advance(40, sim.dt)
 
+def fracture_h():  # Mode H (mls-stress) block whose upper half is stretched 0.06 % along x at
+    # t = 0: a third of the links break over the steps, so the strain operator is rebuilt
+    data = {"body": {"shape": "rectangle", "width": 0.03, "height": 0.03},
+            "lattice": {"elements_across": 60}, "link_law": {"model": "mls-stress"},
+            "material": {"model": "elastic", "density": 7800.0, "youngs_modulus": 200e9,
+                         "poisson_ratio": 0.3},
+            "failure": {"model": "max-stress", "tensile_strength": 100e6,
+                        "compressive_strength": 1e9},
+            "time": {"end": 1e-6}}
+    sim = Simulation(scene_from_dict(data, reg))
+    X = sim.arrays["X"]
+    sim.arrays["x"][:, 0] = X[:, 0] * (1.0 + 6e-4 * (X[:, 1] > X[:, 1].mean()))
+    rows = sim.arrays["strain.rows"].copy()
+    nnz = int(sim.arrays["strain.ptr"][-1])
+
+    def go():
+        sim.advance(40, sim.dt)
+        a = sim.arrays
+        sim.rebuilt = {"nnz_before": nnz, "nnz_after": int(a["strain.ptr"][-1]),
+                       "rows_kept": bool(np.array_equal(rows, a["strain.rows"])),
+                       "rows_fit": bool(rows_schedule_fits(a["strain.rows"], a["strain.ptr"],
+                                                           a["strain.idx"]))}
+    return sim, go
+
+from impactdem.engine.schedule import pack_rows_schedule, rows_schedule_fits
 result = {}
-for name, make in (("taylor", taylor), ("elastic", elastic), ("fracture", fracture)):
+for name, make in (("taylor", taylor), ("elastic", elastic), ("fracture", fracture),
+                   ("fracture_h", fracture_h)):
     runs = {}
     for label, parallel, nthreads in (("serial", False, 1), ("p1", True, 1), ("p2", True, 2),
                                       ("p2again", True, 2)):
@@ -81,7 +114,8 @@ for name, make in (("taylor", taylor), ("elastic", elastic), ("fracture", fractu
         e = sim.energies()
         runs[label] = {"x": a["x"].tolist(), "v": a["v"].tolist(),
                        "energy": [e[k] for k in sorted(e)],
-                       "events": [list(ev) for ev in getattr(sim, "events", [])]}
+                       "events": [list(ev) for ev in getattr(sim, "events", [])],
+                       "rebuilt": getattr(sim, "rebuilt", None)}
     result[name] = runs
 # the run's own thread choice (engine/thread_choice.py), made to probe at every chunk, in pieces
 # of 7 steps cut out of the chunks
@@ -97,7 +131,7 @@ sim._thread_choice = True
 summary = go()
 result["chosen"] = {"x": sim.arrays["x"].tolist(), "v": sim.arrays["v"].tolist(),
                     "steps_at": {str(k): v for k, v in summary["steps_per_thread_count"].items()}}
-from impactdem.engine.parallel_scatter import scatter_dEdF_parallel
+from impactdem.engine.parallel_scatter import scatter_dEdF_scheduled
 sim, _ = taylor()
 a = sim.arrays
 T = np.random.default_rng(0).standard_normal((sim.lattice.n_elements, 2, 2))
@@ -106,7 +140,7 @@ scat = {}
 for nthreads in (1, 2):
     numba.set_num_threads(nthreads)
     f = np.zeros_like(a["f"])
-    scatter_dEdF_parallel(f, T, *ops)
+    scatter_dEdF_scheduled(f, T, *ops, pack_rows_schedule(*ops[:2]))
     scat[f"p{nthreads}"] = f.tolist()
 result["scatter"] = scat
 json.dump(result, open(out, "w"))
@@ -122,7 +156,7 @@ def runs(tmp_path_factory):
     return json.loads(out.read_text())
 
 
-@pytest.mark.parametrize("scene", ["taylor", "elastic", "fracture"])
+@pytest.mark.parametrize("scene", ["taylor", "elastic", "fracture", "fracture_h"])
 def test_one_and_two_threads_give_bit_identical_motion(runs, scene):
     """Parallel module at 1 and 2 threads, and twice at 2: x, v and the break events equal bit
     for bit; energies (per-thread reductions in the stress update) to 1e-12 of the largest."""
@@ -134,8 +168,20 @@ def test_one_and_two_threads_give_bit_identical_motion(runs, scene):
         e1, e2 = np.array(r["p1"]["energy"]), np.array(r[other]["energy"])
         assert np.allclose(e1, e2, rtol=0, atol=1e-12 * np.abs(e1).max())
     assert np.array_equal(r["p2"]["energy"], r["p2again"]["energy"])  # run to run, same count
-    if scene == "fracture":
+    if scene.startswith("fracture"):
         assert len(r["p1"]["events"]) > 0  # the comparison did include links breaking
+
+
+def test_mode_h_row_schedule_survives_the_operator_rebuild(runs):
+    """Mode H's parallel stress scatter runs in the row colours of ``strain.rows``, set up from
+    the intact operator. Links breaking rebuild the operator (fewer stencil entries); the
+    schedule still fits (every colour's chunks touch disjoint elements: checked by
+    ``rows_schedule_fits`` on the rebuilt rows), so the engine keeps it, in the serial and the
+    parallel run alike (and a restart, which restores it, steps alike)."""
+    for label in ("serial", "p1", "p2"):
+        rb = runs["fracture_h"][label]["rebuilt"]
+        assert rb["nnz_after"] < rb["nnz_before"] and rb["nnz_after"] > 0  # partly broken
+        assert rb["rows_fit"] and rb["rows_kept"]
 
 
 def test_thread_count_chosen_between_chunks_keeps_the_motion(runs):
@@ -148,7 +194,7 @@ def test_thread_count_chosen_between_chunks_keeps_the_motion(runs):
     assert chosen["steps_at"]["1"] > 0 and chosen["steps_at"]["2"] > 0
 
 
-@pytest.mark.parametrize("scene", ["taylor", "elastic", "fracture"])
+@pytest.mark.parametrize("scene", ["taylor", "elastic", "fracture", "fracture_h"])
 def test_serial_module_agrees_with_parallel_to_round_off(runs, scene):
     """The serial module (``--threads 1``) against the parallel one: positions within 1e-9 of
     the largest displacement (round-off, 1e-16 per operation, grown over the runs' 40-400
@@ -208,6 +254,37 @@ def test_rows_schedule_colours_touch_disjoint_elements():
 
     check_schedule(start, order, cptr, touched)
     assert cptr.size - 1 == 2
+
+
+def test_packed_row_schedule_is_renewed_when_a_stencil_outgrows_it():
+    """``rows_schedule_fits``: true for the stencil the schedule was made for and for any subset
+    of it (entries removed); false once a row reaches the elements of a chunk of its own colour,
+    and the schedule packed anew for that stencil is race-free again."""
+    links = _square_links(150, 90)
+    n = 150 * 90
+    both = np.concatenate([links, links[:, ::-1]])
+    both = both[np.lexsort((both[:, 1], both[:, 0]))]
+    ptr = np.searchsorted(both[:, 0], np.arange(n + 1)).astype(np.int64)
+    idx = both[:, 1].copy()
+    rows = pack_rows_schedule(ptr, idx)
+    start, _, cptr = unpack_rows_schedule(rows)
+    assert rows_schedule_fits(rows, ptr, idx)
+    keep = np.random.default_rng(1).random(idx.size) > 0.3  # links broken: a subset
+    sub_ptr = np.concatenate([[0], np.cumsum(np.add.reduceat(keep, ptr[:-1]))]).astype(np.int64)
+    assert rows_schedule_fits(rows, sub_ptr, idx[keep])
+    grown = idx.copy()
+    grown[0] = n - 1  # row 0 (first chunk) reaches the last element: its interval spans all
+    assert cptr.size - 1 == 2 and start.size - 1 >= 4  # so it meets a chunk of its own colour
+    assert not rows_schedule_fits(rows, ptr, grown)
+    new = pack_rows_schedule(ptr, grown)
+    assert rows_schedule_fits(new, ptr, grown)
+    s2, o2, c2 = unpack_rows_schedule(new)
+
+    def touched(c):
+        r = np.arange(s2[c], s2[c + 1])
+        return np.concatenate([r, grown[ptr[s2[c]]:ptr[s2[c + 1]]]])
+
+    check_schedule(s2, o2, c2, touched)
 
 
 def test_thread_count_errors_name_the_setting(monkeypatch):

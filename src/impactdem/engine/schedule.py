@@ -98,6 +98,27 @@ def link_schedule(links):
 
 
 @njit(cache=True)
+def _row_intervals(ptr, idx, start):
+    """(lo, hi) per chunk: the element interval the rows start[c]:start[c+1] touch (the rows
+    themselves and their stencil elements)."""
+    C = start.shape[0] - 1
+    lo = np.empty(C, dtype=np.int64)
+    hi = np.empty(C, dtype=np.int64)
+    for c in range(C):
+        a = np.iinfo(np.int64).max
+        b = -1
+        for i in range(start[c], start[c + 1]):
+            a = min(a, i)
+            b = max(b, i)
+            for k in range(ptr[i], ptr[i + 1]):
+                a = min(a, idx[k])
+                b = max(b, idx[k])
+        lo[c] = a
+        hi[c] = b
+    return lo, hi
+
+
+@njit(cache=True)
 def rows_schedule(ptr, idx):
     """Schedule of a loop over the rows i of a CSR stencil (ptr, idx) that adds into element i and
     its stencil elements idx[ptr[i]:ptr[i+1]]; same layout as ``link_schedule`` with chunks of
@@ -118,21 +139,59 @@ def rows_schedule(ptr, idx):
             r += 1
         start[c] = max(r, start[c - 1])
     start[C] = n
-    lo = np.empty(C, dtype=np.int64)
-    hi = np.empty(C, dtype=np.int64)
-    for c in range(C):
-        a = np.iinfo(np.int64).max
-        b = -1
-        for i in range(start[c], start[c + 1]):
-            a = min(a, i)
-            b = max(b, i)
-            for k in range(ptr[i], ptr[i + 1]):
-                a = min(a, idx[k])
-                b = max(b, idx[k])
-        lo[c] = a
-        hi[c] = b
+    lo, hi = _row_intervals(ptr, idx, start)
     order, cptr = _colour(lo, hi)
     return start, order, cptr, np.zeros(C)
+
+
+#: A row schedule packed into one int64 array of fixed length (``pack_rows_schedule``), so that
+#: it can live in a scene's arrays and be rewritten in place when the operator is rebuilt:
+#: [C, colours, start (C+1), order (C), colour pointers (colours+1)] at fixed offsets.
+_START = 2
+_ORDER = _START + MAX_CHUNKS + 1
+_CPTR = _ORDER + MAX_CHUNKS
+PACKED_LEN = _CPTR + MAX_CHUNKS + 1
+
+
+@njit(cache=True)
+def pack_rows_schedule(ptr, idx):
+    """``rows_schedule(ptr, idx)`` packed (see ``PACKED_LEN``)."""
+    start, order, cptr, _ = rows_schedule(ptr, idx)
+    C = order.shape[0]
+    out = np.zeros(PACKED_LEN, dtype=np.int64)
+    out[0] = C
+    out[1] = cptr.shape[0] - 1
+    out[_START:_START + C + 1] = start
+    out[_ORDER:_ORDER + C] = order
+    out[_CPTR:_CPTR + cptr.shape[0]] = cptr
+    return out
+
+
+@njit(cache=True)
+def unpack_rows_schedule(packed):
+    """(start, order, cptr) views of a packed row schedule."""
+    C = packed[0]
+    return (packed[_START:_START + C + 1], packed[_ORDER:_ORDER + C],
+            packed[_CPTR:_CPTR + packed[1] + 1])
+
+
+@njit(cache=True)
+def rows_schedule_fits(packed, ptr, idx):
+    """Whether a packed row schedule is still race-free for the stencil (ptr, idx): the chunks of
+    every colour, over their rows as they are now, touch disjoint element intervals. True after
+    any rebuild that only removes stencil entries (broken links)."""
+    start, order, cptr = unpack_rows_schedule(packed)
+    if start[start.shape[0] - 1] != ptr.shape[0] - 1:
+        return False
+    lo, hi = _row_intervals(ptr, idx, start)
+    for col in range(cptr.shape[0] - 1):
+        for q in range(cptr[col], cptr[col + 1]):
+            for r in range(q + 1, cptr[col + 1]):
+                a = order[q]
+                b = order[r]
+                if lo[a] <= hi[b] and lo[b] <= hi[a]:
+                    return False
+    return True
 
 
 def check_schedule(start, order, cptr, pairs_of_chunk) -> None:

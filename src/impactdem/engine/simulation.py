@@ -11,7 +11,7 @@ import numpy as np
 from ..errors import HealthError, ModelError
 from ..interfaces import ENERGY_BUCKETS, PHASES, POTENTIAL_BUCKETS, SetupContext, resolve
 from ..models.strain.operator import FLAG_NONE
-from . import bodies, codegen, threads, timestep
+from . import bodies, codegen, schedule, threads, timestep
 from .thread_choice import ThreadChoice
 
 #: Intact links an element needs to keep its strain fit (and so its stress) once links have
@@ -321,7 +321,8 @@ class Simulation:
         self._intact_seen = np.ones(m, dtype=bool)
         self.state_names.update(("intact", "break_time", "break_mode", "free", "damage",
                                  "fragment"))
-        strain_names = ("strain.ptr", "strain.idx", "strain.grad", "strain.sign", "strain.flag")
+        strain_names = ("strain.ptr", "strain.idx", "strain.grad", "strain.sign", "strain.flag",
+                        "strain.rows")
         scopes = [""] + [g.scope for g in self.groups]  # the joined operator and the bodies' own
         self.state_names.update(codegen.scoped(k, sc) for k in strain_names for sc in scopes
                                 if codegen.scoped(k, sc) in a)
@@ -540,6 +541,12 @@ class Simulation:
         strain. ``put(name, array)`` stores a result."""
         for name, arr in strain.rebuild(lattice, arrays, intact, new_links).items():
             put(name, arr)
+        rows = arrays.get("strain.rows")  # a link law's race-free row schedule (mls-stress)
+        if rows is not None and not schedule.rows_schedule_fits(rows, arrays["strain.ptr"],
+                                                                arrays["strain.idx"]):
+            # kept when it still fits (a rebuild only removes entries: restarts, which restore
+            # it, stay bit for bit); renewed in place otherwise
+            rows[...] = schedule.pack_rows_schedule(arrays["strain.ptr"], arrays["strain.idx"])
         need = link_law.min_intact_links(lattice.space) \
             if hasattr(link_law, "min_intact_links") else MIN_INTACT_LINKS
         count = np.bincount(arrays["links"][intact].ravel(), minlength=lattice.n_elements)

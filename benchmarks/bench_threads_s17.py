@@ -5,8 +5,10 @@ Modules (one scene, one set of arrays, the state restored before every sample):
 - ``serial``: the serial step module (what ``--threads 1`` runs);
 - ``parallel``: the parallel step module as the engine renders it (Mode H's stress fold-in and
   scatter in the race-free row colours, ``mls_stress.element_stress_forces_parallel``);
-- ``s16``: the same parallel module with that one import line swapped back to the serial
-  ``element_stress_forces`` (the step of session 16).
+- ``kicks apart``: the parallel module with the kicks and the drift in separate loops
+  (``codegen.render(fuse=False)``: three parallel regions per step for them instead of one);
+- ``s16``: that module with Mode H's import line swapped back to the serial
+  ``element_stress_forces``: the parallel step of session 16.
 
 Each configuration (module, threads) runs ``--steps`` steps from the same plastic state (the
 Taylor bar of examples/taylor_bar.toml at ``--across`` columns, 3 us into the impact); the figure
@@ -26,7 +28,6 @@ import math
 import os
 import tempfile
 import time
-from pathlib import Path
 
 import numba
 import numpy as np
@@ -71,13 +72,15 @@ def main() -> None:
     dim = a["x"].shape[1]
     serial = codegen.build(sim.kernels, sim.arg_names, dim=dim, parallel=False)
     par = codegen.build(sim.kernels, sim.arg_names, dim=dim, parallel=True)
-    source = Path(par.SOURCE_PATH).read_text()
-    if NEW not in source:
+    apart = codegen.render(sim.kernels, sim.arg_names, dim=dim, parallel=True, fuse=False)
+    if NEW not in apart:
         raise SystemExit(f"the parallel step has no line {NEW!r}")
     with tempfile.TemporaryDirectory() as tmp:
-        s16 = import_source(source.replace(NEW, OLD), tmp, "impactdem_step_s17_before")
-        mods = {"serial": serial, "parallel": par, "s16": s16}
-        configs = [("serial", 1), ("parallel", 1), ("parallel", 2), ("s16", 1), ("s16", 2)]
+        s16 = import_source(apart.replace(NEW, OLD), tmp, "impactdem_step_s17_s16")
+        mods = {"serial": serial, "parallel": par, "s16": s16,
+                "kicks apart": import_source(apart, tmp, "impactdem_step_s17_apart")}
+        configs = [("serial", 1), ("parallel", 1), ("parallel", 2), ("s16", 1), ("s16", 2),
+                   ("kicks apart", 2)]
         args = sim.args()
 
         def step(name, threads, steps):
@@ -101,13 +104,14 @@ def main() -> None:
         print(f"Taylor bar K = {opt.across} ({n} rings), {opt.steps} steps, min of "
               f"{opt.repeat} (wall time):")
         for c, t in best.items():
-            print(f"  {c[0]:8s} {c[1]} thread(s): {1e9 * t / opt.steps / n:6.1f} ns per "
+            print(f"  {c[0]:11s} {c[1]} thread(s): {1e9 * t / opt.steps / n:6.1f} ns per "
                   f"element-step = {n * opt.steps / t:.3g} element-steps/s")
         s1 = best[("serial", 1)]
         print(f"  2-thread speed-up against the serial module: parallel "
               f"{s1 / best[('parallel', 2)]:.2f}, s16 {s1 / best[('s16', 2)]:.2f}; against the "
               f"same module at 1 thread: {best[('parallel', 1)] / best[('parallel', 2)]:.2f}, "
-              f"{best[('s16', 1)] / best[('s16', 2)]:.2f}")
+              f"{best[('s16', 1)] / best[('s16', 2)]:.2f}; parallel with the kicks apart "
+              f"{s1 / best[('kicks apart', 2)]:.2f} against the serial module")
         phases(sim, par, s16, restore, opt.repeat * 5, best, opt.steps)
     print(f"load average after: {os.getloadavg()}")
 

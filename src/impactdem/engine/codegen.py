@@ -23,7 +23,7 @@ import numba
 from ..interfaces import ENERGY_BUCKETS, POTENTIAL_BUCKETS, Kernel, resolve
 from . import threads as _threads  # noqa: F401 (imported first: sets the OpenMP wait policy)
 
-TEMPLATE_VERSION = "3"
+TEMPLATE_VERSION = "4"
 CORE_ARRAYS = ("x", "X", "v", "f", "mass", "energy")
 SCALARS = ("t", "dt")
 FASTMATH = '{"nsz", "arcp", "contract", "reassoc"}'
@@ -184,11 +184,13 @@ def _variant(kern: Kernel, parallel: bool) -> str:
 
 
 def render(kernels: list[tuple[str, Kernel]], arg_names: list[str], dim: int = 2,
-           parallel: bool = False) -> str:
+           parallel: bool = False, fuse: bool = True) -> str:
     """Source of the step module. ``kernels``: (model prefix, kernel) in call order; ``dim``: the
     spatial dimension of the position arrays (n, dim); ``parallel``: the engine-written loops
     (links, kicks, drift) use ``prange`` (numba ``parallel=True``). The serial and the parallel
-    module add the forces in the same order (bit-identical forces)."""
+    module add the forces in the same order (bit-identical forces). ``fuse``: a step's last
+    half-kick, the next step's first and its drift in one pass where nothing runs between them
+    (False: separate loops, for benchmarks; the results are the same bit for bit)."""
     imports, loops, force_lines, internal_lines, constrain_lines, failure_lines = \
         [], [], [], [], [], []
     present = set(arg_names)
@@ -248,9 +250,44 @@ def render(kernels: list[tuple[str, Kernel]], arg_names: list[str], dim: int = 2
     par = ", parallel=True" if parallel else ""
     rng = "prange" if parallel else "range"
 
-    def kick():
-        return [f"        for i in {rng}(n):", "            a = 0.5 * dt / mass[i]",
-                *(f"            v[i, {c}] += a * f[i, {c}]" for c in ax)]
+    def kick(kicks=1, drift=False, ind="        "):
+        """The loop of ``kicks`` half-kicks (v += dt f / 2m) and, with ``drift``, the drift that
+        also zeroes the forces (x += dt v, f = 0), element by element in one pass."""
+        return [f"{ind}for i in {rng}(n):",
+                *([f"{ind}    a = 0.5 * dt / mass[i]"] if kicks else []),
+                *(f"{ind}    v[i, {c}] += a * f[i, {c}]" for _ in range(kicks) for c in ax),
+                *(f"{ind}    x[i, {c}] += dt * v[i, {c}]" for c in ax if drift),
+                *(f"{ind}    f[i, {c}] = 0.0" for c in ax if drift)]
+
+    # Nothing between a step's second half-kick and the next step's first (no constraint,
+    # failure or contact check): one pass does both and the drift (fewer passes over v and f,
+    # one parallel region instead of three). The same operations on every element, in the same
+    # order: bit-identical to the separate loops.
+    fused = fuse and not constrain_lines and not failure_lines and "pair_xref" not in arg_names
+    if fused:
+        steps = ["    if n_steps > 0:", *kick(drift=True, ind="        "),
+                 "    for step in range(n_steps):",
+                 "        t += dt",
+                 f"        _forces(t, dt, {sched}{args})",
+                 "        if step + 1 < n_steps:  # this step's last half-kick, the next's first",
+                 *kick(kicks=2, drift=True, ind="            "),
+                 "        else:",
+                 *kick(ind="            "),
+                 "        taken += 1"]
+    else:
+        steps = [
+            "    for step in range(n_steps):",
+            *kick(),
+            f"        constrain(t + 0.5 * dt, dt, {args})",
+            *kick(kicks=0, drift=True),  # drift, and zero the forces (one pass, one region)
+            "        t += dt",
+            f"        _forces(t, dt, {sched}{args})",
+            *kick(),
+            f"        constrain(t, dt, {args})",
+            "        taken += 1",
+            *([f"        nb = failure(t, dt, {args})", "        if nb > 0:", "            break"]
+              if failure_lines else []),
+            *(_rebuild_check(dim) if "pair_xref" in arg_names else [])]
 
     def wrapper(name, doc):
         return ["@njit(cache=True)", f"def {name}(t, dt, {args}):", f'    """{doc}"""',
@@ -310,20 +347,7 @@ def render(kernels: list[tuple[str, Kernel]], arg_names: list[str], dim: int = 2
         "    taken = 0",
         "    nb = 0",
         "    moved = 0",
-        "    for step in range(n_steps):",
-        *kick(),
-        f"        constrain(t + 0.5 * dt, dt, {args})",
-        f"        for i in {rng}(n):",  # drift, and zero the forces (one pass, one region)
-        *(f"            x[i, {c}] += dt * v[i, {c}]" for c in ax),
-        *(f"            f[i, {c}] = 0.0" for c in ax),
-        "        t += dt",
-        f"        _forces(t, dt, {sched}{args})",
-        *kick(),
-        f"        constrain(t, dt, {args})",
-        "        taken += 1",
-        *([f"        nb = failure(t, dt, {args})", "        if nb > 0:", "            break"]
-          if failure_lines else []),
-        *(_rebuild_check(dim) if "pair_xref" in arg_names else []),
+        *steps,
         "    ke = 0.0",
         "    for i in range(n):",
         "        ke += 0.5 * mass[i] * (" + " + ".join(f"v[i, {c}] * v[i, {c}]" for c in ax) + ")",

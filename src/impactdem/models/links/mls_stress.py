@@ -20,12 +20,13 @@ import attrs
 import numpy as np
 from numba import njit, prange
 
-from ...engine.schedule import pack_rows_schedule, unpack_rows_schedule
+from ...engine.parallel_scatter import scatter_dEdF_scheduled
+from ...engine.schedule import pack_rows_schedule
 from ...errors import ModelError
 from ...interfaces import Kernel, Model, Setup, SetupContext
 from ...params import in_range, param
 from .elastic import link_stiffness
-from .scatter import scatter_dEdF, scatter_row
+from .scatter import scatter_dEdF
 
 
 @njit(inline="always")
@@ -51,55 +52,49 @@ def stabilisation_link(l, i, j, dx, dy, d, X, F, dEdF, table):
     return fl * dx / d, fl * dy / d, 0.5 * fl * (d - ly)
 
 
-@njit(inline="always")
-def _fold_in_row(i, X, f, P, volume, dEdF, axisym, ptr, idx, grad, sign):
-    """Row i of ``element_stress_forces`` in one: dEdF_i += V0_i P_i, the scatter of row i,
-    then the hoop term of ring i (after the scatter: a store into f between the fold-in and the
-    scatter's reading of dEdF_i cost 2.5x, the block then being reloaded from memory)."""
-    V = volume[i]
-    for a in range(2):
-        for b in range(2):
-            dEdF[i, a, b] += V * P[i, a, b]
-    scatter_row(f, dEdF, ptr, idx, grad, sign, i)
-    if axisym:
-        f[i, 0] -= V * P[i, 2, 2] / X[i, 0]
+FASTMATH = {"nsz", "arcp", "contract", "reassoc"}
 
 
-# fastmath without nnan/ninf: NaN and Inf still reach the health check (7 % faster, measured).
-# Not cached on its own: it calls scatter_dEdF from another module (see engine/codegen.py).
-@njit(fastmath={"nsz", "arcp", "contract", "reassoc"})
-def element_stress_forces(X, f, P, volume, ptr, idx, grad, sign, dEdF, params, rows):
-    """Energy-consistent scatter of the element stresses (after the stabilisation links have
-    added their part to dEdF): f_j -= sum_i V0_i P_i . grad phi_j(X_i), and the hoop term
-    -V0_i P_tt,i / r0_i in axisymmetry (params[0] > 0). ``rows``: the packed row schedule of
-    the operator (used by the parallel variant only). Returns 0: the stored energy is the
-    material's."""
+def _fold_in(X, f, P, volume, dEdF, params):
+    """dEdF_i += V0_i P_i (in-plane block) and the hoop term -V0_i P_tt,i / r0_i on f[i] in
+    axisymmetry (params[0] > 0): element by element, so ``prange`` is race-free."""
     axisym = params[0] > 0.0
-    for i in range(X.shape[0]):
+    for i in prange(X.shape[0]):
         V = volume[i]
         for a in range(2):
             for b in range(2):
                 dEdF[i, a, b] += V * P[i, a, b]
         if axisym:
             f[i, 0] -= V * P[i, 2, 2] / X[i, 0]
+
+
+# fastmath without nnan/ninf: NaN and Inf still reach the health check (7 % faster, measured)
+_fold_in_serial = njit(fastmath=FASTMATH)(_fold_in)
+_fold_in_parallel = njit(fastmath=FASTMATH, parallel=True)(_fold_in)
+
+
+# Not cached on its own: it calls scatter_dEdF from another module (see engine/codegen.py).
+@njit
+def element_stress_forces(X, f, P, volume, ptr, idx, grad, sign, dEdF, params, rows):
+    """Energy-consistent scatter of the element stresses (after the stabilisation links have
+    added their part to dEdF): f_j -= sum_i V0_i P_i . grad phi_j(X_i), and the hoop term
+    -V0_i P_tt,i / r0_i in axisymmetry (params[0] > 0). ``rows``: the packed row schedule of
+    the operator (the parallel variant's). Returns 0: the stored energy is the material's."""
+    _fold_in_serial(X, f, P, volume, dEdF, params)
     scatter_dEdF(f, dEdF, ptr, idx, grad, sign)
     return 0.0
 
 
-@njit(fastmath={"nsz", "arcp", "contract", "reassoc"}, parallel=True)
+@njit
 def element_stress_forces_parallel(X, f, P, volume, ptr, idx, grad, sign, dEdF, params, rows):
-    """``element_stress_forces`` for the parallel step module: the rows run in the race-free
-    chunk colours of ``rows`` (engine/parallel_scatter.py), each row's fold-in fused into its
-    scatter (one pass, one parallel region per colour). Bit-identical for any thread count;
-    equal to the serial kernel to round-off (the order between rows of different chunks, and of
-    the hoop term among the additions into f[i], differ)."""
-    axisym = params[0] > 0.0
-    start, order, cptr = unpack_rows_schedule(rows)
-    for col in range(cptr.shape[0] - 1):
-        for q in prange(cptr[col], cptr[col + 1]):
-            c = order[q]
-            for i in range(start[c], start[c + 1]):
-                _fold_in_row(i, X, f, P, volume, dEdF, axisym, ptr, idx, grad, sign)
+    """``element_stress_forces`` for the parallel step module: the fold-in element-parallel,
+    the scatter in the race-free chunk colours of ``rows`` (engine/parallel_scatter.py).
+    Bit-identical for any thread count; equal to the serial kernel to round-off (the order
+    between rows of different chunks differs). Fusing the fold-in into the scatter's rows was
+    measured slower (1.2-2x at 1 thread: the hoop division then sits on the chain of additions
+    into f)."""
+    _fold_in_parallel(X, f, P, volume, dEdF, params)
+    scatter_dEdF_scheduled(f, dEdF, ptr, idx, grad, sign, rows)
     return 0.0
 
 

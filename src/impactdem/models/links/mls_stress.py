@@ -20,13 +20,12 @@ import attrs
 import numpy as np
 from numba import njit, prange
 
-from ...engine.parallel_scatter import scatter_dEdF_scheduled
-from ...engine.schedule import pack_rows_schedule
+from ...engine.schedule import pack_rows_schedule, unpack_rows_schedule
 from ...errors import ModelError
 from ...interfaces import Kernel, Model, Setup, SetupContext
 from ...params import in_range, param
 from .elastic import link_stiffness
-from .scatter import scatter_dEdF
+from .scatter import scatter_dEdF, scatter_row
 
 
 @njit(inline="always")
@@ -52,25 +51,21 @@ def stabilisation_link(l, i, j, dx, dy, d, X, F, dEdF, table):
     return fl * dx / d, fl * dy / d, 0.5 * fl * (d - ly)
 
 
+# fastmath without nnan/ninf: NaN and Inf still reach the health check (7 % faster, measured)
 FASTMATH = {"nsz", "arcp", "contract", "reassoc"}
 
 
-def _fold_in(X, f, P, volume, dEdF, params):
-    """dEdF_i += V0_i P_i (in-plane block) and the hoop term -V0_i P_tt,i / r0_i on f[i] in
-    axisymmetry (params[0] > 0): element by element, so ``prange`` is race-free."""
-    axisym = params[0] > 0.0
-    for i in prange(X.shape[0]):
+@njit(fastmath=FASTMATH)
+def _fold_in(X, f, P, volume, dEdF, axisym, r0, r1):
+    """dEdF_i += V0_i P_i (in-plane block) and, in axisymmetry, the hoop term -V0_i P_tt,i / r0_i
+    on f[i], for the elements r0 <= i < r1."""
+    for i in range(r0, r1):
         V = volume[i]
         for a in range(2):
             for b in range(2):
                 dEdF[i, a, b] += V * P[i, a, b]
         if axisym:
             f[i, 0] -= V * P[i, 2, 2] / X[i, 0]
-
-
-# fastmath without nnan/ninf: NaN and Inf still reach the health check (7 % faster, measured)
-_fold_in_serial = njit(fastmath=FASTMATH)(_fold_in)
-_fold_in_parallel = njit(fastmath=FASTMATH, parallel=True)(_fold_in)
 
 
 # Not cached on its own: it calls scatter_dEdF from another module (see engine/codegen.py).
@@ -80,21 +75,28 @@ def element_stress_forces(X, f, P, volume, ptr, idx, grad, sign, dEdF, params, r
     added their part to dEdF): f_j -= sum_i V0_i P_i . grad phi_j(X_i), and the hoop term
     -V0_i P_tt,i / r0_i in axisymmetry (params[0] > 0). ``rows``: the packed row schedule of
     the operator (the parallel variant's). Returns 0: the stored energy is the material's."""
-    _fold_in_serial(X, f, P, volume, dEdF, params)
+    _fold_in(X, f, P, volume, dEdF, params[0] > 0.0, 0, X.shape[0])
     scatter_dEdF(f, dEdF, ptr, idx, grad, sign)
     return 0.0
 
 
-@njit
+@njit(fastmath=FASTMATH, parallel=True)
 def element_stress_forces_parallel(X, f, P, volume, ptr, idx, grad, sign, dEdF, params, rows):
-    """``element_stress_forces`` for the parallel step module: the fold-in element-parallel,
-    the scatter in the race-free chunk colours of ``rows`` (engine/parallel_scatter.py).
-    Bit-identical for any thread count; equal to the serial kernel to round-off (the order
-    between rows of different chunks differs). Fusing the fold-in into the scatter's rows was
-    measured slower (1.2-2x at 1 thread: the hoop division then sits on the chain of additions
-    into f)."""
-    _fold_in_parallel(X, f, P, volume, dEdF, params)
-    scatter_dEdF_scheduled(f, dEdF, ptr, idx, grad, sign, rows)
+    """``element_stress_forces`` for the parallel step module: the rows run in the race-free
+    chunk colours of ``rows`` (engine/parallel_scatter.py), each chunk folding in its rows'
+    stresses before scattering them (one parallel region per colour). Bit-identical for any
+    thread count; equal to the serial kernel to round-off (the order between rows of different
+    chunks, and of the hoop term among the additions into f[i], differ). Fusing the fold-in into
+    each row's scatter was measured slower (1.2-2x at 1 thread: the hoop division then sits on
+    the chain of additions into f)."""
+    axisym = params[0] > 0.0
+    start, order, cptr = unpack_rows_schedule(rows)
+    for col in range(cptr.shape[0] - 1):
+        for q in prange(cptr[col], cptr[col + 1]):
+            c = order[q]
+            _fold_in(X, f, P, volume, dEdF, axisym, start[c], start[c + 1])
+            for i in range(start[c], start[c + 1]):
+                scatter_row(f, dEdF, ptr, idx, grad, sign, i)
     return 0.0
 
 

@@ -38,6 +38,13 @@ from impactdem.engine.schedule import link_schedule
 from impactdem.interfaces import resolve
 
 NEW = "element_stress_forces_parallel as k"
+
+
+@numba.njit(parallel=True, cache=True)
+def _region(out):
+    """One parallel region with next to no work: its start and barrier cost."""
+    for i in numba.prange(out.shape[0]):
+        out[i] += 1.0
 OLD = "element_stress_forces as k"
 
 
@@ -146,9 +153,21 @@ def phases(sim, par, s16, restore, repeat: int, best, steps: int) -> None:
           f"whole step {1e9 * whole[0] / n:.1f} / {1e9 * whole[1] / n:.1f}:")
     for name, t1, t2 in rows:
         print(f"  {name:58s} {1e9 * t1 / n:6.1f} {1e9 * t2 / n:6.1f}  {t1 / t2:5.2f}")
-    serial = sum(t1 for name, t1, t2 in rows if "(s16)" not in name and t1 / t2 < 1.15)
+    kern = [(t1, t2) for name, t1, t2 in rows[:-1] if "(s16)" not in name]
+    print(f"  the kernels alone: {1e9 * sum(t for t, _ in kern) / n:.1f} ns at 1 thread, "
+          f"{1e9 * sum(t for _, t in kern) / n:.1f} at 2: "
+          f"{sum(t for t, _ in kern) / sum(t for _, t in kern):.2f}x")
+    serial = sum(t1 for t1, t2 in kern if t1 / t2 < 1.15)
+    rows, links = a["strain.rows"], link_schedule(a["links"])
+    regions = 3 + (links[2].size - 1) + int(rows[1])  # kicks+drift, gather, J2; colours
+    out = np.zeros(2)
+    numba.set_num_threads(2)
+    t_region = _samples(lambda: _region(out), lambda: None, repeat * 20)
+    print(f"  parallel regions per step: {regions} (link loop {links[2].size - 1} colours, "
+          f"stress scatter {int(rows[1])}); an empty region at 2 threads {1e6 * t_region:.2f} "
+          f"us: {100 * regions * t_region / whole[1]:.1f} % of the 2-thread step")
     frac = serial / whole[0]
-    print(f"  phases that do not scale (ratio < 1.15): {100 * frac:.1f} % of the 1-thread step; "
+    print(f"  kernels that do not scale (ratio < 1.15): {100 * frac:.1f} % of the 1-thread step; "
           f"Amdahl limit at 2 threads {1 / (frac + (1 - frac) / 2):.2f}")
 
 

@@ -174,3 +174,26 @@ def test_axisymmetric_cylinder_bursts_with_hoop_cracking(axisymmetric_burst):
     assert abs(s["run_balance_error"]) < 0.01
     assert abs(s["energy"]["balance_error"]) < 0.01
     assert s["peak"]["ke_over_elastic_intact"] < 1e-3
+
+
+@pytest.mark.parametrize("fixture", ["splitting_run", "axisymmetric_burst"])
+def test_platen_force_equals_the_boundary_power_over_speed(fixture, request):
+    """Two independent readings of the platen load while the platen runs at full speed and
+    nothing has broken: the sum of the driven face's element forces (the nominal stress of the
+    study) and the boundary power dW/dt over the platen speed. In axisymmetry the face is two
+    half-rows R apart (the column ends); the top half-row alone read a third of the load.
+    Agreement within 1 % (measured < 0.03 %; the boundary work is sampled per frame, and its
+    central difference carries the frame-to-frame oscillation of the force)."""
+    ds, s = request.getfixturevalue(fixture)
+    c = pcff.stress_strain(ds)
+    c_power = pcff.stress_strain(ds.drop_vars("force"))
+    v = np.abs(ds["velocity"].values[:, pcff._driven(ds, pcff.specimen(ds)["axis"]),
+                                     pcff.specimen(ds)["axis"]]).mean(axis=1)
+    bt = np.asarray(ds["break_time"].values, dtype=float)
+    first = np.nanmin(bt) if np.isfinite(bt).any() else np.inf
+    # the power's central difference reaches one frame ahead: that frame must be intact too
+    ahead = np.r_[c["time"][1:], np.inf]
+    sel = (v > 0.999 * v.max()) & (ahead < first) & (c["stress"] > 0.3 * s["peak"]["stress"])
+    assert sel.sum() >= 10
+    ratio = c["stress"][sel] / c_power["stress"][sel]
+    assert np.all(np.abs(ratio - 1.0) < 0.01), (ratio.min(), ratio.max())

@@ -156,9 +156,18 @@ def specimen(ds: xr.Dataset) -> dict:
 
 
 def _driven(ds: xr.Dataset, axis: int) -> np.ndarray:
-    """Elements of the driven end (the largest reference coordinate along ``axis``)."""
+    """Elements of the driven end, as the ``velocity`` boundary's face selects them: loaded
+    along the hexagonal lattice's columns (axis 1: y, or z in axisymmetry; face ``top``), the
+    last element of every column, a face of two half-rows R apart (the top half-row alone
+    holds half the platen force); otherwise the elements within R/2 of the largest reference
+    coordinate (face ``right``: the last column; the 3D faces)."""
     X = np.asarray(ds["reference_position"].values)
     R = float(ds["section_radius"].values[0])
+    if X.shape[1] == 2 and axis == 1:
+        column = np.round(X[:, 0] / (0.5 * R)).astype(np.int64)
+        order = np.lexsort((X[:, 1], column))
+        last = np.r_[column[order][1:] != column[order][:-1], True]
+        return np.sort(order[last])
     return np.flatnonzero(X[:, axis] > X[:, axis].max() - 0.5 * R)
 
 

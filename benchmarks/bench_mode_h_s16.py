@@ -31,7 +31,7 @@ from pathlib import Path
 import numpy as np
 from numba import njit, prange
 
-from impactdem.bench import import_source, plastic_taylor
+from impactdem.bench import cpu_seconds_per_step, import_source, plastic_taylor
 from impactdem.models.strain import operator
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -130,11 +130,8 @@ def main() -> None:
                     fn(*g_args)
                 t_gather[name] = min(t_gather[name], (time.process_time() - t0) / 50)
             for name, mod in mods.items():
-                a = fresh()
-                mod.run(2, sim.time, sim.dt, *a)
-                t0 = time.process_time()
-                mod.run(opt.steps, sim.time, sim.dt, *a)
-                best[name] = min(best[name], (time.process_time() - t0) / opt.steps)
+                best[name] = min(best[name], cpu_seconds_per_step(mod, fresh(), sim.time,
+                                                                  sim.dt, opt.steps))
     print(f"Taylor bar K = {opt.across} ({n} rings), 1 process, min of {opt.repeat}:")
     for name, t in best.items():
         print(f"  {name:10s} {1e9 * t / n:6.1f} ns per element-step = {n / t:.3g} "

@@ -19,11 +19,10 @@ import argparse
 import math
 import os
 import tempfile
-import time
 
 import numpy as np
 
-from impactdem.bench import import_source, plastic_taylor
+from impactdem.bench import cpu_seconds_per_step, import_source, plastic_taylor
 from impactdem.engine import codegen
 
 
@@ -58,11 +57,8 @@ def main() -> None:
         best = dict.fromkeys(mods, math.inf)
         for _ in range(opt.repeat):
             for name, mod in mods.items():
-                a = fresh()
-                mod.run(2, sim.time, sim.dt, *a)
-                t0 = time.process_time()
-                mod.run(opt.steps, sim.time, sim.dt, *a)
-                best[name] = min(best[name], (time.process_time() - t0) / opt.steps)
+                best[name] = min(best[name], cpu_seconds_per_step(mod, fresh(), sim.time,
+                                                                  sim.dt, opt.steps))
     print(f"Taylor bar K = {opt.across} ({n} rings), serial module, min of {opt.repeat}:")
     for name, t in best.items():
         print(f"  {name:9s} {1e9 * t / n:6.1f} ns per element-step = {n / t:.3g} "

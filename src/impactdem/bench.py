@@ -58,6 +58,16 @@ def best_seconds(fn, repeat: int, min_time: float = 0.05) -> float:
     return best
 
 
+def cpu_seconds_per_step(module, args, t: float, dt: float, steps: int) -> float:
+    """CPU seconds per step of a step module's ``run`` from the state ``args`` (after two
+    warm-up steps): time.process_time, which the wait for a core on a shared machine does not
+    inflate. The Mode H benchmarks interleave their variants with it."""
+    module.run(2, t, dt, *args)
+    t0 = time.process_time()
+    module.run(steps, t, dt, *args)
+    return (time.process_time() - t0) / steps
+
+
 def plastic_taylor(across: int, after_s: float = 3e-6):
     """The default Taylor bar (examples/taylor_bar.toml) at ``across`` columns, stepped
     ``after_s`` [s] into the impact (plastic flow at the corner): the state the step-cost

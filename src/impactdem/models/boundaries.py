@@ -178,9 +178,21 @@ def constrain_velocity(t, v, mass, elements, params):
     params (d = v.shape[1], 2 or 3): d masks, d values [m/s], ramp_time [s]. Work = sum m
     (v_c - v_free) . v_c (the reaction impulse times the prescribed velocity).
     """
-    d = v.shape[1]
+    return prescribe_velocity(v, mass, elements, params, velocity_ramp(t, params, v.shape[1]))
+
+
+@njit(cache=True)
+def velocity_ramp(t, params, d):
+    """The start-up ramp factor min(1, t / ramp_time) (1 without a ramp)."""
     ramp = params[2 * d]
-    s = 1.0 if ramp <= 0.0 else min(1.0, t / ramp)
+    return 1.0 if ramp <= 0.0 else min(1.0, t / ramp)
+
+
+@njit(cache=True)
+def prescribe_velocity(v, mass, elements, params, s):
+    """v[e, c] = s * value_c for the constrained components; returns the constraint's work
+    sum m (v_c - v_free) . v_c [J]."""
+    d = v.shape[1]
     w = 0.0
     for k in range(elements.shape[0]):
         i = elements[k]

@@ -28,7 +28,7 @@ from numba import njit
 
 from ..interfaces import Kernel, Setup, SetupContext
 from ..params import non_negative, param, positive
-from .boundaries import PrescribedVelocity, _face_elements, _mask
+from .boundaries import PrescribedVelocity, _face_elements, _mask, prescribe_velocity, velocity_ramp
 
 #: columns of the ``control`` array
 S0, S1, T0, T1, DAMPING, DAMP_WORK = range(6)
@@ -47,23 +47,12 @@ def speed_factor(t, control):
     return control[0] + (control[1] - control[0]) * 0.5 * (1.0 - math.cos(math.pi * u))
 
 
-@njit(cache=True)
+@njit  # no cache=True: it calls boundaries.py's helpers (the step module's cache covers it)
 def constrain_velocity_controlled(t, v, mass, elements, params, control):
     """``constrain_velocity`` with the prescribed value times the speed factor s(t); returns
     the constraint's work sum m (v_c - v_free) . v_c [J]."""
-    d = v.shape[1]
-    ramp = params[2 * d]
-    s = 1.0 if ramp <= 0.0 else min(1.0, t / ramp)
-    s *= speed_factor(t, control)
-    w = 0.0
-    for k in range(elements.shape[0]):
-        i = elements[k]
-        for c in range(d):
-            if params[c] > 0.0:
-                vc = s * params[d + c]
-                w += mass[i] * (vc - v[i, c]) * vc
-                v[i, c] = vc
-    return w
+    s = velocity_ramp(t, params, v.shape[1]) * speed_factor(t, control)
+    return prescribe_velocity(v, mass, elements, params, s)
 
 
 @njit(cache=True)

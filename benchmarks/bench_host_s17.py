@@ -19,13 +19,12 @@ import argparse
 import math
 import os
 import tempfile
-import time
 
 import numba
 import numpy as np
 from numba import njit, prange
 
-from impactdem.bench import BYTES_PER_LINK, bench_simulation, import_source
+from impactdem.bench import BYTES_PER_LINK, bench_simulation, best_seconds, import_source
 from impactdem.engine import codegen
 
 
@@ -57,13 +56,8 @@ def _read(b):
 
 
 def best_of(fn, repeat: int) -> float:
-    fn()
-    best = math.inf
-    for _ in range(repeat):
-        t0 = time.perf_counter()
-        fn()
-        best = min(best, time.perf_counter() - t0)
-    return best
+    """Best seconds of one call of ``fn`` over ``repeat`` samples (after warm-up calls)."""
+    return best_seconds(fn, repeat, min_time=0.0)
 
 
 def main() -> None:

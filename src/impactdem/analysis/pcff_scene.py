@@ -45,6 +45,7 @@ import attrs
 
 from ..errors import SceneError
 from ..params import param
+from .pcff import p_wave_speed
 
 #: physics.md §5.2 defaults (SI)
 ALUMINA = {"model": "elastic", "density": 3900.0, "youngs_modulus": 370e9,
@@ -130,8 +131,7 @@ class PCFFConfig:
     @property
     def c_l(self) -> float:
         """[m/s] P-wave speed sqrt((lambda + 2 mu) / rho)"""
-        E, nu = ALUMINA["youngs_modulus"], ALUMINA["poisson_ratio"]
-        return math.sqrt(E * (1 - nu) / ((1 + nu) * (1 - 2 * nu)) / ALUMINA["density"])
+        return p_wave_speed(ALUMINA)
 
     @property
     def relax_damping(self) -> float:

@@ -255,8 +255,6 @@ class Simulation:
             self.time = float(t)
             n_steps -= taken
             self._after_chunk(broke, moved)
-            for c in self.controllers:
-                c.after_chunk(self, broke)
         return self.time
 
     def link_loop(self, prefix: str = "link_law"):
@@ -360,11 +358,14 @@ class Simulation:
 
     def _after_chunk(self, broke: int, moved: int) -> None:
         """Events between compiled chunks: links broke (topology, operator rows, fracture
-        energy) and/or the contact list is due (an element moved skin/2, or links broke)."""
+        energy) and/or the contact list is due (an element moved skin/2, or links broke); then
+        the models' controllers (engine/controller.py) see the state after those events."""
         if broke:
             self._links_broken()  # rebuilds the contact list itself
         elif moved and "pairs" in self.arrays:
             self._rebuild_contacts()
+        for c in self.controllers:
+            c.after_chunk(self, broke)
 
     # -- contact: candidate pairs of variable size, with their history -------------------------
     def _add_contact_arrays(self, ctx) -> None:
@@ -754,8 +755,6 @@ class Simulation:
                         frame_steps += taken
                         n -= taken
                         self._after_chunk(broke, moved)
-                        for c in self.controllers:
-                            c.after_chunk(self, broke)
                         if broke or moved:
                             break  # the chunk ended early: the next one re-plans the step
                 self.time = float(times[k])

@@ -178,14 +178,13 @@ def constrain_velocity(t, v, mass, elements, params):
     params (d = v.shape[1], 2 or 3): d masks, d values [m/s], ramp_time [s]. Work = sum m
     (v_c - v_free) . v_c (the reaction impulse times the prescribed velocity).
     """
-    return prescribe_velocity(v, mass, elements, params, velocity_ramp(t, params, v.shape[1]))
+    return prescribe_velocity(v, mass, elements, params, ramp_factor(t, params[2 * v.shape[1]]))
 
 
 @njit(cache=True)
-def velocity_ramp(t, params, d):
+def ramp_factor(t, ramp_time):
     """The start-up ramp factor min(1, t / ramp_time) (1 without a ramp)."""
-    ramp = params[2 * d]
-    return 1.0 if ramp <= 0.0 else min(1.0, t / ramp)
+    return 1.0 if ramp_time <= 0.0 else min(1.0, t / ramp_time)
 
 
 @njit(cache=True)
@@ -259,8 +258,7 @@ def constrain_affine(t, v, X, mass, elements, params):
     the constraint's work (as constrain_velocity). params (d = v.shape[1]): d masks, d rates
     [1/s], d origin coordinates [m], ramp_time [s]."""
     d = v.shape[1]
-    ramp = params[3 * d]
-    s = 1.0 if ramp <= 0.0 else min(1.0, t / ramp)
+    s = ramp_factor(t, params[3 * d])
     w = 0.0
     for k in range(elements.shape[0]):
         i = elements[k]

@@ -28,7 +28,7 @@ from numba import njit
 
 from ..interfaces import Kernel, Setup, SetupContext
 from ..params import non_negative, param, positive
-from .boundaries import PrescribedVelocity, _face_elements, _mask, prescribe_velocity, velocity_ramp
+from .boundaries import PrescribedVelocity, prescribe_velocity, ramp_factor
 
 #: columns of the ``control`` array
 S0, S1, T0, T1, DAMPING, DAMP_WORK = range(6)
@@ -51,7 +51,7 @@ def speed_factor(t, control):
 def constrain_velocity_controlled(t, v, mass, elements, params, control):
     """``constrain_velocity`` with the prescribed value times the speed factor s(t); returns
     the constraint's work sum m (v_c - v_free) . v_c [J]."""
-    s = velocity_ramp(t, params, v.shape[1]) * speed_factor(t, control)
+    s = ramp_factor(t, params[2 * v.shape[1]]) * speed_factor(t, control)
     return prescribe_velocity(v, mass, elements, params, s)
 
 
@@ -106,17 +106,16 @@ class ControlledVelocity(PrescribedVelocity):
                             "fallen by this fraction of its maximum", validator=positive)
 
     def setup(self, ctx: SetupContext) -> Setup:
-        elements = _face_elements(ctx, self.face, ctx.key)
-        m0, m1 = _mask(ctx, self.components, ctx.key)
-        v0, v1 = self._values()
-        params = np.array([m0, m1, v0, v1, self.ramp_time])
+        """The ``velocity`` boundary's face and parameters, its constraint kernel replaced by the
+        controlled one, plus the damping kernel and the ``control`` state array."""
+        base = super().setup(ctx)
         control = np.array([1.0, 1.0, 0.0, 0.0, 0.0, 0.0])
+        (constrain,) = base.kernels
         kernels = [Kernel("boundary", relaxation_damping,
                           ("v", "f", "mass", "self.control", "dt"), energy="dissipated"),
                    Kernel("constrain", constrain_velocity_controlled,
-                          ("t", "v", "mass", "self.elements", "self.params", "self.control"),
-                          energy="boundary_work")]
-        return Setup(arrays={"elements": elements, "params": params, "control": control},
+                          (*constrain.args, "self.control"), energy=constrain.energy)]
+        return Setup(arrays={**base.arrays, "control": control},
                      kernels=kernels, state=("control",),
                      derived={"relaxation damping c [1/s]": self.damping,
                               "look-ahead window [s]": self.window})

@@ -35,6 +35,8 @@ import numpy as np
 from numba.core import types
 
 ENV_IN_PROCESS = "IMPACTDEM_COMPILE_IN_PROCESS"
+#: starts every reply line of the child (anything else a kernel module prints is skipped)
+_REPLY = "impactdem-compile-child: "
 
 #: entry points of a step module the engine calls from Python, with the types of their leading
 #: scalars (n_steps, t [s], dt [s]); the arrays follow (Simulation.args)
@@ -99,10 +101,10 @@ class _Child:
     def ask(self, request: dict) -> dict:
         self.proc.stdin.write(json.dumps(request) + "\n")
         self.proc.stdin.flush()
-        line = self.proc.stdout.readline()
-        if not line:
-            raise RuntimeError(f"the compiling child ended (exit status {self.proc.poll()})")
-        return json.loads(line)
+        for line in self.proc.stdout:
+            if line.startswith(_REPLY):
+                return json.loads(line[len(_REPLY):])
+        raise RuntimeError(f"the compiling child ended (exit status {self.proc.wait()})")
 
     def close(self) -> None:
         try:
@@ -178,7 +180,7 @@ def _serve() -> None:
             reply = {"ok": True}
         except Exception as exc:  # noqa: BLE001 - reported to the parent, which falls back
             reply = {"ok": False, "error": f"{type(exc).__name__}: {exc}"}
-        sys.stdout.write(json.dumps(reply) + "\n")
+        sys.stdout.write(_REPLY + json.dumps(reply) + "\n")
         sys.stdout.flush()
 
 

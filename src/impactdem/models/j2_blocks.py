@@ -48,8 +48,9 @@ def _block(F, P, sigma, state, volume, i0, i1, K, mu, y0, H):
     w = np.empty((_NROW, BLOCK))  # its own: LLVM then knows it aliases nothing (vectorises)
     nb = i1 - i0
     r3muH = 1.0 / (3.0 * mu + H)
+    ui0 = np.uint64(i0)  # unsigned element indices: no wraparound test per access
     for j in range(nb):  # gather into rows (structure of arrays)
-        i = i0 + j
+        i = ui0 + np.uint64(j)
         w[0, j] = F[i, 0, 0]
         w[1, j] = F[i, 0, 1]
         w[2, j] = F[i, 1, 0]
@@ -161,9 +162,9 @@ def _block(F, P, sigma, state, volume, i0, i1, K, mu, y0, H):
     e_total = 0.0
     wp = 0.0
     for j in range(nb):  # scatter back
-        i = i0 + j
+        i = ui0 + np.uint64(j)
         if w[26, j] == 0.0:  # out of the vector log's range (or NaN): libm path
-            e, dw = _libm_element(F, P, sigma, state, volume, i, K, mu, y0, H)
+            e, dw = _libm_element(F, P, sigma, state, volume, i0 + j, K, mu, y0, H)
             e_total += e
             wp += dw
             continue

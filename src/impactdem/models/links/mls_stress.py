@@ -58,8 +58,9 @@ FASTMATH = {"nsz", "arcp", "contract", "reassoc"}
 @njit(fastmath=FASTMATH)
 def _fold_in(X, f, P, volume, dEdF, axisym, r0, r1):
     """dEdF_i += V0_i P_i (in-plane block) and, in axisymmetry, the hoop term -V0_i P_tt,i / r0_i
-    on f[i], for the elements r0 <= i < r1."""
-    for i in range(r0, r1):
+    on f[i], for the elements r0 <= i < r1 (unsigned indices: docs/performance.md, "Unsigned
+    indices")."""
+    for i in range(np.uint64(r0), np.uint64(r1)):
         V = volume[i]
         for a in range(2):
             for b in range(2):

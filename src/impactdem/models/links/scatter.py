@@ -1,28 +1,32 @@
 """Energy-consistent scatter of per-element dE/dF through the strain-recovery operator."""
 
+import numpy as np
 from numba import njit
 
 
 @njit(inline="always")
 def scatter_row(f, T, ptr, idx, grad, sign, i):
     """Row i of :func:`scatter_dEdF` (shared with the race-free parallel scatter,
-    engine/parallel_scatter.py, so both add the same terms in the same order)."""
-    t00 = T[i, 0, 0]
-    t01 = T[i, 0, 1]
-    t10 = T[i, 1, 0]
-    t11 = T[i, 1, 1]
+    engine/parallel_scatter.py, so both add the same terms in the same order). Unsigned indices:
+    no negative-index wraparound per access (docs/performance.md, "Unsigned indices")."""
+    one = np.uint64(1)
+    ui = np.uint64(i)
+    t00 = T[ui, 0, 0]
+    t01 = T[ui, 0, 1]
+    t10 = T[ui, 1, 0]
+    t11 = T[ui, 1, 1]
     sx = 0.0
     sy = 0.0
-    for k in range(ptr[i], ptr[i + 1]):
-        j = idx[k]
+    for k in range(np.uint64(ptr[ui]), np.uint64(ptr[ui + one])):
+        j = np.uint64(idx[k])
         gx = t00 * grad[k, 0] + t01 * grad[k, 1]
         gy = t10 * grad[k, 0] + t11 * grad[k, 1]
         f[j, 0] -= sign[k] * gx
         f[j, 1] -= gy
         sx += gx
         sy += gy
-    f[i, 0] += sx
-    f[i, 1] += sy
+    f[ui, 0] += sx
+    f[ui, 1] += sy
 
 
 # fastmath without nnan/ninf: NaN and Inf still reach the health check (7 % faster, measured)

@@ -200,30 +200,35 @@ def gradient_row(u, x, X, F, ptr, idx, grad, sign, axisymmetric, i):
     :func:`apply_gradient` (also the fused element pass of benchmarks/bench_fused.py).
     ``inline="always"``: compiled with the caller's fastmath flags (``apply_gradient``'s serial
     and parallel variants have the same: none). As a separate call it cost 26 ns per element
-    against 13 inlined with fastmath (Taylor bar K = 24)."""
-    uix = u[i, 0]
-    uiy = u[i, 1]
+    against 13 inlined with fastmath (Taylor bar K = 24). The arrays are indexed with unsigned
+    integers (``ui``, ``k``, ``j``): numba then emits no negative-index wraparound per access,
+    0.76 of the time, bit-identical (docs/performance.md, "Unsigned indices"); note
+    ``ui + one``: uint64 + int64 would be a float64 in numba."""
+    one = np.uint64(1)
+    ui = np.uint64(i)
+    uix = u[ui, 0]
+    uiy = u[ui, 1]
     g00 = 0.0
     g01 = 0.0
     g10 = 0.0
     g11 = 0.0
-    for k in range(ptr[i], ptr[i + 1]):
-        j = idx[k]
+    for k in range(np.uint64(ptr[ui]), np.uint64(ptr[ui + one])):
+        j = np.uint64(idx[k])
         dux = sign[k] * u[j, 0] - uix
         duy = u[j, 1] - uiy
         g00 += dux * grad[k, 0]
         g01 += dux * grad[k, 1]
         g10 += duy * grad[k, 0]
         g11 += duy * grad[k, 1]
-    F[i, 0, 0] = 1.0 + g00
-    F[i, 0, 1] = g01
-    F[i, 1, 0] = g10
-    F[i, 1, 1] = 1.0 + g11
-    F[i, 0, 2] = 0.0
-    F[i, 1, 2] = 0.0
-    F[i, 2, 0] = 0.0
-    F[i, 2, 1] = 0.0
-    F[i, 2, 2] = x[i, 0] / X[i, 0] if axisymmetric else 1.0
+    F[ui, 0, 0] = 1.0 + g00
+    F[ui, 0, 1] = g01
+    F[ui, 1, 0] = g10
+    F[ui, 1, 1] = 1.0 + g11
+    F[ui, 0, 2] = 0.0
+    F[ui, 1, 2] = 0.0
+    F[ui, 2, 0] = 0.0
+    F[ui, 2, 1] = 0.0
+    F[ui, 2, 2] = x[ui, 0] / X[ui, 0] if axisymmetric else 1.0
 
 
 def apply_gradient(x, X, F, ptr, idx, grad, sign, params):

@@ -75,18 +75,19 @@ def stabilisation_link3(l, i, j, dx, dy, dz, d, X, F, dEdF, table):
 def element_stress_forces3(f, volume, P, ptr, idx, grad, sign, dEdF):
     """T_i = dEdF_i (stabilisation) + V0_i P_i, scattered through the operator:
     f_j -= s_k T_i g_k (s_k the reflection of a mirror ghost entry), f_i += sum_k T_i g_k.
-    Returns 0 (energies are booked by the stress and link kernels)."""
+    Returns 0 (energies are booked by the stress and link kernels). One 3x3 scratch for all
+    elements, unsigned stencil indices (docs/performance.md, "Unsigned indices")."""
+    t = np.empty((3, 3))
     for i in range(f.shape[0]):
         V = volume[i]
-        t = np.empty((3, 3))
         for a in range(3):
             for b in range(3):
                 t[a, b] = dEdF[i, a, b] + V * P[i, a, b]
         s0 = 0.0
         s1 = 0.0
         s2 = 0.0
-        for k in range(ptr[i], ptr[i + 1]):
-            j = idx[k]
+        for k in range(np.uint64(ptr[i]), np.uint64(ptr[i + 1])):
+            j = np.uint64(idx[k])
             g0 = grad[k, 0]
             g1 = grad[k, 1]
             g2 = grad[k, 2]

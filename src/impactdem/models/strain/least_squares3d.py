@@ -200,13 +200,15 @@ def consistent_gradients3(ptr, idx, grad, flag, X, volume, interior, sign=None, 
 @njit(cache=True)
 def apply_gradient3(x, X, F, ptr, idx, grad, sign):
     """F_i = I + sum_k (s_k u_j - u_i) (x) g_k over the CSR row of i (3D; s_k the reflection
-    of a mirror ghost, 1 for a real neighbour). Returns 0 (no energy)."""
+    of a mirror ghost, 1 for a real neighbour). Returns 0 (no energy). Unsigned stencil
+    indices: no negative-index wraparound per access (docs/performance.md, "Unsigned
+    indices")."""
     for i in range(x.shape[0]):
         for a in range(3):
             for b in range(3):
                 F[i, a, b] = 1.0 if a == b else 0.0
-        for k in range(ptr[i], ptr[i + 1]):
-            j = idx[k]
+        for k in range(np.uint64(ptr[i]), np.uint64(ptr[i + 1])):
+            j = np.uint64(idx[k])
             for a in range(3):
                 du = sign[k, a] * (x[j, a] - X[j, a]) - (x[i, a] - X[i, a])
                 for b in range(3):

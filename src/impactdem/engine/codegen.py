@@ -252,8 +252,10 @@ def render(kernels: list[tuple[str, Kernel]], arg_names: list[str], dim: int = 2
 
     def kick(kicks=1, drift=False, ind="        "):
         """The loop of ``kicks`` half-kicks (v += dt f / 2m) and, with ``drift``, the drift that
-        also zeroes the forces (x += dt v, f = 0), element by element in one pass."""
-        return [f"{ind}for i in {rng}(n):",
+        also zeroes the forces (x += dt v, f = 0), element by element in one pass. Unsigned
+        element index: no negative-index wraparound per access, which ``prange``'s chunk bounds
+        would otherwise cost (docs/performance.md, "Unsigned indices")."""
+        return [f"{ind}for e in {rng}(n):", f"{ind}    i = np.uint64(e)",
                 *([f"{ind}    a = 0.5 * dt / mass[i]"] if kicks else []),
                 *(f"{ind}    v[i, {c}] += a * f[i, {c}]" for _ in range(kicks) for c in ax),
                 *(f"{ind}    x[i, {c}] += dt * v[i, {c}]" for c in ax if drift),

@@ -33,6 +33,7 @@ import threading
 import numba
 import numpy as np
 from numba.core import types
+from numba.core.compiler_lock import global_compiler_lock
 
 ENV_IN_PROCESS = "IMPACTDEM_COMPILE_IN_PROCESS"
 #: starts every reply line of the child (anything else a kernel module prints is skipped)
@@ -83,7 +84,10 @@ def _load_cached(dispatcher, sig) -> bool:
 
 
 def _missing(module, sigs) -> list[str]:
-    return [name for name, sig in sigs.items() if not _load_cached(getattr(module, name), sig)]
+    """Entry points whose signature numba's cache does not have (the others are loaded)."""
+    with global_compiler_lock:  # as Dispatcher.compile: another thread may compile meanwhile
+        return [name for name, sig in sigs.items()
+                if not _load_cached(getattr(module, name), sig)]
 
 
 class _Child:

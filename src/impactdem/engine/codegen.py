@@ -23,7 +23,7 @@ import numba
 from ..interfaces import ENERGY_BUCKETS, POTENTIAL_BUCKETS, Kernel, resolve
 from . import threads as _threads  # noqa: F401 (imported first: sets the OpenMP wait policy)
 
-TEMPLATE_VERSION = "4"
+TEMPLATE_VERSION = "5"
 CORE_ARRAYS = ("x", "X", "v", "f", "mass", "energy")
 SCALARS = ("t", "dt")
 FASTMATH = '{"nsz", "arcp", "contract", "reassoc"}'
@@ -92,6 +92,11 @@ def _link_loop(k: int, prefix: str, kern: Kernel, dim: int, present: set, parall
     (``prange``) when ``parallel``; the order of the additions into every element is the same for
     any thread count, and the same in the serial module. Two functions: ``link_loop{k}(...)``
     (the arrays only; computes the schedule) and ``_link_loop{k}(..., lsched)``.
+
+    The loop indexes its own arrays with unsigned copies of l, i, j (``ul``, ``ui``, ``uj``):
+    numba then emits no negative-index wraparound per access (0.86-0.92 of the loop's time on
+    the elastic block, bit-identical; docs/performance.md, "The link loop in blocks"). The body
+    still gets l, i, j as int64, so its arithmetic on them keeps numba's signed typing.
     """
     names = link_loop_params(prefix, kern, present)
     core = _loop_core(kern, present)
@@ -113,12 +118,13 @@ def _link_loop(k: int, prefix: str, kern: Kernel, dim: int, present: set, parall
               f"        for q in {rng}(cptr[col], cptr[col + 1]):",
               "            c = order[q]",
               "            ec = 0.0",
-              "            for l in range(start[c], start[c + 1]):"]
+              "            for ul in range(np.uint64(start[c]), np.uint64(start[c + 1])):"]
     ind = " " * 16
     if "intact" in present:
-        lines += [ind + "if intact[l] == 0:", ind + "    continue"]
-    lines += [ind + "i = links[l, 0]", ind + "j = links[l, 1]"]
-    lines += [ind + f"d{a} = x[j, {c}] - x[i, {c}]" for c, a in enumerate(ax)]
+        lines += [ind + "if intact[ul] == 0:", ind + "    continue"]
+    lines += [ind + "l = np.int64(ul)", ind + "i = links[ul, 0]", ind + "j = links[ul, 1]",
+              ind + "ui = np.uint64(i)", ind + "uj = np.uint64(j)"]
+    lines += [ind + f"d{a} = x[uj, {c}] - x[ui, {c}]" for c, a in enumerate(ax)]
     lines += [ind + "d = math.sqrt(" + " + ".join(f"{c} * {c}" for c in comps) + ")"]
     outs = [f"f{a}" for a in ax]
 
@@ -132,14 +138,14 @@ def _link_loop(k: int, prefix: str, kern: Kernel, dim: int, present: set, parall
     lines += [ind + f"{', '.join(outs)}, el = k{k}(l, i, j, {', '.join(comps)}, d"
               + "".join(f", {arg(s)}" for s in kern.args) + ")"]
     if "link_e" in present:
-        lines += [ind + "link_e[l] += el"]
+        lines += [ind + "link_e[ul] += el"]
     if "link_scale" in present:
-        lines += [ind + "s = link_scale[l]", *(ind + f"f{a} *= s" for a in ax),
+        lines += [ind + "s = link_scale[ul]", *(ind + f"f{a} *= s" for a in ax),
                   ind + "el *= s"]
     for c, a in enumerate(ax):
-        lines += [ind + f"f[i, {c}] += f{a}", ind + f"f[j, {c}] -= f{a}"]
+        lines += [ind + f"f[ui, {c}] += f{a}", ind + f"f[uj, {c}] -= f{a}"]
     if "link_f" in present:  # the force of the link on element i [N], for virial stresses
-        lines += [ind + f"link_f[l, {c}] += f{a}" for c, a in enumerate(ax)]
+        lines += [ind + f"link_f[ul, {c}] += f{a}" for c, a in enumerate(ax)]
     lines += [ind + "ec += el", "            echunk[c] = ec"]
     lines += ["    e = 0.0", "    for c in range(echunk.shape[0]):", "        e += echunk[c]"]
     if uses_energy:

@@ -53,14 +53,18 @@ def link_stiffness(lattice, E: float, nu: float, *, full_cells: bool = True) -> 
 @njit(inline="always")
 def elastic_link(l, i, j, dx, dy, d, X, table):
     """Normal + tangential spring of link l (the engine writes the loop around it); table columns:
-    k_n, k_s, L0, s0x, s0y. Returns the force on i and the link energy."""
-    kn = table[l, 0]
-    ks = table[l, 1]
-    dn = d - table[l, 2]
-    us = ((dx - (X[j, 0] - X[i, 0])) * table[l, 3] + (dy - (X[j, 1] - X[i, 1])) * table[l, 4])
+    k_n, k_s, L0, s0x, s0y. Returns the force on i and the link energy. The arrays are indexed
+    with unsigned copies of l, i, j (no negative-index wraparound per access:
+    docs/performance.md, "The link loop in blocks")."""
+    ul, ui, uj = np.uint64(l), np.uint64(i), np.uint64(j)
+    kn = table[ul, 0]
+    ks = table[ul, 1]
+    dn = d - table[ul, 2]
+    us = ((dx - (X[uj, 0] - X[ui, 0])) * table[ul, 3] + (dy - (X[uj, 1] - X[ui, 1]))
+          * table[ul, 4])
     fn = kn * dn / d
     fs = ks * us
-    return (fn * dx + fs * table[l, 3], fn * dy + fs * table[l, 4],
+    return (fn * dx + fs * table[ul, 3], fn * dy + fs * table[ul, 4],
             0.5 * (kn * dn * dn + ks * us * us))
 
 
@@ -106,7 +110,11 @@ class ElasticLinks(Model):
         d = X[links[:, 1]] - X[links[:, 0]]
         L0 = np.linalg.norm(d, axis=1)
         kn = link_stiffness(lat, E, nu)
-        table = np.column_stack([kn, (1.0 - 4.0 * nu) * kn, L0, -d[:, 1] / L0, d[:, 0] / L0])
+        # column-major: the loop reads each column as a stream (bit-identical, faster at 1e6
+        # links; docs/performance.md, "The link loop in blocks"). No fastmath: the serial and
+        # the parallel module would then differ by round-off (and so would their stable dt)
+        table = np.asfortranarray(np.column_stack([kn, (1.0 - 4.0 * nu) * kn, L0, -d[:, 1] / L0,
+                                                   d[:, 0] / L0]))
         kernels = [Kernel("link", elastic_link, ("X", "self.table"))]
         arrays = {"table": table}
         if lat.axisymmetric:

@@ -32,22 +32,25 @@ from .scatter import scatter_dEdF, scatter_row
 def stabilisation_link(l, i, j, dx, dy, d, X, F, dEdF, table):
     """Non-affine stabilisation of link l: E_l = ½ k (|x_ij| - |F_bar X_ij|)^2 (the engine writes
     the loop). Its derivative through F_bar goes into dEdF of both elements; table: k_stab [N/m].
-    Returns the force on i and the link energy [J]."""
-    X0 = X[j, 0] - X[i, 0]
-    X1 = X[j, 1] - X[i, 1]
-    y0 = 0.5 * ((F[i, 0, 0] + F[j, 0, 0]) * X0 + (F[i, 0, 1] + F[j, 0, 1]) * X1)
-    y1 = 0.5 * ((F[i, 1, 0] + F[j, 1, 0]) * X0 + (F[i, 1, 1] + F[j, 1, 1]) * X1)
+    Returns the force on i and the link energy [J]. The arrays are indexed with unsigned copies
+    of l, i, j (no negative-index wraparound per access: docs/performance.md, "The link loop in
+    blocks")."""
+    ul, ui, uj = np.uint64(l), np.uint64(i), np.uint64(j)
+    X0 = X[uj, 0] - X[ui, 0]
+    X1 = X[uj, 1] - X[ui, 1]
+    y0 = 0.5 * ((F[ui, 0, 0] + F[uj, 0, 0]) * X0 + (F[ui, 0, 1] + F[uj, 0, 1]) * X1)
+    y1 = 0.5 * ((F[ui, 1, 0] + F[uj, 1, 0]) * X0 + (F[ui, 1, 1] + F[uj, 1, 1]) * X1)
     ly = math.sqrt(y0 * y0 + y1 * y1)
-    fl = table[l, 0] * (d - ly)
+    fl = table[ul, 0] * (d - ly)
     h = -0.5 * fl / ly
-    dEdF[i, 0, 0] += h * y0 * X0
-    dEdF[i, 0, 1] += h * y0 * X1
-    dEdF[i, 1, 0] += h * y1 * X0
-    dEdF[i, 1, 1] += h * y1 * X1
-    dEdF[j, 0, 0] += h * y0 * X0
-    dEdF[j, 0, 1] += h * y0 * X1
-    dEdF[j, 1, 0] += h * y1 * X0
-    dEdF[j, 1, 1] += h * y1 * X1
+    dEdF[ui, 0, 0] += h * y0 * X0
+    dEdF[ui, 0, 1] += h * y0 * X1
+    dEdF[ui, 1, 0] += h * y1 * X0
+    dEdF[ui, 1, 1] += h * y1 * X1
+    dEdF[uj, 0, 0] += h * y0 * X0
+    dEdF[uj, 0, 1] += h * y0 * X1
+    dEdF[uj, 1, 0] += h * y1 * X0
+    dEdF[uj, 1, 1] += h * y1 * X1
     return fl * dx / d, fl * dy / d, 0.5 * fl * (d - ly)
 
 

@@ -25,8 +25,10 @@ element-step) and the Taylor bar (examples/taylor_bar.toml at ``--across`` colum
 the impact: its stabilisation link loop and the whole step, 40 steps per call); all CPU time
 (``time.process_time``). Every variant's link forces and link energy, and the positions and
 velocities after the timed number of steps, are compared with ``before`` ("bit-identical" or
-the largest differences relative to the largest value). ``--asm`` counts packed (vector) and scalar square roots and divisions
-in each variant's link loop (``inspect_asm``).
+the largest differences relative to the largest value). ``--asm`` counts packed (vector) and
+scalar square roots and divisions in each variant's link loop (``inspect_asm``), and in two
+one-line loops: dx / |d| over contiguous arrays and gathered through a link list
+(``gather_probe``: what LLVM vectorises on this CPU).
 
     NUMBA_NUM_THREADS=1 taskset -c 1 python benchmarks/bench_link_blocks.py \\
         [--links 1e4 1e5 1e6] [--across 24] [--blocks 64 128 256] [--repeat 30] [--asm]
@@ -245,6 +247,36 @@ def report(sim, what, var, opt, steps, tmp, triad):
             print(f"  asm {name:13s} {asm_counts(fn, args)}")
 
 
+@numba.njit(error_model="numpy")
+def _unit_contiguous(dx, dy, out):
+    for b in range(dx.shape[0]):
+        out[b] = dx[b] / math.sqrt(dx[b] * dx[b] + dy[b] * dy[b])
+
+
+@numba.njit(error_model="numpy")
+def _unit_gathered(x, links, out):
+    for l in range(links.shape[0]):
+        i = np.uint64(links[l, 0])
+        j = np.uint64(links[l, 1])
+        dx = x[j, 0] - x[i, 0]
+        dy = x[j, 1] - x[i, 1]
+        out[l] = dx / math.sqrt(dx * dx + dy * dy)
+
+
+def gather_probe() -> None:
+    """What LLVM vectorises on this CPU: dx / |d| over contiguous arrays against the same with
+    dx, dy gathered through a link list (``error_model="numpy"``: no zero test; no scatter)."""
+    rng = np.random.default_rng(0)
+    x, links = rng.random((1000, 2)), rng.integers(0, 1000, (3000, 2))
+    cases = {"contiguous": (_unit_contiguous, (x[:, 0].copy(), x[:, 1].copy(), np.empty(1000))),
+             "gathered": (_unit_gathered, (x, links, np.empty(3000)))}
+    print(f"gather probe (LLVM target {numba.core.config.CPU_NAME or 'host'}: "
+          f"{__import__('llvmlite.binding').binding.get_host_cpu_name()}):")
+    for name, (fn, args) in cases.items():
+        fn(*args)
+        print(f"  {name:10s} {asm_counts(fn, args)}")
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--links", type=float, nargs="*", default=[1e4, 1e5, 1e6])
@@ -254,6 +286,8 @@ def main() -> None:
     ap.add_argument("--asm", action="store_true")
     opt = ap.parse_args()
     print(f"load average before: {os.getloadavg()}; CPUs {sorted(os.sched_getaffinity(0))}")
+    if opt.asm:
+        gather_probe()
     with tempfile.TemporaryDirectory() as tmp:
         sys.path.insert(0, tmp)  # the step variants import their old link laws from there
         for m in opt.links:

@@ -13,7 +13,9 @@ its link loop, imported from throw-away files and timed side by side, interleave
   calls the link law and keeps fx, fy(, fz), e in buffers of the chunk (L1-resident), a second
   adds them into f (and the link records) in link order. Not in the engine: measured slower
   (docs/performance.md, "The link loop in blocks");
-- ``numpy errors``: the loop as is compiled with ``error_model="numpy"`` (not kept);
+- ``numpy errors``: the loop as is compiled with ``error_model="numpy"`` (not kept), and the
+  middle block size of ``--blocks`` compiled so (``B=..., np.err.``: no zero test before the
+  divisions, which alone would keep LLVM from vectorising the first pass);
 - on the elastic block also the levers one at a time: ``unsigned`` (the unsigned indices with
   the table row-major as before; ``as is`` also reads it column-major), ``fastmath`` and
   ``int32 links`` (measured, not kept).
@@ -132,8 +134,13 @@ def variants(sim, blocks, tmp, tag, levers):
     assert LOOP in src, "the rendered link loop changed: update this benchmark"
     srcs = {"before": signed(src, sim, tmp, tag), "as is": src,
             **{f"B={b}": blocked(src, b) for b in blocks}}
-    srcs["numpy errors"] = re.sub(r"@njit\(cache=True([^)]*)\)\ndef _link_loop",
-                                  r'@njit(cache=True\1, error_model="numpy")\ndef _link_loop', src)
+    def numpy_errors(text):
+        return re.sub(r"@njit\(cache=True([^)]*)\)\ndef _link_loop",
+                      r'@njit(cache=True\1, error_model="numpy")\ndef _link_loop', text)
+
+    srcs["numpy errors"] = numpy_errors(src)
+    mid = blocks[len(blocks) // 2]
+    srcs[f"B={mid}, np.err."] = numpy_errors(srcs[f"B={mid}"])
     if levers:
         srcs["fastmath"] = re.sub(r"@njit\(cache=True\)\ndef _link_loop",
                                   f"@njit(cache=True, fastmath={codegen.FASTMATH})\n"
@@ -270,8 +277,10 @@ def gather_probe() -> None:
     x, links = rng.random((1000, 2)), rng.integers(0, 1000, (3000, 2))
     cases = {"contiguous": (_unit_contiguous, (x[:, 0].copy(), x[:, 1].copy(), np.empty(1000))),
              "gathered": (_unit_gathered, (x, links, np.empty(3000)))}
-    print(f"gather probe (LLVM target {numba.core.config.CPU_NAME or 'host'}: "
-          f"{__import__('llvmlite.binding').binding.get_host_cpu_name()}):")
+    import llvmlite.binding as ll
+
+    print(f"gather probe (target CPU {numba.core.config.CPU_NAME or ll.get_host_cpu_name()}, "
+          f"LLVM {'.'.join(map(str, ll.llvm_version_info))}):")
     for name, (fn, args) in cases.items():
         fn(*args)
         print(f"  {name:10s} {asm_counts(fn, args)}")

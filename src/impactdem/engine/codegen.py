@@ -94,7 +94,7 @@ def _link_loop(k: int, prefix: str, kern: Kernel, dim: int, present: set, parall
     (the arrays only; computes the schedule) and ``_link_loop{k}(..., lsched)``.
 
     The loop indexes its own arrays with unsigned copies of l, i, j (``ul``, ``ui``, ``uj``):
-    numba then emits no negative-index wraparound per access (0.86-0.92 of the loop's time on
+    numba then emits no negative-index wraparound per access (0.85-0.94 of the loop's time on
     the elastic block, bit-identical; docs/performance.md, "The link loop in blocks"). The body
     still gets l, i, j as int64, so its arithmetic on them keeps numba's signed typing.
     """

@@ -102,11 +102,12 @@ def blocked(src: str, B: int) -> str:
         ind = line[:len(line) - len(line.lstrip())]
         body = []
         while lines[k].startswith(ind + "    "):
-            body.append(lines[k].strip())
+            body.append(lines[k][len(ind) + 4:])  # the body, its own indentation kept
             k += 1
         call = next(n for n, b in enumerate(body) if "(l, i, j, " in b)
         outs = [o.strip() for o in body[call].split(" = ")[0].split(",")]
-        skip = body[:2] if body[0].startswith("if intact") else []
+        k0 = next((n for n, b in enumerate(body) if b.startswith("if intact")), None)
+        skip = ["l = np.int64(ul)", *(body[k0:k0 + 2] if k0 is not None else [])]
         inner = ind + "        "
         rng = f"{ind}    for ul in range(l0, min(l0 + np.uint64({B}), np.uint64(start[c + 1]))):"
         index = ["i = links[ul, 0]", "j = links[ul, 1]", "ui = np.uint64(i)", "uj = np.uint64(j)"]

@@ -120,9 +120,10 @@ def _link_loop(k: int, prefix: str, kern: Kernel, dim: int, present: set, parall
               "            ec = 0.0",
               "            for ul in range(np.uint64(start[c]), np.uint64(start[c + 1])):"]
     ind = " " * 16
-    if "intact" in present:
-        lines += [ind + "if intact[ul] == 0:", ind + "    continue"]
-    lines += [ind + "l = np.int64(ul)", ind + "i = links[ul, 0]", ind + "j = links[ul, 1]",
+    lines += [ind + "l = np.int64(ul)"]
+    if "intact" in present:  # (read at l: tests/test_failure.py looks for this line)
+        lines += [ind + "if intact[l] == 0:", ind + "    continue"]
+    lines += [ind + "i = links[ul, 0]", ind + "j = links[ul, 1]",
               ind + "ui = np.uint64(i)", ind + "uj = np.uint64(j)"]
     lines += [ind + f"d{a} = x[uj, {c}] - x[ui, {c}]" for c, a in enumerate(ax)]
     lines += [ind + "d = math.sqrt(" + " + ".join(f"{c} * {c}" for c in comps) + ")"]

@@ -26,11 +26,14 @@ SCRIPT = textwrap.dedent("""
     from impactdem.plugins import get_plugins
     data = tomllib.loads(open(sys.argv[2]).read())
     data["lattice"]["elements_across"] = 8
-    sim = Simulation(scene_from_dict(data, get_plugins().registry))
-    sim.advance(60, sim.dt)
+    import warnings
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        sim = Simulation(scene_from_dict(data, get_plugins().registry))
+        sim.advance(60, sim.dt)
     np.savez(sys.argv[1], x=sim.arrays["x"], v=sim.arrays["v"], f=sim.arrays["f"])
     print("CHILDREN", compile_child.started)
-    print("NOTES", "|".join(sim.notes))
+    print("WARNED", "|".join(str(w.message) for w in caught))
 """)
 
 
@@ -43,26 +46,26 @@ def _run(tmp_path, out, **env_extra):
                         "taylor_bar.toml")], env=env, capture_output=True, text=True,
                        check=True)
     lines = dict(line.split(" ", 1) for line in r.stdout.splitlines()
-                 if line.startswith(("CHILDREN ", "NOTES ")))
-    return int(lines["CHILDREN"]), lines.get("NOTES", ""), np.load(out)
+                 if line.startswith(("CHILDREN ", "WARNED ")))
+    return int(lines["CHILDREN"]), lines.get("WARNED", ""), np.load(out)
 
 
 def test_first_run_steps_exactly_as_a_later_run(tmp_path):
     """Empty caches: the first process has the child compile the step and loads it; the second
     finds it cached and starts no child. Positions, velocities and forces after 60 steps must
     be equal bit for bit (before the child, the first run differed by round-off)."""
-    n1, notes1, first = _run(tmp_path, tmp_path / "first.npz")
-    n2, notes2, later = _run(tmp_path, tmp_path / "later.npz")
+    n1, warned1, first = _run(tmp_path, tmp_path / "first.npz")
+    n2, warned2, later = _run(tmp_path, tmp_path / "later.npz")
     assert (n1, n2) == (1, 0), "the first run compiles in the child, the later one loads"
-    assert "compiled in this process" not in notes1 + notes2
+    assert "compiled in this process" not in warned1 + warned2
     for k in ("x", "v", "f"):
         assert np.array_equal(first[k], later[k]), k
 
 
 def test_switched_off_the_step_compiles_in_process_and_says_so(tmp_path):
-    n, notes, _ = _run(tmp_path, tmp_path / "off.npz", **{compile_child.ENV_IN_PROCESS: "1"})
+    n, warned, _ = _run(tmp_path, tmp_path / "off.npz", **{compile_child.ENV_IN_PROCESS: "1"})
     assert n == 0
-    assert compile_child.ENV_IN_PROCESS in notes
+    assert compile_child.ENV_IN_PROCESS in warned
 
 
 def test_a_child_that_cannot_import_the_module_leaves_the_compile_to_the_parent(tmp_path):
@@ -71,24 +74,40 @@ def test_a_child_that_cannot_import_the_module_leaves_the_compile_to_the_parent(
     child = compile_child._Child()
     try:
         reply = child.ask({"path": str(tmp_path / "missing.py"), "name": "impactdem_missing",
-                           "entries": ["run"], "arrays": []})
+                           "entry": "run", "arrays": []})
         assert reply["ok"] is False and "missing.py" in reply["error"]
         again = child.ask({"path": str(tmp_path / "missing.py"), "name": "impactdem_missing",
-                           "entries": ["run"], "arrays": []})
+                           "entry": "run", "arrays": []})
         assert again["ok"] is False
     finally:
         child.close()
 
 
-def test_signatures_follow_the_arrays():
+def test_signatures_follow_the_arguments():
     a = np.zeros((3, 2))
     b = np.zeros(4, dtype=np.int64)
     b.flags.writeable = False
-    sigs = compile_child.signatures(compile_child.arg_spec([a, b]))
-    assert set(sigs) == set(compile_child.ENTRIES)
-    run = sigs["run"]
-    assert str(run[0]) == "int64" and str(run[1]) == str(run[2]) == "float64"
-    assert run[3].ndim == 2 and run[3].dtype.name == "float64" and run[3].mutable
-    assert run[4].dtype.name == "int64" and not run[4].mutable
-    with pytest.raises(TypeError, match="arrays"):
-        compile_child.arg_spec([1.0])
+    sig = compile_child.signature(compile_child.arg_spec([7, 0.5, np.float64(1.0), a, b]))
+    assert [str(t) for t in sig[:3]] == ["int64", "float64", "float64"]
+    assert sig[3].ndim == 2 and sig[3].dtype.name == "float64" and sig[3].mutable
+    assert sig[4].dtype.name == "int64" and not sig[4].mutable
+    with pytest.raises(TypeError, match="arrays and numbers"):
+        compile_child.arg_spec(["x"])
+
+
+def test_only_what_is_called_is_compiled(tmp_path):
+    """A scene set up but never stepped does not compile ``run`` (in the child or anywhere)."""
+    script = textwrap.dedent("""
+        import sys, tomllib
+        from impactdem.config import scene_from_dict
+        from impactdem.engine import Simulation
+        data = tomllib.loads(open(sys.argv[1]).read())
+        data["lattice"]["elements_across"] = 6
+        sim = Simulation(scene_from_dict(data, __import__("impactdem.plugins").plugins.get_plugins().registry))
+        print("RUN", type(sim.module.run).__name__, len(sim.module._run_dispatcher.overloads))
+    """)
+    env = dict(os.environ, IMPACTDEM_CACHE_DIR=str(tmp_path / "steps"), NUMBA_NUM_THREADS="1")
+    env.pop(compile_child.ENV_IN_PROCESS, None)
+    r = subprocess.run([sys.executable, "-c", script, str(ROOT / "examples" / "taylor_bar.toml")],
+                       env=env, capture_output=True, text=True, check=True)
+    assert "RUN function 0" in r.stdout  # still the first-call wrapper, nothing compiled

@@ -21,6 +21,7 @@ from pathlib import Path
 import numba
 
 from ..interfaces import ENERGY_BUCKETS, POTENTIAL_BUCKETS, Kernel, resolve
+from . import compile_child
 from . import threads as _threads  # noqa: F401 (imported first: sets the OpenMP wait policy)
 
 TEMPLATE_VERSION = "5"
@@ -426,4 +427,7 @@ def build(kernels: list[tuple[str, Kernel]], arg_names: list[str], dim: int = 2,
     sys.modules[name] = module
     spec.loader.exec_module(module)
     module.SOURCE_PATH = path
+    # every run executes the step's machine code as loaded from numba's cache, the first run
+    # after a change included: what is not cached is compiled by a child process
+    compile_child.install(module)
     return module

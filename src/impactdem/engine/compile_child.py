@@ -9,15 +9,16 @@ kinds of process; the difference appears where numba links the kernels into the 
 (not investigated further). So the first run after a change of the step did not reproduce bit
 for bit the later runs of the same scene, nor did a restart across such processes.
 
-How: after building the step module the engine calls :func:`ensure_cached` with the run's
-arguments. For every entry point the engine calls (``ENTRIES``) it asks numba's cache for the
-signature of these arguments, and loads what is there. If anything is missing, one long-lived
-child process (``python -m impactdem.engine.compile_child``, started at the first need and
-reused for the rest of the process, reading one request per line on stdin) imports the module
-from its file and compiles the missing signatures, which writes them to the cache; the parent
-then loads them like any later run. If the child cannot (a kernel module it cannot import, a
-numba without the cache interface used here), the parent compiles in-process as before and says
-so in the returned note. ``IMPACTDEM_COMPILE_IN_PROCESS=1`` switches the child off.
+How: :func:`install` replaces each entry point the engine and the analyses call (``ENTRIES``)
+by a thin wrapper. At its first call the wrapper asks numba's cache for the signature of the
+arguments and loads it if it is there; if not, one long-lived child process (``python -m
+impactdem.engine.compile_child``, started at the first need and reused for the rest of the
+process, reading one request per line on stdin) imports the module from its file and compiles
+that signature, which writes it to the cache, and the parent then loads it like any later run.
+The wrapper then puts the dispatcher back in the module (later calls go straight to it). Only
+what is called is compiled, as before. If the child cannot (a kernel module it cannot import, a
+numba without the cache interface used here), the entry point compiles in-process as before,
+with a RuntimeWarning; ``IMPACTDEM_COMPILE_IN_PROCESS=1`` switches the child off.
 """
 
 from __future__ import annotations
@@ -29,6 +30,7 @@ import os
 import subprocess
 import sys
 import threading
+import warnings
 
 import numba
 import numpy as np
@@ -39,34 +41,32 @@ ENV_IN_PROCESS = "IMPACTDEM_COMPILE_IN_PROCESS"
 #: starts every reply line of the child (anything else a kernel module prints is skipped)
 _REPLY = "impactdem-compile-child: "
 
-#: entry points of a step module the engine calls from Python, with the types of their leading
-#: scalars (n_steps, t [s], dt [s]); the arrays follow (Simulation.args)
-ENTRIES = {
-    "run": ("int64", "float64", "float64"),
-    "forces": ("float64", "float64"),
-    "internal_forces": ("float64", "float64"),
-    "failure": ("float64", "float64"),
-}
+#: entry points of a step module called from Python (the engine, the analyses, the testing kits)
+#: and by no other compiled function of the module (a wrapper in the module's namespace would be
+#: what an in-process compile of a caller finds): not ``failure``, which ``run`` calls
+ENTRIES = ("run", "forces", "internal_forces")
 
 
 def arg_spec(args) -> list:
-    """JSON-able description of the array arguments: [dtype, ndim, layout, readonly] each."""
+    """JSON-able description of call arguments: [dtype, ndim, layout, readonly] for an array,
+    the numba type's name (int64, float64, ...) for a scalar."""
     spec = []
     for a in args:
         t = numba.typeof(a)
-        if not isinstance(t, types.Array):
-            raise TypeError(f"step arguments are arrays, got {type(a).__name__}")
-        spec.append([np.dtype(a.dtype).str, t.ndim, t.layout, not t.mutable])
+        if isinstance(t, types.Array):
+            spec.append([np.dtype(a.dtype).str, t.ndim, t.layout, not t.mutable])
+        elif isinstance(t, (types.Integer, types.Float, types.Boolean)):
+            spec.append(str(t))
+        else:
+            raise TypeError(f"step arguments are arrays and numbers, got {type(a).__name__}")
     return spec
 
 
-def signatures(arrays_spec: list) -> dict[str, tuple]:
-    """Numba signature (argument types) of every entry point for arrays described by
-    :func:`arg_spec`."""
-    arrays = tuple(types.Array(numba.from_dtype(np.dtype(d)), ndim, layout, readonly=ro)
-                   for d, ndim, layout, ro in arrays_spec)
-    return {name: tuple(getattr(types, s) for s in scalars) + arrays
-            for name, scalars in ENTRIES.items()}
+def signature(spec: list) -> tuple:
+    """The numba argument types described by :func:`arg_spec`."""
+    return tuple(getattr(types, s) if isinstance(s, str) else
+                 types.Array(numba.from_dtype(np.dtype(s[0])), s[1], s[2], readonly=s[3])
+                 for s in spec)
 
 
 def _load_cached(dispatcher, sig) -> bool:
@@ -83,11 +83,9 @@ def _load_cached(dispatcher, sig) -> bool:
     return True
 
 
-def _missing(module, sigs) -> list[str]:
-    """Entry points whose signature numba's cache does not have (the others are loaded)."""
+def _cached(dispatcher, sig) -> bool:
     with global_compiler_lock:  # as Dispatcher.compile: another thread may compile meanwhile
-        return [name for name, sig in sigs.items()
-                if not _load_cached(getattr(module, name), sig)]
+        return _load_cached(dispatcher, sig)
 
 
 class _Child:
@@ -116,6 +114,7 @@ class _Child:
             self.proc.wait(timeout=5)
         except Exception:  # noqa: BLE001 - at exit: never raise
             self.proc.kill()
+        self.proc.stdout.close()
 
 
 _LOCK = threading.Lock()
@@ -133,21 +132,21 @@ def _child() -> _Child:
     return _CHILD
 
 
-def ensure_cached(module, args) -> str | None:
-    """Make the step ``module``'s entry points for ``args`` load from numba's cache, compiling
-    the missing ones in the child process first. Returns None, or a note when the step had to
-    be compiled in this process (its round-off may then differ from later runs')."""
+def ensure_cached(module, name: str, args) -> str | None:
+    """Make entry point ``name`` of the step ``module`` for ``args`` load from numba's cache,
+    compiled by the child process first if it is not there. Returns None, or why it will be
+    compiled in this process instead (its round-off may then differ from later runs')."""
+    dispatcher = getattr(module, f"_{name}_dispatcher", getattr(module, name))
     try:
         spec = arg_spec(args)
-        sigs = signatures(spec)
-        missing = _missing(module, sigs)
+        sig = signature(spec)
+        if _cached(dispatcher, sig):
+            return None
     except (AttributeError, TypeError) as exc:  # a numba without this cache interface
-        return f"step compiled in this process ({exc})"
-    if not missing:
-        return None
+        return f"{exc}"
     if os.environ.get(ENV_IN_PROCESS, "").strip() not in ("", "0"):
-        return f"step compiled in this process ({ENV_IN_PROCESS} is set)"
-    request = {"path": str(module.SOURCE_PATH), "name": module.__name__, "entries": missing,
+        return f"{ENV_IN_PROCESS} is set"
+    request = {"path": str(module.SOURCE_PATH), "name": module.__name__, "entry": name,
                "arrays": spec}
     with _LOCK:
         try:
@@ -155,12 +154,33 @@ def ensure_cached(module, args) -> str | None:
         except (OSError, RuntimeError, ValueError) as exc:
             reply = {"ok": False, "error": str(exc)}
     if not reply.get("ok"):
-        return f"step compiled in this process (the compiling child failed: {reply.get('error')})"
-    still = _missing(module, {k: sigs[k] for k in missing})
-    if still:
-        return (f"step compiled in this process (the child's cache entries for {still} did not "
-                f"load here)")
+        return f"the compiling child failed: {reply.get('error')}"
+    if not _cached(dispatcher, sig):
+        return "the child's cache entry did not load here"
     return None
+
+
+def install(module) -> None:
+    """Wrap the entry points of a freshly imported step module (see the module docstring)."""
+    for name in ENTRIES:
+        dispatcher = getattr(module, name)
+        setattr(module, f"_{name}_dispatcher", dispatcher)
+        setattr(module, name, _first_call(module, name, dispatcher))
+
+
+def _first_call(module, name, dispatcher):
+    def first_call(*args):
+        why = ensure_cached(module, name, args)
+        if why is not None:
+            warnings.warn(f"step {module.__name__}.{name} compiled in this process ({why}): "
+                          "its round-off may differ from a run that loads it from the cache",
+                          RuntimeWarning, stacklevel=2)
+        setattr(module, name, dispatcher)
+        return dispatcher(*args)
+
+    first_call.__name__ = name
+    first_call.__doc__ = dispatcher.__doc__
+    return first_call
 
 
 def _serve() -> None:
@@ -178,9 +198,7 @@ def _serve() -> None:
                 sys.modules[req["name"]] = module
                 spec.loader.exec_module(module)
                 modules[req["path"]] = module
-            sigs = signatures(req["arrays"])
-            for name in req["entries"]:
-                getattr(module, name).compile(sigs[name])
+            getattr(module, req["entry"]).compile(signature(req["arrays"]))
             reply = {"ok": True}
         except Exception as exc:  # noqa: BLE001 - reported to the parent, which falls back
             reply = {"ok": False, "error": f"{type(exc).__name__}: {exc}"}

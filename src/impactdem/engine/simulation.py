@@ -11,7 +11,7 @@ import numpy as np
 from ..errors import HealthError, ModelError
 from ..interfaces import ENERGY_BUCKETS, PHASES, POTENTIAL_BUCKETS, SetupContext, resolve
 from ..models.strain.operator import FLAG_NONE
-from . import bodies, codegen, compile_child, schedule, threads, timestep
+from . import bodies, codegen, schedule, threads, timestep
 from .thread_choice import ThreadChoice
 
 #: Intact links an element needs to keep its strain fit (and so its stress) once links have
@@ -109,11 +109,6 @@ class Simulation:
         self.arg_names = sorted(names)
         parallel = threads.parallel_for(lat.n_elements)
         self.module = codegen.build(kernels, self.arg_names, dim=X.shape[1], parallel=parallel)
-        # every run executes the step's machine code as loaded from numba's cache, the first
-        # run after a change included: compiled by a child process (engine/compile_child.py)
-        note = compile_child.ensure_cached(self.module, self.args())
-        if note:
-            self.notes.append(note)
         # no count asked for: the run picks 1 or all threads by measured speed (thread_choice)
         self._thread_choice = parallel and threads.chosen_by_run()
         #: between-chunk controllers the step's models offer (engine/controller.py); none for

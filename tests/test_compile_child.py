@@ -101,9 +101,10 @@ def test_only_what_is_called_is_compiled(tmp_path):
         import sys, tomllib
         from impactdem.config import scene_from_dict
         from impactdem.engine import Simulation
+        from impactdem.plugins import get_plugins
         data = tomllib.loads(open(sys.argv[1]).read())
         data["lattice"]["elements_across"] = 6
-        sim = Simulation(scene_from_dict(data, __import__("impactdem.plugins").plugins.get_plugins().registry))
+        sim = Simulation(scene_from_dict(data, get_plugins().registry))
         print("RUN", type(sim.module.run).__name__, len(sim.module._run_dispatcher.overloads))
     """)
     env = dict(os.environ, IMPACTDEM_CACHE_DIR=str(tmp_path / "steps"), NUMBA_NUM_THREADS="1")

@@ -5,6 +5,7 @@ the document) registers as a local plugin file, passes the material kit, and run
 from __future__ import annotations
 
 import re
+import warnings
 from pathlib import Path
 
 import pytest
@@ -48,7 +49,9 @@ def test_tutorial_material_runs_from_a_scene(ludwik_file):
             "time": {"end": 5e-6}, "output": {"frames": 1}, "plugins": [str(ludwik_file)]}
     plugins = Plugins([ludwik_file], autoload=False)
     sim = Simulation(scene_from_dict(data, plugins.registry), plugins)
-    s = sim.run()
+    with warnings.catch_warnings():  # a local plugin file's step compiles in the child too
+        warnings.simplefilter("error", RuntimeWarning)  # (engine/compile_child.py), no fallback
+        s = sim.run()
     assert abs(s["energy_balance_error"]) < 0.01
     eps = sim.output_field("plastic_strain")
     z0 = sim.arrays["X"][:, 1]

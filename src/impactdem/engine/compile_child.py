@@ -27,10 +27,12 @@ import atexit
 import importlib.util
 import json
 import os
+import re
 import subprocess
 import sys
 import threading
 import warnings
+from pathlib import Path
 
 import numba
 import numpy as np
@@ -147,7 +149,7 @@ def ensure_cached(module, name: str, args) -> str | None:
     if os.environ.get(ENV_IN_PROCESS, "").strip() not in ("", "0"):
         return f"{ENV_IN_PROCESS} is set"
     request = {"path": str(module.SOURCE_PATH), "name": module.__name__, "entry": name,
-               "arrays": spec}
+               "arrays": spec, "local": _local_modules(module)}
     with _LOCK:
         try:
             reply = _child().ask(request)
@@ -158,6 +160,17 @@ def ensure_cached(module, name: str, args) -> str | None:
     if not _cached(dispatcher, sig):
         return "the child's cache entry did not load here"
     return None
+
+
+def _local_modules(module) -> dict[str, str]:
+    """Kernel modules of the step that the child cannot import by name: local plugin files
+    (plugins.py loads them as ``impactdem_local_<hash>``), by file."""
+    out = {}
+    for name in re.findall(r"^from (\S+) import", Path(module.SOURCE_PATH).read_text(), re.M):
+        mod = sys.modules.get(name)
+        if name.startswith("impactdem_local_") and getattr(mod, "__file__", None):
+            out[name] = mod.__file__
+    return out
 
 
 def install(module) -> None:
@@ -183,6 +196,14 @@ def _first_call(module, name, dispatcher):
     return first_call
 
 
+def _exec_file(name: str, path: str):
+    spec = importlib.util.spec_from_file_location(name, path)
+    module = importlib.util.module_from_spec(spec)
+    sys.modules[name] = module
+    spec.loader.exec_module(module)
+    return module
+
+
 def _serve() -> None:
     """Child side: compile the requested entry points of step modules read from their files."""
     from . import threads  # noqa: F401 - the same OpenMP settings as the parent
@@ -191,13 +212,12 @@ def _serve() -> None:
     for line in sys.stdin:
         try:
             req = json.loads(line)
+            for name, path in req.get("local", {}).items():
+                if name not in sys.modules:
+                    _exec_file(name, path)
             module = modules.get(req["path"])
             if module is None:
-                spec = importlib.util.spec_from_file_location(req["name"], req["path"])
-                module = importlib.util.module_from_spec(spec)
-                sys.modules[req["name"]] = module
-                spec.loader.exec_module(module)
-                modules[req["path"]] = module
+                module = modules[req["path"]] = _exec_file(req["name"], req["path"])
             getattr(module, req["entry"]).compile(signature(req["arrays"]))
             reply = {"ok": True}
         except Exception as exc:  # noqa: BLE001 - reported to the parent, which falls back

@@ -105,7 +105,7 @@ def test_only_what_is_called_is_compiled(tmp_path):
         data = tomllib.loads(open(sys.argv[1]).read())
         data["lattice"]["elements_across"] = 6
         sim = Simulation(scene_from_dict(data, get_plugins().registry))
-        print("RUN", type(sim.module.run).__name__, len(sim.module._run_dispatcher.overloads))
+        print("RUN", type(sim.module.run).__name__, len(sim.module.run.__wrapped__.overloads))
     """)
     env = dict(os.environ, IMPACTDEM_CACHE_DIR=str(tmp_path / "steps"), NUMBA_NUM_THREADS="1")
     env.pop(compile_child.ENV_IN_PROCESS, None)

@@ -422,10 +422,7 @@ def build(kernels: list[tuple[str, Kernel]], arg_names: list[str], dim: int = 2,
         tmp = path.with_suffix(f".tmp{os.getpid()}")
         tmp.write_text(source)
         os.replace(tmp, path)
-    spec = importlib.util.spec_from_file_location(name, path)
-    module = importlib.util.module_from_spec(spec)
-    sys.modules[name] = module
-    spec.loader.exec_module(module)
+    module = compile_child.exec_file(name, path)
     module.SOURCE_PATH = path
     # every run executes the step's machine code as loaded from numba's cache, the first run
     # after a change included: what is not cached is compiled by a child process

@@ -134,11 +134,11 @@ def _child() -> _Child:
     return _CHILD
 
 
-def ensure_cached(module, name: str, args) -> str | None:
-    """Make entry point ``name`` of the step ``module`` for ``args`` load from numba's cache,
-    compiled by the child process first if it is not there. Returns None, or why it will be
-    compiled in this process instead (its round-off may then differ from later runs')."""
-    dispatcher = getattr(module, f"_{name}_dispatcher", getattr(module, name))
+def ensure_cached(module, name: str, dispatcher, args) -> str | None:
+    """Make entry point ``name`` (its numba ``dispatcher``) of the step ``module`` for ``args``
+    load from numba's cache, compiled by the child process first if it is not there. Returns
+    None, or why it will be compiled in this process instead (its round-off may then differ from
+    later runs')."""
     try:
         spec = arg_spec(args)
         sig = signature(spec)
@@ -176,14 +176,12 @@ def _local_modules(module) -> dict[str, str]:
 def install(module) -> None:
     """Wrap the entry points of a freshly imported step module (see the module docstring)."""
     for name in ENTRIES:
-        dispatcher = getattr(module, name)
-        setattr(module, f"_{name}_dispatcher", dispatcher)
-        setattr(module, name, _first_call(module, name, dispatcher))
+        setattr(module, name, _first_call(module, name, getattr(module, name)))
 
 
 def _first_call(module, name, dispatcher):
     def first_call(*args):
-        why = ensure_cached(module, name, args)
+        why = ensure_cached(module, name, dispatcher, args)
         if why is not None:
             warnings.warn(f"step {module.__name__}.{name} compiled in this process ({why}): "
                           "its round-off may differ from a run that loads it from the cache",
@@ -193,10 +191,13 @@ def _first_call(module, name, dispatcher):
 
     first_call.__name__ = name
     first_call.__doc__ = dispatcher.__doc__
+    first_call.__wrapped__ = dispatcher
     return first_call
 
 
-def _exec_file(name: str, path: str):
+def exec_file(name: str, path) -> object:
+    """Import the Python file ``path`` as module ``name`` (registered in sys.modules): a step
+    module (codegen.build, and the child) or a local plugin file (in the child)."""
     spec = importlib.util.spec_from_file_location(name, path)
     module = importlib.util.module_from_spec(spec)
     sys.modules[name] = module
@@ -214,10 +215,10 @@ def _serve() -> None:
             req = json.loads(line)
             for name, path in req.get("local", {}).items():
                 if name not in sys.modules:
-                    _exec_file(name, path)
+                    exec_file(name, path)
             module = modules.get(req["path"])
             if module is None:
-                module = modules[req["path"]] = _exec_file(req["name"], req["path"])
+                module = modules[req["path"]] = exec_file(req["name"], req["path"])
             getattr(module, req["entry"]).compile(signature(req["arrays"]))
             reply = {"ok": True}
         except Exception as exc:  # noqa: BLE001 - reported to the parent, which falls back

@@ -21,7 +21,7 @@ its link loop, imported from throw-away files and timed side by side, interleave
   ``int32 links`` (measured, not kept).
 
 Scenes: the elastic block of ``impactdem bench`` at each of ``--links`` (link loop in ns per
-link and as a fraction of the triad bound, ``bench.BYTES_PER_LINK`` per link at the STREAM triad
+link and as a fraction of the triad bound, ``BYTES_PER_LINK`` (77 B) per link at the STREAM triad
 bandwidth measured in the same run, one thread; the whole step, ``run`` of 20 steps, in ns per
 element-step) and the Taylor bar (examples/taylor_bar.toml at ``--across`` columns, 3 us into
 the impact: its stabilisation link loop and the whole step, 40 steps per call); all CPU time
@@ -31,6 +31,11 @@ the largest differences relative to the largest value). ``--asm`` counts packed 
 scalar square roots and divisions in each variant's link loop (``inspect_asm``), and in two
 one-line loops: dx / |d| over contiguous arrays and gathered through a link list
 (``gather_probe``: what LLVM vectorises on this CPU).
+
+Since session 19 the engine runs the elastic law blockwise (``bench_link_passes.py``); this
+benchmark renders every link loop per link, as in session 18, and the elastic law reads X0 from
+its table (no unsigned copies of i, j left to make signed: ``before`` differs from ``as is``
+there by the loop's indices only).
 
     NUMBA_NUM_THREADS=1 taskset -c 1 python benchmarks/bench_link_blocks.py \\
         [--links 1e4 1e5 1e6] [--across 24] [--blocks 64 128 256] [--repeat 30] [--asm]
@@ -47,11 +52,11 @@ import sys
 import tempfile
 import time
 
+import attrs
 import numba
 import numpy as np
 
 from impactdem.bench import (
-    BYTES_PER_LINK,
     bench_simulation,
     cpu_seconds_per_step,
     import_source,
@@ -61,6 +66,8 @@ from impactdem.bench import (
 from impactdem.engine import codegen
 from impactdem.engine.schedule import link_schedule
 
+#: The elastic link's bytes in session 18 (5 table columns, X gathered): this benchmark's yardstick.
+BYTES_PER_LINK = 56 + 64 / 3
 ASM = ("vsqrtpd", "vdivpd", "vsqrtsd", "vdivsd", "vgatherqpd", "vgatherdpd")
 
 
@@ -130,8 +137,9 @@ def variants(sim, blocks, tmp, tag, levers):
     alone: the table row-major, as before), ``fastmath`` (as is, the loop compiled with the
     engine's fastmath flags: not kept) and ``int32 links`` (as is, int32 link indices: not
     kept)."""
-    src = codegen.render(sim.kernels, sim.arg_names, dim=sim.arrays["x"].shape[1],
-                         parallel=False)
+    # the per-link loop (session 19 made the elastic law blockwise: three passes)
+    kernels = [(p, attrs.evolve(k, blockwise=False)) for p, k in sim.kernels]
+    src = codegen.render(kernels, sim.arg_names, dim=sim.arrays["x"].shape[1], parallel=False)
     assert LOOP in src, "the rendered link loop changed: update this benchmark"
     srcs = {"before": signed(src, sim, tmp, tag), "as is": src,
             **{f"B={b}": blocked(src, b) for b in blocks}}
@@ -160,9 +168,10 @@ def variants(sim, blocks, tmp, tag, levers):
 
 def link_call(sim, mod, over, prefix="link_law"):
     """The first link loop of ``prefix`` in ``mod`` and its arguments (the schedule given;
-    ``over``: arrays replacing the scene's)."""
+    ``over``: arrays replacing the scene's; ``mod.KERNELS``, when set, the kernels it was
+    rendered from, else the scene's)."""
     arrays = {**sim.arrays, **over}
-    for k, (p, kern) in enumerate(sim.kernels):
+    for k, (p, kern) in enumerate(getattr(mod, "KERNELS", sim.kernels)):
         if p == prefix and kern.phase == "link":
             names = codegen.link_loop_params(p, kern, sim.arg_names)
             args = [arrays[n] for n in names] + [link_schedule(arrays["links"])]

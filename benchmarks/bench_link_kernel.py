@@ -59,7 +59,7 @@ def _plain_loop(x, X, f, links, table):
         dx = x[j, 0] - x[i, 0]
         dy = x[j, 1] - x[i, 1]
         d = math.sqrt(dx * dx + dy * dy)
-        fx, fy, el = elastic_link(l, i, j, dx, dy, d, X, table)
+        fx, fy, el = elastic_link(l, i, j, dx, dy, d, table)
         f[i, 0] += fx
         f[j, 0] -= fx
         f[i, 1] += fy
@@ -82,7 +82,7 @@ def _chunked_loop(x, X, f, links, table, lsched):
                 dx = x[j, 0] - x[i, 0]
                 dy = x[j, 1] - x[i, 1]
                 d = math.sqrt(dx * dx + dy * dy)
-                fx, fy, el = elastic_link(l, i, j, dx, dy, d, X, table)
+                fx, fy, el = elastic_link(l, i, j, dx, dy, d, table)
                 f[i, 0] += fx
                 f[j, 0] -= fx
                 f[i, 1] += fy

@@ -1,4 +1,5 @@
-"""The link loop's unsigned indexing and the elastic law's layout (issue 12, session 18).
+"""The link loop's unsigned indexing, its blockwise passes and the elastic law's layout (issue
+12, sessions 18-19).
 
 The engine's link loop (engine/codegen._link_loop) and the built-in 2D laws index their arrays
 with unsigned copies of l, i, j, so that numba emits no negative-index wraparound per access.
@@ -7,6 +8,12 @@ bit for bit as the loop with numba's default signed indexing does (the loop of c
 in 2D and 3D, with the failure arrays (intact mask, force record, softening scale) and with a
 law that scatters into element arrays itself (Mode H's dE/dF). The elastic law's table is
 column-major: its link forces must still be those of the law evaluated in NumPy, to round-off.
+
+A blockwise law (``Kernel.blockwise``: the elastic law since session 19) runs in three passes
+over blocks of links (link vectors, the law over the block, the additions into f in link
+order): that too must move every element bit for bit as the per-link loop does, in the
+serial and the parallel module, and a broken link it evaluates must leave no trace, even when
+its evaluation divides by zero.
 """
 
 from __future__ import annotations
@@ -14,6 +21,7 @@ from __future__ import annotations
 import tomllib
 from pathlib import Path
 
+import attrs
 import numpy as np
 import pytest
 
@@ -26,9 +34,16 @@ ROOT = Path(__file__).resolve().parents[1]
 LOOP = "for ul in range(np.uint64(start[c]), np.uint64(start[c + 1])):"
 
 
+def _per_link(sim, parallel=False) -> str:
+    """The step of ``sim`` rendered with every link loop per link (no blockwise passes)."""
+    kernels = [(p, attrs.evolve(k, blockwise=False)) for p, k in sim.kernels]
+    return codegen.render(kernels, sim.arg_names, dim=sim.arrays["x"].shape[1],
+                          parallel=parallel)
+
+
 def _signed(src: str) -> str:
     """The rendered step with every link-loop access indexed by the signed l, i, j."""
-    assert LOOP in src
+    assert LOOP in src and "pass 2" not in src
     return (src.replace(LOOP, "for ul in range(start[c], start[c + 1]):")
             .replace("ui = np.uint64(i)", "ui = i").replace("uj = np.uint64(j)", "uj = j"))
 
@@ -69,8 +84,11 @@ def test_unsigned_indexing_moves_the_elements_as_signed_indexing(make, tmp_path)
     sim = make()
     src = codegen.render(sim.kernels, sim.arg_names, dim=sim.arrays["x"].shape[1],
                          parallel=False)
+    if make in (_elastic, _cohesive):
+        assert "pass 2" in src  # the elastic law runs blockwise: compared with the loop per link
     mods = {"as is": import_source(src, tmp_path, f"link_u_{make.__name__}"),
-            "signed": import_source(_signed(src), tmp_path, f"link_s_{make.__name__}")}
+            "signed": import_source(_signed(_per_link(sim)), tmp_path,
+                                    f"link_s_{make.__name__}")}
     if make is _cohesive:
         assert {"intact", "link_f", "link_scale"} <= set(sim.arg_names)
     ends = {}
@@ -116,3 +134,42 @@ def test_elastic_forces_match_the_law_in_numpy():
     assert np.all(np.abs(f - ref) <= 32 * eps * scale[:, None])
     e_ref = 0.5 * np.sum(kn * (d - L0) ** 2 + ks * us ** 2)
     assert e == pytest.approx(e_ref, rel=1e-12)  # a sum of positive terms: relative round-off
+
+
+@pytest.mark.parametrize("parallel", [False, True], ids=["serial", "parallel"])
+def test_blockwise_passes_drop_a_broken_link_that_divides_by_zero(parallel, tmp_path):
+    """Cohesive elastic links (intact mask, force record, softening scale): link 0 broken and
+    its two elements made to coincide, so pass 2 evaluates 0/0 for it. The blockwise step must
+    still equal the per-link step (which skips link 0 before its law) bit for bit, and stay
+    finite, over 30 steps."""
+    sim = _scene("cohesive_fracture_energy")
+    a = sim.arrays
+    a["x"][:] = a["X"] * 1.0015
+    i, j = a["links"][0]
+    a["intact"][0] = 0
+    a["x"][j] = a["x"][i]
+    src = codegen.render(sim.kernels, sim.arg_names, dim=2, parallel=parallel)
+    assert "pass 2" in src
+    tag = "par" if parallel else "ser"
+    mods = {"blockwise": import_source(src, tmp_path, f"link_b_{tag}"),
+            "per link": import_source(_per_link(sim, parallel), tmp_path, f"link_p_{tag}")}
+    ends = {}
+    for name, mod in mods.items():
+        args = [x.copy() for x in sim.args()]
+        out = mod.run(30, sim.time, sim.dt, *args)
+        ends[name] = (out[1:3], args)
+    (ra, a_end), (rb, b_end) = ends["blockwise"], ends["per link"]
+    assert ra == rb
+    for name, x, y in zip(sim.arg_names, a_end, b_end, strict=True):
+        assert np.array_equal(x, y, equal_nan=True), name
+    assert np.all(np.isfinite(a_end[sim.arg_names.index("x")]))
+
+
+def test_a_blockwise_law_cannot_take_the_energy_row():
+    """A blockwise body writes nothing (its broken links are evaluated too), so the code
+    generator refuses one that asks for the energy row, naming the kernel."""
+    sim = _cohesive()
+    kernels = [(p, attrs.evolve(k, args=(*k.args, "energy")) if k.blockwise else k)
+               for p, k in sim.kernels]
+    with pytest.raises(ValueError, match="elastic_link.*blockwise"):
+        codegen.render(kernels, sim.arg_names, dim=2)

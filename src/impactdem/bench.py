@@ -18,10 +18,11 @@ from numba import njit
 
 #: Required link-update rate of the elastic kernel [1/s] (a prototype reached 7.7e7).
 FLOOR = 5e7
-#: Bytes a link update must move if nothing is reused from cache: links 2 x int64 + table
-#: 5 x f8 streamed (56 B), plus x, X (read) and f (read + write) of its elements, 64 B per element
-#: shared by ~3 links (21 B).
-BYTES_PER_LINK = 56 + 64 / 3
+#: Bytes an elastic link update must move if nothing is reused from cache: links 2 x int64 and
+#: the table's 7 x f8 (k_n, k_s, L0, s0, X0) streamed (72 B), plus x (read) and f (read + write)
+#: of its elements, 48 B per element shared by ~3 links (16 B). (Before session 19 the law read
+#: 5 columns and gathered X: 56 + 64/3 = 77 B, the yardstick of the earlier measurements.)
+BYTES_PER_LINK = 72 + 48 / 3
 
 
 @njit(cache=True)

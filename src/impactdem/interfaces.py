@@ -117,6 +117,12 @@ class Kernel:
     fastmath: bool = False
     """(``link`` phase) compile the loop with fastmath (nsz, arcp, contract, reassoc; never
     nnan/ninf, so NaN still reaches the health check)"""
+    blockwise: bool = False
+    """(``link`` phase) the body only reads its arrays at ``l`` (no gathers through i, j) and
+    writes nothing: the engine then evaluates it in blocks of links, in a pass of its own that
+    LLVM vectorises (packed square roots and divisions), broken links included (their results
+    are dropped); bit-identical to the per-link loop (docs/performance.md, "The link loop in
+    three passes")"""
     scope: str = ""
     """Body group the kernel acts on (set by the engine when bodies have their own models,
     engine/bodies.py; models leave it empty)"""

@@ -24,11 +24,14 @@ from ..interfaces import ENERGY_BUCKETS, POTENTIAL_BUCKETS, Kernel, resolve
 from . import compile_child
 from . import threads as _threads  # noqa: F401 (imported first: sets the OpenMP wait policy)
 
-TEMPLATE_VERSION = "5"
+TEMPLATE_VERSION = "6"
 CORE_ARRAYS = ("x", "X", "v", "f", "mass", "energy")
 SCALARS = ("t", "dt")
 FASTMATH = '{"nsz", "arcp", "contract", "reassoc"}'
 AXES = "xyz"
+#: Links per block of a blockwise link loop (Kernel.blockwise): measured fastest of 8-128 on
+#: the 1e6-link elastic block (docs/performance.md, "The link loop in three passes").
+LINK_BLOCK = 32
 
 
 def cache_dir() -> Path:
@@ -98,6 +101,13 @@ def _link_loop(k: int, prefix: str, kern: Kernel, dim: int, present: set, parall
     numba then emits no negative-index wraparound per access (0.85-0.94 of the loop's time on
     the elastic block, bit-identical; docs/performance.md, "The link loop in blocks"). The body
     still gets l, i, j as int64, so its arithmetic on them keeps numba's signed typing.
+
+    A ``blockwise`` body (it reads its arrays at l only and writes nothing) runs in three passes
+    over blocks of ``LINK_BLOCK`` links: the link vectors into a buffer, the body over the
+    buffer (contiguous: LLVM vectorises it), then the same additions as the per-link loop in
+    the same order; broken links are evaluated too and dropped in pass 3. Bit-identical to the
+    per-link loop (tests/test_link_blocks.py); 0.6-0.8 of its time on the elastic block
+    (docs/performance.md, "The link loop in three passes").
     """
     names = link_loop_params(prefix, kern, present)
     core = _loop_core(kern, present)
@@ -108,9 +118,15 @@ def _link_loop(k: int, prefix: str, kern: Kernel, dim: int, present: set, parall
     comps = [f"d{a}" for a in ax]
     fm = f", fastmath={FASTMATH}" if kern.fastmath else ""
     par = ", parallel=True" if parallel else ""
+    # blockwise: no zero test before the body's divisions (it would keep LLVM from vectorising
+    # pass 2); a zero length then gives inf/NaN, which the health check stops on
+    em = ', error_model="numpy"' if kern.blockwise else ""
     rng = "prange" if parallel else "range"
     uses_energy = "energy" in kern.args
-    lines = [f"@njit(cache=True{fm}{par})", f"def _link_loop{k}({', '.join(params)}, lsched):"]
+    if kern.blockwise and uses_energy:
+        raise ValueError(f"link kernel {kern.name}: a blockwise body writes nothing, so it "
+                         "cannot take 'energy' (set blockwise=False)")
+    lines = [f"@njit(cache=True{fm}{par}{em})", f"def _link_loop{k}({', '.join(params)}, lsched):"]
     lines += ["    start, order, cptr, echunk = lsched"]
     lines += [f"    {ident(resolve(prefix, z))}.fill(0.0)" for z in kern.zero]
     if uses_energy:  # a private energy row per chunk, added in chunk order afterwards
@@ -118,17 +134,7 @@ def _link_loop(k: int, prefix: str, kern: Kernel, dim: int, present: set, parall
     lines += ["    for col in range(cptr.shape[0] - 1):",
               f"        for q in {rng}(cptr[col], cptr[col + 1]):",
               "            c = order[q]",
-              "            ec = 0.0",
-              "            for ul in range(np.uint64(start[c]), np.uint64(start[c + 1])):"]
-    ind = " " * 16
-    lines += [ind + "l = np.int64(ul)"]
-    if "intact" in present:  # (read at l: tests/test_failure.py looks for this line)
-        lines += [ind + "if intact[l] == 0:", ind + "    continue"]
-    lines += [ind + "i = links[ul, 0]", ind + "j = links[ul, 1]",
-              ind + "ui = np.uint64(i)", ind + "uj = np.uint64(j)"]
-    lines += [ind + f"d{a} = x[uj, {c}] - x[ui, {c}]" for c, a in enumerate(ax)]
-    lines += [ind + "d = math.sqrt(" + " + ".join(f"{c} * {c}" for c in comps) + ")"]
-    outs = [f"f{a}" for a in ax]
+              "            ec = 0.0"]
 
     def arg(s):
         if s in SCALARS:
@@ -137,8 +143,46 @@ def _link_loop(k: int, prefix: str, kern: Kernel, dim: int, present: set, parall
             return "ebuf[c]"
         return ident(resolve(prefix, s))
 
-    lines += [ind + f"{', '.join(outs)}, el = k{k}(l, i, j, {', '.join(comps)}, d"
-              + "".join(f", {arg(s)}" for s in kern.args) + ")"]
+    outs = [f"f{a}" for a in ax]
+    body = (f"{', '.join(outs)}, el = k{k}(l, i, j, {', '.join(comps)}, d"
+            + "".join(f", {arg(s)}" for s in kern.args) + ")")
+    length = "d = math.sqrt(" + " + ".join(f"{c} * {c}" for c in comps) + ")"
+    ends = ["i = links[ul, 0]", "j = links[ul, 1]", "ui = np.uint64(i)", "uj = np.uint64(j)"]
+    if kern.blockwise:
+        ind = " " * 20
+        lines += [f"            bd = np.empty(({dim}, {LINK_BLOCK}))",
+                  f"            bf = np.empty(({dim + 1}, {LINK_BLOCK}))",
+                  "            end = np.uint64(start[c + 1])",
+                  f"            blk = np.uint64({LINK_BLOCK})",
+                  "            for ub in range(np.uint64(start[c]), end, blk):",
+                  "                nb = min(blk, end - ub)",
+                  "                for b in range(nb):  # pass 1: the link vectors",
+                  ind + "ul = ub + b"]
+        lines += [ind + "ui = np.uint64(links[ul, 0])", ind + "uj = np.uint64(links[ul, 1])"]
+        lines += [ind + f"bd[{c}, b] = x[uj, {c}] - x[ui, {c}]" for c in range(dim)]
+        lines += ["                for b in range(nb):  # pass 2: the body (vectorised)",
+                  ind + "ul = ub + b", ind + "l = np.int64(ul)",
+                  ind + "i = links[ul, 0]", ind + "j = links[ul, 1]"]
+        lines += [ind + f"d{a} = bd[{c}, b]" for c, a in enumerate(ax)]
+        lines += [ind + length, ind + body]
+        lines += [ind + f"bf[{c}, b] = f{a}" for c, a in enumerate(ax)]
+        lines += [ind + f"bf[{dim}, b] = el"]
+        lines += ["                for b in range(nb):  # pass 3: into f and the records",
+                  ind + "ul = ub + b", ind + "l = np.int64(ul)"]
+        if "intact" in present:  # (read at l: tests/test_failure.py looks for this line)
+            lines += [ind + "if intact[l] == 0:", ind + "    continue"]
+        lines += [ind + e for e in ends]
+        lines += [ind + f"f{a} = bf[{c}, b]" for c, a in enumerate(ax)]
+        lines += [ind + f"el = bf[{dim}, b]"]
+    else:
+        ind = " " * 16
+        lines += ["            for ul in range(np.uint64(start[c]), np.uint64(start[c + 1])):",
+                  ind + "l = np.int64(ul)"]
+        if "intact" in present:  # (read at l: tests/test_failure.py looks for this line)
+            lines += [ind + "if intact[l] == 0:", ind + "    continue"]
+        lines += [ind + e for e in ends]
+        lines += [ind + f"d{a} = x[uj, {c}] - x[ui, {c}]" for c, a in enumerate(ax)]
+        lines += [ind + length, ind + body]
     if "link_e" in present:
         lines += [ind + "link_e[ul] += el"]
     if "link_scale" in present:

@@ -47,7 +47,8 @@ class CentralLinks(Model):
         X, links = lat.positions, lat.links
         L0 = np.linalg.norm(X[links[:, 1]] - X[links[:, 0]], axis=1)
         kn = link_stiffness(lat, ctx.material.youngs_modulus, 0.25)
-        kernel = Kernel("link", central_link, ("self.table",))
+        # the body reads its table at l only and writes nothing: blockwise (vectorised passes)
+        kernel = Kernel("link", central_link, ("self.table",), blockwise=True)
         return Setup(arrays={"table": np.column_stack([kn, L0])}, kernels=[kernel],
                      derived={"k_n (link, max) [N/m]": float(kn.max())})
 

@@ -51,17 +51,17 @@ def link_stiffness(lattice, E: float, nu: float, *, full_cells: bool = True) -> 
 
 
 @njit(inline="always")
-def elastic_link(l, i, j, dx, dy, d, X, table):
+def elastic_link(l, i, j, dx, dy, d, table):
     """Normal + tangential spring of link l (the engine writes the loop around it); table columns:
-    k_n, k_s, L0, s0x, s0y. Returns the force on i and the link energy. The arrays are indexed
-    with unsigned copies of l, i, j (no negative-index wraparound per access:
-    docs/performance.md, "The link loop in blocks")."""
-    ul, ui, uj = np.uint64(l), np.uint64(i), np.uint64(j)
+    k_n, k_s, L0, s0x, s0y, X0x, X0y (X0 = X_j - X_i, the reference link vector). Returns the
+    force on i and the link energy. It reads the table at l only (``blockwise``: the engine
+    vectorises it); the table is indexed with an unsigned copy of l (no negative-index
+    wraparound per access: docs/performance.md, "The link loop in blocks")."""
+    ul = np.uint64(l)
     kn = table[ul, 0]
     ks = table[ul, 1]
     dn = d - table[ul, 2]
-    us = ((dx - (X[uj, 0] - X[ui, 0])) * table[ul, 3] + (dy - (X[uj, 1] - X[ui, 1]))
-          * table[ul, 4])
+    us = (dx - table[ul, 5]) * table[ul, 3] + (dy - table[ul, 6]) * table[ul, 4]
     fn = kn * dn / d
     fs = ks * us
     return (fn * dx + fs * table[ul, 3], fn * dy + fs * table[ul, 4],
@@ -113,9 +113,11 @@ class ElasticLinks(Model):
         # column-major: the loop reads each column as a stream (bit-identical, faster at 1e6
         # links; docs/performance.md, "The link loop in blocks"). No fastmath: the serial and
         # the parallel module would then differ by round-off (and so would their stable dt)
+        # X0 = X_j - X_i stored per link (the same subtraction as in the loop: bit-identical),
+        # so the law reads nothing through i, j and runs blockwise
         table = np.asfortranarray(np.column_stack([kn, (1.0 - 4.0 * nu) * kn, L0, -d[:, 1] / L0,
-                                                   d[:, 0] / L0]))
-        kernels = [Kernel("link", elastic_link, ("X", "self.table"))]
+                                                   d[:, 0] / L0, d[:, 0], d[:, 1]]))
+        kernels = [Kernel("link", elastic_link, ("self.table",), blockwise=True)]
         arrays = {"table": table}
         if lat.axisymmetric:
             arrays["params"] = np.array([mat.lame_lambda, mat.shear_modulus])

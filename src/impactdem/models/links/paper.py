@@ -29,14 +29,15 @@ def plastic_link_parameters(nu: float) -> tuple[float, float]:
 
 @njit(inline="always")
 def plastic_link(l, i, j, dx, dy, d, X, table, state, params, energy):
-    """Paper link l with plasticity (the engine writes the loop). table: k_n, k_s, L0, s0x, s0y,
-    V_l; state: u_n^p, u_s^p, eps_l; params: lambda_n, lambda_s, sigma_0, H, G, variant factor.
+    """Paper link l with plasticity (the engine writes the loop). table: the elastic table
+    (k_n, k_s, L0, s0x, s0y, X0x, X0y), V_l; state: u_n^p, u_s^p, eps_l; params: lambda_n,
+    lambda_s, sigma_0, H, G, variant factor.
     Adds the plastic work to energy[4]; returns the force on i and the elastic link energy."""
     kn = table[l, 0]
     ks = table[l, 1]
     un = d - table[l, 2]
     us = ((dx - (X[j, 0] - X[i, 0])) * table[l, 3] + (dy - (X[j, 1] - X[i, 1])) * table[l, 4])
-    Vl = table[l, 5]
+    Vl = table[l, 7]
     sy = params[2] + params[3] * state[l, 2]
     cap = params[5] * Vl * sy * sy / (18.0 * params[4])
     fn_tr = kn * (un - state[l, 0])

@@ -46,19 +46,20 @@ def cubic_constants(kn: float, ks: float, h: float) -> tuple[float, float, float
 
 
 @njit(inline="always")
-def spring3(l, i, j, dx, dy, dz, d, X, table):
+def spring3(l, i, j, dx, dy, dz, d, table):
     """Normal + tangential spring of link l (the engine writes the loop). table columns: k_n,
-    k_s (weighted), L0, n0x, n0y, n0z. Returns the force on i (x, y, z) [N] and the link
-    energy [J]."""
-    kn = table[l, 0]
-    ks = table[l, 1]
-    dn = d - table[l, 2]
-    n0x = table[l, 3]
-    n0y = table[l, 4]
-    n0z = table[l, 5]
-    ux = dx - (X[j, 0] - X[i, 0])
-    uy = dy - (X[j, 1] - X[i, 1])
-    uz = dz - (X[j, 2] - X[i, 2])
+    k_s (weighted), L0, n0x, n0y, n0z, X0x, X0y, X0z (X0 = X_j - X_i). Returns the force on i
+    (x, y, z) [N] and the link energy [J]. Reads the table at l only (``blockwise``)."""
+    ul = np.uint64(l)
+    kn = table[ul, 0]
+    ks = table[ul, 1]
+    dn = d - table[ul, 2]
+    n0x = table[ul, 3]
+    n0y = table[ul, 4]
+    n0z = table[ul, 5]
+    ux = dx - table[ul, 6]
+    uy = dy - table[ul, 7]
+    uz = dz - table[ul, 8]
     un = ux * n0x + uy * n0y + uz * n0z
     wx = ux - un * n0x
     wy = uy - un * n0y
@@ -104,7 +105,9 @@ class Paper3DLinks(Model):
         w = getattr(lat, "link_weight", None)
         w = np.ones(lat.n_links) if w is None else w
         kn = normal_stiffness(E, nu, 2.0 * lat.section_radius) * w
-        table = np.column_stack([kn, shear_ratio(nu) * kn, L0, D / L0[:, None]])
+        # column-major, X0 = D per link (the loop's subtraction, once): blockwise, bit-identical
+        table = np.asfortranarray(np.column_stack([kn, shear_ratio(nu) * kn, L0, D / L0[:, None],
+                                                   D]))
         h = 2.0 * lat.section_radius / math.sqrt(2.0)
         c11, c12, c44 = cubic_constants(kn.max(), shear_ratio(nu) * kn.max(), h)
         derived = {"k_n (full link) [N/m]": float(kn.max()) if kn.size else 0.0,
@@ -112,7 +115,7 @@ class Paper3DLinks(Model):
                    "lattice C11, C12, C44 [Pa]": (c11, c12, c44),
                    "Zener anisotropy 2 C44/(C11 - C12)": 2 * c44 / (c11 - c12)}
         return Setup(arrays={"table": table},
-                     kernels=[Kernel("link", spring3, ("X", "self.table"))],
+                     kernels=[Kernel("link", spring3, ("self.table",), blockwise=True)],
                      derived=derived, state=())
 
 

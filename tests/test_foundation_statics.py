@@ -60,10 +60,10 @@ def _interior_stress(sim, inner, grad, link_virial):
     _impose(sim, grad)
     cell = 2.0 * math.sqrt(3.0) * lat.section_radius ** 2 * lat.thickness
     loop, names = sim.link_loop()
-    assert names == ["x", "f", "links", "X", "link_law.table"]
+    assert names == ["x", "f", "links", "link_law.table"]
 
     def kernel(x, X, f, links, table):
-        loop(x, f, links, X, table)
+        loop(x, f, links, table)
 
     return link_virial(kernel, a["x"], a["X"], a["links"], a["link_law.table"], inner, cell)
 

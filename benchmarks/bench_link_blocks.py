@@ -82,7 +82,8 @@ def signed(src: str, sim, tmp, tag: str) -> str:
     access of the loop, and the law's own unsigned copies made signed again (the law's
     function, a copy of its source with that one line changed, in a throw-away module)."""
     src = (src.replace(LOOP, "for ul in range(start[c], start[c + 1]):")
-           .replace("ui = np.uint64(i)", "ui = i").replace("uj = np.uint64(j)", "uj = j"))
+           .replace("ui = np.uint64(i)", "ui = i").replace("uj = np.uint64(j)", "uj = j")
+           .replace("np.uint64(0xFFFFFFFFFFFFFFFF)", "-1"))
     for _, kern in sim.kernels:
         body = inspect.getsource(kern.function.py_func)
         if kern.phase != "link" or UNSIGNED not in body:

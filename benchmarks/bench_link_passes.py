@@ -8,9 +8,12 @@ variants, imported from throw-away files and timed interleaved (CPU time, best o
 - ``gathered``: the loop per link around the law of session 18, which reads the reference link
   vector as X[j] - X[i] (a copy of its source here), on the same table;
 - ``per link``: the loop per link around the law as it is (X0 = X_j - X_i read from its table);
-- ``B=...``: the engine's blockwise loop (the default since session 19) with ``LINK_BLOCK`` =
-  B links per block: pass 1 the link vectors into a buffer, pass 2 the law over the buffer
-  (vectorised), pass 3 the additions into f in link order.
+- ``B=...``: the blockwise loop with ``LINK_BLOCK`` = B links per block: pass 1 the link
+  vectors into a buffer, pass 2 the law over the buffer (vectorised), pass 3 the additions into
+  f in link order;
+- ``held``: f[i] of a run of links with the same i added in a register and stored once
+  (``codegen.render(hold=True)``, the engine's default; without: into f per link). The engine
+  runs ``B=32, held``.
 
 Printed per variant: ns per link, the fraction of the triad bound at the bytes the variant
 moves if nothing is reused from cache (``bytes_moved``: the link list, the table columns the law
@@ -36,6 +39,9 @@ from bench_link_blocks import agreement, asm_counts, measure
 
 from impactdem.bench import BYTES_PER_LINK, bench_simulation, import_source
 from impactdem.engine import codegen
+
+#: The earlier sessions' yardstick: 5 table columns and X gathered (bench_link_blocks.py).
+YARDSTICK_S18 = 56 + 64 / 3
 
 GATHERED_LAW = '''
 import numpy as np
@@ -63,7 +69,9 @@ def bytes_moved(gathered: bool) -> float:
     reads (5 gathered, 7 as is: 8 B each), x read (16 B per element), f read and written (32),
     X read when gathered (16); a plane lattice has ~3 links per element."""
     per_element = 16 + 32 + (16 if gathered else 0)
-    return 16 + 8 * (5 if gathered else 7) + per_element / 3.0
+    out = 16 + 8 * (5 if gathered else 7) + per_element / 3.0
+    assert gathered or out == BYTES_PER_LINK
+    return out
 
 
 def variants(sim, blocks, tmp, tag, parallel):
@@ -80,13 +88,17 @@ def variants(sim, blocks, tmp, tag, parallel):
             out.append((p, k))
         return out
 
-    kernels = {"gathered": with_law(False, law, ("X", "self.table")),
-               "per link": with_law(False), **{f"B={b}": with_law(True) for b in blocks}}
-    out, default = {}, codegen.LINK_BLOCK
+    default = codegen.LINK_BLOCK
+    kernels = {"gathered": (with_law(False, law, ("X", "self.table")), default, False),
+               "per link": (with_law(False), default, False),
+               "per link, held": (with_law(False), default, True),
+               f"B={default}": (with_law(True), default, False),
+               **{f"B={b}, held": (with_law(True), b, True) for b in blocks}}
+    out = {}
     try:
-        for n, (name, kern) in enumerate(kernels.items()):
-            codegen.LINK_BLOCK = int(name[2:]) if name.startswith("B=") else default
-            src = codegen.render(kern, sim.arg_names, dim=dim, parallel=parallel)
+        for n, (name, (kern, block, hold)) in enumerate(kernels.items()):
+            codegen.LINK_BLOCK = block
+            src = codegen.render(kern, sim.arg_names, dim=dim, parallel=parallel, hold=hold)
             mod = import_source(src, tmp, f"s19_{tag}_{n}")
             mod.KERNELS = kern  # for link_call: the gathered law takes X
             out[name] = (mod, {})
@@ -119,17 +131,17 @@ def main() -> None:
             nl, ne = sim.arrays["links"].shape[0], sim.arrays["x"].shape[0]
             print(f"elastic block: {ne} elements, {nl} links; CPU time, best of {opt.repeat}; "
                   f"STREAM triad {bw / 1e9:.1f} GB/s (one thread, same rounds)")
-            print("  variant    ns/link  bytes  % triad (own bytes, 77 B)  ratio | step "
+            print("  variant          ns/link  bytes  % triad (own bytes, 77 B)  ratio | step "
                   "ns/element-step  ratio | against gathered")
             t0, s0 = best["gathered"]
             for name, (t, s) in best.items():
                 nbytes = bytes_moved(name == "gathered")
-                own, yard = (100.0 * (nl / t) * b / bw for b in (nbytes, BYTES_PER_LINK))
-                print(f"  {name:9s} {1e9 * t / nl:8.2f} {nbytes:6.1f} {own:9.1f} % {yard:7.1f} %"
+                own, yard = (100.0 * (nl / t) * b / bw for b in (nbytes, YARDSTICK_S18))
+                print(f"  {name:15s} {1e9 * t / nl:8.2f} {nbytes:6.1f} {own:9.1f} % {yard:7.1f} %"
                       f" {t / t0:10.3f} | {1e9 * s / ne:20.2f} {s / s0:6.3f} | {agree[name]}")
             if opt.asm:
                 for name, (fn, args) in calls.items():
-                    print(f"  asm {name:9s} {asm_counts(fn, args)}")
+                    print(f"  asm {name:15s} {asm_counts(fn, args)}")
     print(f"load average after: {os.getloadavg()}")
 
 

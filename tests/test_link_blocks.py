@@ -11,8 +11,9 @@ column-major: its link forces must still be those of the law evaluated in NumPy,
 
 A blockwise law (``Kernel.blockwise``: the elastic law since session 19) runs in three passes
 over blocks of links (link vectors, the law over the block, the additions into f in link
-order): that too must move every element bit for bit as the per-link loop does, in the
-serial and the parallel module, and a broken link it evaluates must leave no trace, even when
+order), and adds f[i] of a run of links with the same i in a register: that too must move
+every element bit for bit as the per-link loop adding into f per link does, in the serial and
+the parallel module, and a broken link it evaluates must leave no trace, even when
 its evaluation divides by zero.
 """
 
@@ -35,17 +36,19 @@ LOOP = "for ul in range(np.uint64(start[c]), np.uint64(start[c + 1])):"
 
 
 def _per_link(sim, parallel=False) -> str:
-    """The step of ``sim`` rendered with every link loop per link (no blockwise passes)."""
+    """The step of ``sim`` rendered with every link loop per link, each link adding into f
+    itself (no blockwise passes, no f[i] held in a register over a run of links)."""
     kernels = [(p, attrs.evolve(k, blockwise=False)) for p, k in sim.kernels]
     return codegen.render(kernels, sim.arg_names, dim=sim.arrays["x"].shape[1],
-                          parallel=parallel)
+                          parallel=parallel, hold=False)
 
 
 def _signed(src: str) -> str:
     """The rendered step with every link-loop access indexed by the signed l, i, j."""
     assert LOOP in src and "pass 2" not in src
     return (src.replace(LOOP, "for ul in range(start[c], start[c + 1]):")
-            .replace("ui = np.uint64(i)", "ui = i").replace("uj = np.uint64(j)", "uj = j"))
+            .replace("ui = np.uint64(i)", "ui = i").replace("uj = np.uint64(j)", "uj = j")
+            .replace("np.uint64(0xFFFFFFFFFFFFFFFF)", "-1"))
 
 
 def _scene(name: str, **edit) -> Simulation:

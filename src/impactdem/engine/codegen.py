@@ -24,7 +24,7 @@ from ..interfaces import ENERGY_BUCKETS, POTENTIAL_BUCKETS, Kernel, resolve
 from . import compile_child
 from . import threads as _threads  # noqa: F401 (imported first: sets the OpenMP wait policy)
 
-TEMPLATE_VERSION = "6"
+TEMPLATE_VERSION = "7"
 CORE_ARRAYS = ("x", "X", "v", "f", "mass", "energy")
 SCALARS = ("t", "dt")
 FASTMATH = '{"nsz", "arcp", "contract", "reassoc"}'
@@ -83,7 +83,8 @@ def _sched(scope: str) -> str:
     return f"lsched_{scope}" if scope else "lsched"
 
 
-def _link_loop(k: int, prefix: str, kern: Kernel, dim: int, present: set, parallel: bool):
+def _link_loop(k: int, prefix: str, kern: Kernel, dim: int, present: set, parallel: bool,
+               hold: bool = True):
     """The loop over the links around the per-link body of a ``link`` kernel (written once, here).
 
     The body is called as ``body(l, i, j, dx, dy[, dz], d, *args)`` with the current link vector
@@ -135,6 +136,14 @@ def _link_loop(k: int, prefix: str, kern: Kernel, dim: int, present: set, parall
               f"        for q in {rng}(cptr[col], cptr[col + 1]):",
               "            c = order[q]",
               "            ec = 0.0"]
+    # f[i] of a run of links with the same i (the link list is sorted by i) is added in a
+    # register and stored once: the same additions in the same order (no link has j == i), but
+    # no store-to-load chain through memory per link (0.9 of the loop; "The link loop in three
+    # passes"). Not when the body takes f itself.
+    held = hold and "f" not in kern.args
+    if held:
+        lines += ["            pi = np.uint64(0xFFFFFFFFFFFFFFFF)",
+                  *(f"            fi{c} = 0.0" for c in range(dim))]
 
     def arg(s):
         if s in SCALARS:
@@ -188,11 +197,22 @@ def _link_loop(k: int, prefix: str, kern: Kernel, dim: int, present: set, parall
     if "link_scale" in present:
         lines += [ind + "s = link_scale[ul]", *(ind + f"f{a} *= s" for a in ax),
                   ind + "el *= s"]
-    for c, a in enumerate(ax):
-        lines += [ind + f"f[ui, {c}] += f{a}", ind + f"f[uj, {c}] -= f{a}"]
+    if held:
+        lines += [ind + "if ui != pi:", ind + "    if pi != np.uint64(0xFFFFFFFFFFFFFFFF):",
+                  *(ind + f"        f[pi, {c}] = fi{c}" for c in range(dim)),
+                  *(ind + f"    fi{c} = f[ui, {c}]" for c in range(dim)), ind + "    pi = ui"]
+        lines += [ind + f"fi{c} += f{a}" for c, a in enumerate(ax)]
+        lines += [ind + f"f[uj, {c}] -= f{a}" for c, a in enumerate(ax)]
+    else:
+        for c, a in enumerate(ax):
+            lines += [ind + f"f[ui, {c}] += f{a}", ind + f"f[uj, {c}] -= f{a}"]
     if "link_f" in present:  # the force of the link on element i [N], for virial stresses
         lines += [ind + f"link_f[ul, {c}] += f{a}" for c, a in enumerate(ax)]
-    lines += [ind + "ec += el", "            echunk[c] = ec"]
+    lines += [ind + "ec += el"]
+    if held:
+        lines += ["            if pi != np.uint64(0xFFFFFFFFFFFFFFFF):",
+                  *(f"                f[pi, {c}] = fi{c}" for c in range(dim))]
+    lines += ["            echunk[c] = ec"]
     lines += ["    e = 0.0", "    for c in range(echunk.shape[0]):", "        e += echunk[c]"]
     if uses_energy:
         lines += ["        for b in range(energy.shape[0]):",
@@ -236,20 +256,22 @@ def _variant(kern: Kernel, parallel: bool) -> str:
 
 
 def render(kernels: list[tuple[str, Kernel]], arg_names: list[str], dim: int = 2,
-           parallel: bool = False, fuse: bool = True) -> str:
+           parallel: bool = False, fuse: bool = True, hold: bool = True) -> str:
     """Source of the step module. ``kernels``: (model prefix, kernel) in call order; ``dim``: the
     spatial dimension of the position arrays (n, dim); ``parallel``: the engine-written loops
     (links, kicks, drift) use ``prange`` (numba ``parallel=True``). The serial and the parallel
     module add the forces in the same order (bit-identical forces). ``fuse``: a step's last
     half-kick, the next step's first and its drift in one pass where nothing runs between them
-    (False: separate loops, for benchmarks; the results are the same bit for bit)."""
+    (False: separate loops, for benchmarks; the results are the same bit for bit). ``hold``:
+    the link loops add f[i] of a run of links with the same i in a register (False: into f per
+    link, for tests and benchmarks; bit for bit the same)."""
     imports, loops, force_lines, internal_lines, constrain_lines, failure_lines = \
         [], [], [], [], [], []
     present = set(arg_names)
     for k, (prefix, kern) in enumerate(kernels):
         imports.append(f"from {kern.module} import {_variant(kern, parallel)} as k{k}")
         if kern.phase == "link":
-            loop, call = _link_loop(k, prefix, kern, dim, present, parallel)
+            loop, call = _link_loop(k, prefix, kern, dim, present, parallel, hold)
             loops += loop
         else:
             call = _call(k, prefix, kern)

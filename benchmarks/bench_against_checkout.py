@@ -25,6 +25,7 @@ import tempfile
 import time
 from pathlib import Path
 
+import numba
 import numpy as np
 
 from impactdem.bench import import_source, plastic_taylor
@@ -73,7 +74,12 @@ def main() -> None:
 
     x = {}
     for name, module in modules.items():
-        sample(module, 200)
+        try:
+            sample(module, 200)
+        except numba.core.errors.TypingError as err:
+            raise SystemExit(f"{name}: its kernels do not take this tree's arrays (a link law's "
+                             "arguments or table changed between the trees, as in session 19); "
+                             "time the two in separate processes instead") from err
         x[name] = a["x"].copy()
     this, base = modules
     got = {name: [] for name in modules}

@@ -21,10 +21,14 @@ reads, x, f and for ``gathered`` X) and at the engine's yardstick ``bench.BYTES_
 ratio to ``gathered``, the whole step (``run`` of 20 steps) per element-step, and whether the
 link forces, link energy and x, v after 20 steps equal ``gathered``'s bit for bit. ``--asm``
 counts packed and scalar square roots and divisions in each variant's link loop.
-``--parallel`` renders the parallel step module (set NUMBA_NUM_THREADS).
+``--parallel`` renders the parallel step module (set NUMBA_NUM_THREADS). ``--taylor K``: also
+the Taylor bar at K columns, 3 us into the impact (``bench.plastic_taylor``), with Mode H's
+stabilisation link loop per link and blockwise (its law gathers F_i + F_j in pass 1 and adds
+into dE/dF in pass 3: ``Kernel.gather``, ``Kernel.scatter``); 40 steps per step sample.
 
     NUMBA_NUM_THREADS=1 taskset -c 1 python benchmarks/bench_link_passes.py \\
         [--links 1e4 1e5 1e6] [--blocks 16 32 64] [--repeat 20] [--asm] [--parallel]
+        [--taylor 24]
 """
 
 from __future__ import annotations
@@ -37,7 +41,7 @@ import tempfile
 import attrs
 from bench_link_blocks import agreement, asm_counts, measure
 
-from impactdem.bench import BYTES_PER_LINK, bench_simulation, import_source
+from impactdem.bench import BYTES_PER_LINK, bench_simulation, import_source, plastic_taylor
 from impactdem.engine import codegen
 
 #: The earlier sessions' yardstick: 5 table columns and X gathered (bench_link_blocks.py).
@@ -107,6 +111,22 @@ def variants(sim, blocks, tmp, tag, parallel):
     return out
 
 
+def mode_h_variants(sim, tmp, tag, parallel):
+    """{name: (module, {})}: the Taylor bar's step with Mode H's stabilisation link loop per
+    link (``per link``: into f per link; ``per link, held``) and as the engine runs it
+    (``B=32, held``: pass 1 gathers F_i + F_j, pass 3 adds into dE/dF)."""
+    dim = sim.arrays["x"].shape[1]
+    per_link = [(p, attrs.evolve(k, blockwise=False)) for p, k in sim.kernels]
+    kinds = {"per link": (per_link, False), "per link, held": (per_link, True),
+             f"B={codegen.LINK_BLOCK}, held": (sim.kernels, True)}
+    out = {}
+    for n, (name, (kern, hold)) in enumerate(kinds.items()):
+        src = codegen.render(kern, sim.arg_names, dim=dim, parallel=parallel, hold=hold)
+        mod = import_source(src, tmp, f"s19_{tag}_{n}")
+        out[name] = (mod, {})
+    return out
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--links", type=float, nargs="*", default=[1e4, 1e5, 1e6])
@@ -114,6 +134,8 @@ def main() -> None:
     ap.add_argument("--repeat", type=int, default=20)
     ap.add_argument("--asm", action="store_true")
     ap.add_argument("--parallel", action="store_true")
+    ap.add_argument("--taylor", type=int, nargs="*", default=[],
+                    help="also the Taylor bar's Mode H link loop at these columns K")
     opt = ap.parse_args()
     import numba
 
@@ -139,6 +161,23 @@ def main() -> None:
                 own, yard = (100.0 * (nl / t) * b / bw for b in (nbytes, YARDSTICK_S18))
                 print(f"  {name:15s} {1e9 * t / nl:8.2f} {nbytes:6.1f} {own:9.1f} % {yard:7.1f} %"
                       f" {t / t0:10.3f} | {1e9 * s / ne:20.2f} {s / s0:6.3f} | {agree[name]}")
+            if opt.asm:
+                for name, (fn, args) in calls.items():
+                    print(f"  asm {name:15s} {asm_counts(fn, args)}")
+        for k in opt.taylor:
+            sim = plastic_taylor(k)
+            var = mode_h_variants(sim, tmp, f"ty{k}", opt.parallel)
+            agree = agreement(sim, {"before": var["per link"], **var}, 40)
+            best, _, calls = measure(sim, var, opt.repeat, 40)
+            nl, ne = sim.arrays["links"].shape[0], sim.arrays["x"].shape[0]
+            print(f"Taylor bar K = {k}, 3 us into the impact: {ne} elements, {nl} links "
+                  f"(Mode H stabilisation links, fastmath); CPU time, best of {opt.repeat}")
+            print("  variant          ns/link  ratio | step ns/element-step  ratio | "
+                  "against per link (largest differences, relative)")
+            t0, s0 = best["per link"]
+            for name, (t, st) in best.items():
+                print(f"  {name:15s} {1e9 * t / nl:8.2f} {t / t0:6.3f} | {1e9 * st / ne:20.2f} "
+                      f"{st / s0:6.3f} | {agree[name]}")
             if opt.asm:
                 for name, (fn, args) in calls.items():
                     print(f"  asm {name:15s} {asm_counts(fn, args)}")

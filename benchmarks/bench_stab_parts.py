@@ -4,7 +4,8 @@ The engine's generated link loop (``_link_loop*`` of the step module) against th
 written here around bodies that drop one part each (not equivalent: timing only, CPU time by
 time.process_time, minimum of ``--repeat``), and two equivalent bodies (checked bit for bit):
 
-- ``same here``: models/links/mls_stress.stabilisation_link in the loop written here;
+- ``same here``: the stabilisation law of session 18 (one function) in the loop written here
+  (since session 19 the engine's loop is blockwise: it differs from these by round-off);
 - ``cse``: the four dE/dF increments formed once for both elements;
 - ``X from table``: X_ij stored per link (no X gather);
 - ``no dEdF scatter``: the force part only (no dE/dF into the elements);
@@ -26,10 +27,32 @@ from numba import njit
 
 from impactdem.bench import plastic_taylor
 from impactdem.engine.schedule import link_schedule
-from impactdem.models.links.mls_stress import stabilisation_link
 
 ROOT = Path(__file__).resolve().parents[1]
 FM = {"nsz", "arcp", "contract", "reassoc"}
+
+
+@njit(inline="always")
+def stabilisation_link(l, i, j, dx, dy, d, X, F, dEdF, table):
+    """The law as one function, as the engine ran it until session 18 (since session 19 it is
+    split into gather, body and scatter and runs blockwise: bench_link_passes.py --taylor)."""
+    ul, ui, uj = np.uint64(l), np.uint64(i), np.uint64(j)
+    X0 = X[uj, 0] - X[ui, 0]
+    X1 = X[uj, 1] - X[ui, 1]
+    y0 = 0.5 * ((F[ui, 0, 0] + F[uj, 0, 0]) * X0 + (F[ui, 0, 1] + F[uj, 0, 1]) * X1)
+    y1 = 0.5 * ((F[ui, 1, 0] + F[uj, 1, 0]) * X0 + (F[ui, 1, 1] + F[uj, 1, 1]) * X1)
+    ly = math.sqrt(y0 * y0 + y1 * y1)
+    fl = table[ul, 0] * (d - ly)
+    h = -0.5 * fl / ly
+    dEdF[ui, 0, 0] += h * y0 * X0
+    dEdF[ui, 0, 1] += h * y0 * X1
+    dEdF[ui, 1, 0] += h * y1 * X0
+    dEdF[ui, 1, 1] += h * y1 * X1
+    dEdF[uj, 0, 0] += h * y0 * X0
+    dEdF[uj, 0, 1] += h * y0 * X1
+    dEdF[uj, 1, 0] += h * y1 * X0
+    dEdF[uj, 1, 1] += h * y1 * X1
+    return fl * dx / d, fl * dy / d, 0.5 * fl * (d - ly)
 
 
 def make(body):
@@ -122,7 +145,11 @@ def main() -> None:
     a = sim.arrays
     n = a["x"].shape[0]
     links = a["links"]
-    engine = next(getattr(sim.module, k) for k in dir(sim.module) if k.startswith("_link_loop"))
+    loop = next(getattr(sim.module, k) for k in dir(sim.module) if k.startswith("_link_loop"))
+
+    def engine(x, f, links, X, F, dEdF, table, lsched):  # the engine's loop takes no X
+        return loop(x, f, links, F, dEdF, table, lsched)
+
     base = (a["x"], np.zeros((n, 2)), links, a["X"], a["F"], np.zeros((n, 2, 2)),
             a["link_law.table"], link_schedule(links))
     X = a["X"]

@@ -105,6 +105,24 @@ def resolve(prefix: str, name: str) -> str:
 
 
 @attrs.frozen
+class PairPass:
+    """What a blockwise link law reads from, or adds into, the two elements of each link
+    (``Kernel.gather``, ``Kernel.scatter``): an inline numba function and the number of values
+    it returns or takes."""
+
+    function: Callable = attrs.field()
+    width: int = attrs.field(validator=attrs.validators.ge(1))
+
+    @property
+    def module(self) -> str:
+        return getattr(self.function, "py_func", self.function).__module__
+
+    @property
+    def name(self) -> str:
+        return getattr(self.function, "py_func", self.function).__name__
+
+
+@attrs.frozen
 class Kernel:
     """One numba function a model adds to the step, and the arrays it is called with."""
 
@@ -123,6 +141,14 @@ class Kernel:
     LLVM vectorises (packed square roots and divisions), broken links included (their results
     are dropped); bit-identical to the per-link loop (docs/performance.md, "The link loop in
     three passes")"""
+    gather: PairPass | None = None
+    """(``link`` phase) what the body needs from the link's elements: ``gather(i, j, *args) ->
+    (g_1, ..., g_width)``, called before the body (in pass 1 when blockwise), whose values the
+    body gets after ``d``. Lets a law that reads element arrays (Mode H's F) run blockwise."""
+    scatter: PairPass | None = None
+    """(``link`` phase) what the body adds into element arrays: the body returns ``width``
+    more values after the energy, and ``scatter(i, j, s_1, ..., s_width, *args)`` adds them
+    (in pass 3 when blockwise: intact links only, in link order; not scaled by softening)"""
     scope: str = ""
     """Body group the kernel acts on (set by the engine when bodies have their own models,
     engine/bodies.py; models leave it empty)"""

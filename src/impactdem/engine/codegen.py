@@ -24,7 +24,7 @@ from ..interfaces import ENERGY_BUCKETS, POTENTIAL_BUCKETS, Kernel, resolve
 from . import compile_child
 from . import threads as _threads  # noqa: F401 (imported first: sets the OpenMP wait policy)
 
-TEMPLATE_VERSION = "7"
+TEMPLATE_VERSION = "8"
 CORE_ARRAYS = ("x", "X", "v", "f", "mass", "energy")
 SCALARS = ("t", "dt")
 FASTMATH = '{"nsz", "arcp", "contract", "reassoc"}'
@@ -153,29 +153,44 @@ def _link_loop(k: int, prefix: str, kern: Kernel, dim: int, present: set, parall
         return ident(resolve(prefix, s))
 
     outs = [f"f{a}" for a in ax]
-    body = (f"{', '.join(outs)}, el = k{k}(l, i, j, {', '.join(comps)}, d"
-            + "".join(f", {arg(s)}" for s in kern.args) + ")")
+    args = "".join(f", {arg(s)}" for s in kern.args)
+    ng = kern.gather.width if kern.gather else 0
+    ns = kern.scatter.width if kern.scatter else 0
+    gs = [f"g{n}" for n in range(ng)]
+    ss = [f"s{n}" for n in range(ns)]
+    gather = f"{', '.join(gs)}, = k{k}g(i, j{args})" if ng else ""
+    scatter = f"k{k}s(i, j, {', '.join(ss)}{args})" if ns else ""
+    body = (f"{', '.join(outs + ['el'] + ss)} = k{k}(l, i, j, {', '.join(comps)}, d"
+            + "".join(f", {g}" for g in gs) + args + ")")
     length = "d = math.sqrt(" + " + ".join(f"{c} * {c}" for c in comps) + ")"
     ends = ["i = links[ul, 0]", "j = links[ul, 1]", "ui = np.uint64(i)", "uj = np.uint64(j)"]
     if kern.blockwise:
         ind = " " * 20
-        lines += [f"            bd = np.empty(({dim}, {LINK_BLOCK}))",
-                  f"            bf = np.empty(({dim + 1}, {LINK_BLOCK}))",
+        nd = dim + ng  # pass 1's values per link: the link vector, then the gathered ones
+        lines += [f"            bd = np.empty(({nd}, {LINK_BLOCK}))",
+                  f"            bf = np.empty(({dim + 1 + ns}, {LINK_BLOCK}))",
                   "            end = np.uint64(start[c + 1])",
                   f"            blk = np.uint64({LINK_BLOCK})",
                   "            for ub in range(np.uint64(start[c]), end, blk):",
                   "                nb = min(blk, end - ub)",
-                  "                for b in range(nb):  # pass 1: the link vectors",
+                  "                for b in range(nb):  # pass 1: link vectors, gathered values",
                   ind + "ul = ub + b"]
-        lines += [ind + "ui = np.uint64(links[ul, 0])", ind + "uj = np.uint64(links[ul, 1])"]
+        if ng:
+            lines += [ind + e for e in ends]
+        else:
+            lines += [ind + "ui = np.uint64(links[ul, 0])", ind + "uj = np.uint64(links[ul, 1])"]
         lines += [ind + f"bd[{c}, b] = x[uj, {c}] - x[ui, {c}]" for c in range(dim)]
+        if ng:
+            lines += [ind + gather, *(ind + f"bd[{dim + n}, b] = g{n}" for n in range(ng))]
         lines += ["                for b in range(nb):  # pass 2: the body (vectorised)",
                   ind + "ul = ub + b", ind + "l = np.int64(ul)",
                   ind + "i = links[ul, 0]", ind + "j = links[ul, 1]"]
         lines += [ind + f"d{a} = bd[{c}, b]" for c, a in enumerate(ax)]
+        lines += [ind + f"g{n} = bd[{dim + n}, b]" for n in range(ng)]
         lines += [ind + length, ind + body]
         lines += [ind + f"bf[{c}, b] = f{a}" for c, a in enumerate(ax)]
         lines += [ind + f"bf[{dim}, b] = el"]
+        lines += [ind + f"bf[{dim + 1 + n}, b] = s{n}" for n in range(ns)]
         lines += ["                for b in range(nb):  # pass 3: into f and the records",
                   ind + "ul = ub + b", ind + "l = np.int64(ul)"]
         if "intact" in present:  # (read at l: tests/test_failure.py looks for this line)
@@ -183,6 +198,9 @@ def _link_loop(k: int, prefix: str, kern: Kernel, dim: int, present: set, parall
         lines += [ind + e for e in ends]
         lines += [ind + f"f{a} = bf[{c}, b]" for c, a in enumerate(ax)]
         lines += [ind + f"el = bf[{dim}, b]"]
+        if ns:
+            lines += [ind + f"s{n} = bf[{dim + 1 + n}, b]" for n in range(ns)]
+            lines += [ind + scatter]
     else:
         ind = " " * 16
         lines += ["            for ul in range(np.uint64(start[c]), np.uint64(start[c + 1])):",
@@ -191,7 +209,8 @@ def _link_loop(k: int, prefix: str, kern: Kernel, dim: int, present: set, parall
             lines += [ind + "if intact[l] == 0:", ind + "    continue"]
         lines += [ind + e for e in ends]
         lines += [ind + f"d{a} = x[uj, {c}] - x[ui, {c}]" for c, a in enumerate(ax)]
-        lines += [ind + length, ind + body]
+        lines += [ind + length] + [ind + gather] * bool(ng) + [ind + body]
+        lines += [ind + scatter] * bool(ns)
     if "link_e" in present:
         lines += [ind + "link_e[ul] += el"]
     if "link_scale" in present:
@@ -270,6 +289,9 @@ def render(kernels: list[tuple[str, Kernel]], arg_names: list[str], dim: int = 2
     present = set(arg_names)
     for k, (prefix, kern) in enumerate(kernels):
         imports.append(f"from {kern.module} import {_variant(kern, parallel)} as k{k}")
+        for tag, pp in (("g", kern.gather), ("s", kern.scatter)):
+            if pp is not None:
+                imports.append(f"from {pp.module} import {pp.name} as k{k}{tag}")
         if kern.phase == "link":
             loop, call = _link_loop(k, prefix, kern, dim, present, parallel, hold)
             loops += loop
@@ -474,7 +496,8 @@ def build(kernels: list[tuple[str, Kernel]], arg_names: list[str], dim: int = 2,
         parallel = threads.current() > 1
     source = render(kernels, arg_names, dim, parallel=parallel)
     h = hashlib.sha256(source.encode())
-    for mod in jit_dependencies({k.module for _, k in kernels} | {__package__ + ".schedule"}):
+    modules = {m.module for _, k in kernels for m in (k, k.gather, k.scatter) if m is not None}
+    for mod in jit_dependencies(modules | {__package__ + ".schedule"}):
         h.update(_module_source(mod).encode())
     h.update(numba.__version__.encode())
     h.update(TEMPLATE_VERSION.encode())

@@ -22,36 +22,53 @@ from numba import njit, prange
 
 from ...engine.schedule import pack_rows_schedule, unpack_rows_schedule
 from ...errors import ModelError
-from ...interfaces import Kernel, Model, Setup, SetupContext
+from ...interfaces import Kernel, Model, PairPass, Setup, SetupContext
 from ...params import in_range, param
 from .elastic import link_stiffness
 from .scatter import scatter_dEdF, scatter_row
 
 
 @njit(inline="always")
-def stabilisation_link(l, i, j, dx, dy, d, X, F, dEdF, table):
-    """Non-affine stabilisation of link l: E_l = ½ k (|x_ij| - |F_bar X_ij|)^2 (the engine writes
-    the loop). Its derivative through F_bar goes into dEdF of both elements; table: k_stab [N/m].
-    Returns the force on i and the link energy [J]. The arrays are indexed with unsigned copies
-    of l, i, j (no negative-index wraparound per access: docs/performance.md, "The link loop in
-    blocks")."""
-    ul, ui, uj = np.uint64(l), np.uint64(i), np.uint64(j)
-    X0 = X[uj, 0] - X[ui, 0]
-    X1 = X[uj, 1] - X[ui, 1]
-    y0 = 0.5 * ((F[ui, 0, 0] + F[uj, 0, 0]) * X0 + (F[ui, 0, 1] + F[uj, 0, 1]) * X1)
-    y1 = 0.5 * ((F[ui, 1, 0] + F[uj, 1, 0]) * X0 + (F[ui, 1, 1] + F[uj, 1, 1]) * X1)
+def stabilisation_gather(i, j, F, dEdF, table):
+    """F_i + F_j (in-plane block, row by row) for link (i, j): the pair values the law needs
+    (``Kernel.gather``; unsigned indices: docs/performance.md, "The link loop in blocks")."""
+    ui, uj = np.uint64(i), np.uint64(j)
+    return (F[ui, 0, 0] + F[uj, 0, 0], F[ui, 0, 1] + F[uj, 0, 1],
+            F[ui, 1, 0] + F[uj, 1, 0], F[ui, 1, 1] + F[uj, 1, 1])
+
+
+@njit(inline="always")
+def stabilisation_link(l, i, j, dx, dy, d, s00, s01, s10, s11, F, dEdF, table):
+    """Non-affine stabilisation of link l: E_l = ½ k (|x_ij| - |F_bar X_ij|)^2 with
+    F_bar = ½ (F_i + F_j) (s = F_i + F_j from ``stabilisation_gather``; the engine writes the
+    loop). table: k_stab [N/m], X0x, X0y (X0 = X_j - X_i). Returns the force on i, the link
+    energy [J] and dE_l/dF_bar / 2, which ``stabilisation_scatter`` adds into dEdF of both
+    elements. Reads the table at l only: blockwise (docs/performance.md, "Mode H in three
+    passes")."""
+    ul = np.uint64(l)
+    X0 = table[ul, 1]
+    X1 = table[ul, 2]
+    y0 = 0.5 * (s00 * X0 + s01 * X1)
+    y1 = 0.5 * (s10 * X0 + s11 * X1)
     ly = math.sqrt(y0 * y0 + y1 * y1)
     fl = table[ul, 0] * (d - ly)
     h = -0.5 * fl / ly
-    dEdF[ui, 0, 0] += h * y0 * X0
-    dEdF[ui, 0, 1] += h * y0 * X1
-    dEdF[ui, 1, 0] += h * y1 * X0
-    dEdF[ui, 1, 1] += h * y1 * X1
-    dEdF[uj, 0, 0] += h * y0 * X0
-    dEdF[uj, 0, 1] += h * y0 * X1
-    dEdF[uj, 1, 0] += h * y1 * X0
-    dEdF[uj, 1, 1] += h * y1 * X1
-    return fl * dx / d, fl * dy / d, 0.5 * fl * (d - ly)
+    return (fl * dx / d, fl * dy / d, 0.5 * fl * (d - ly),
+            h * y0 * X0, h * y0 * X1, h * y1 * X0, h * y1 * X1)
+
+
+@njit(inline="always")
+def stabilisation_scatter(i, j, h00, h01, h10, h11, F, dEdF, table):
+    """dEdF_i += h and dEdF_j += h: the law's derivative through F_bar (``Kernel.scatter``)."""
+    ui, uj = np.uint64(i), np.uint64(j)
+    dEdF[ui, 0, 0] += h00
+    dEdF[ui, 0, 1] += h01
+    dEdF[ui, 1, 0] += h10
+    dEdF[ui, 1, 1] += h11
+    dEdF[uj, 0, 0] += h00
+    dEdF[uj, 0, 1] += h01
+    dEdF[uj, 1, 0] += h10
+    dEdF[uj, 1, 1] += h11
 
 
 # fastmath without nnan/ninf: NaN and Inf still reach the health check (7 % faster, measured)
@@ -128,11 +145,16 @@ class MLSStress(Model):
         lat, mat = ctx.lattice, ctx.material
         k = self.alpha * link_stiffness(lat, 2.0 * mat.shear_modulus, 0.0)
         n = lat.n_elements
-        arrays = {"table": k[:, None].copy(), "dEdF": np.zeros((n, 2, 2)),
+        X, links = lat.positions, lat.links
+        X0 = X[links[:, 1]] - X[links[:, 0]]  # the loop's subtraction, once (bit-identical)
+        arrays = {"table": np.asfortranarray(np.column_stack([k, X0])),
+                  "dEdF": np.zeros((n, 2, 2)),
                   "params": np.array([1.0 if lat.axisymmetric else 0.0])}
         kernels = [
-            Kernel("link", stabilisation_link, ("X", "F", "self.dEdF", "self.table"),
-                   zero=("self.dEdF",), fastmath=True),
+            Kernel("link", stabilisation_link, ("F", "self.dEdF", "self.table"),
+                   zero=("self.dEdF",), fastmath=True, blockwise=True,
+                   gather=PairPass(stabilisation_gather, 4),
+                   scatter=PairPass(stabilisation_scatter, 4)),
             Kernel("internal", element_stress_forces,
                    ("X", "f", "P", "volume", "strain.ptr", "strain.idx", "strain.grad",
                     "strain.sign", "self.dEdF", "self.params", "strain.rows")),

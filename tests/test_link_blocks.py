@@ -60,7 +60,7 @@ def _scene(name: str, **edit) -> Simulation:
     return Simulation(scene_from_dict(data, get_plugins().registry))
 
 
-def _taylor():  # Mode H: fastmath law that adds into dE/dF itself
+def _taylor():  # Mode H: a law that gathers F and adds into dE/dF (gather, scatter)
     sim = _scene("taylor_bar", lattice__elements_across=8)
     sim.advance(200, sim.dt)  # into the impact: plastic flow at the corner
     return sim
@@ -89,8 +89,8 @@ def test_unsigned_indexing_moves_the_elements_as_signed_indexing(make, tmp_path)
     src = codegen.render(sim.kernels, sim.arg_names, dim=sim.arrays["x"].shape[1],
                          parallel=False)
     assert "pass 2" in src  # every law here runs blockwise: compared with the loop per link
-    if make is _taylor:  # Mode H's fastmath law vectorised rounds differently (test below):
-        src = _per_link(sim, hold=True)  # here the unsigned indices and the held f[i] alone
+    if make is _taylor:
+        assert "g0, g1, g2, g3, = k" in src  # Mode H gathers F_i + F_j in pass 1
     mods = {"as is": import_source(src, tmp_path, f"link_u_{make.__name__}"),
             "signed": import_source(_signed(_per_link(sim)), tmp_path,
                                     f"link_s_{make.__name__}")}
@@ -179,28 +179,3 @@ def test_a_blockwise_law_cannot_take_the_energy_row():
     with pytest.raises(ValueError, match="elastic_link.*blockwise"):
         codegen.render(kernels, sim.arg_names, dim=2)
 
-
-def test_mode_h_blockwise_agrees_with_the_per_link_loop_to_round_off(tmp_path):
-    """Mode H's stabilisation law gathers F_i + F_j in pass 1 and adds into dE/dF in pass 3
-    (``Kernel.gather``, ``Kernel.scatter``). Its loop is compiled with fastmath, which LLVM
-    applies to the vectorised pass 2 in its own order, so the step is not bit-identical to the
-    per-link loop. Tolerance: 1e-12 of the largest value, for the forces after one evaluation
-    and for x, v after 30 steps into the impact (measured: 2e-16 for f, 3e-14 for v after 40
-    steps; a link dropped, doubled or given another link's F would differ at 1e-3 or more)."""
-    sim = _taylor()
-    src = codegen.render(sim.kernels, sim.arg_names, dim=2)
-    assert "pass 2" in src and "g0, g1, g2, g3, = k" in src
-    mods = {"blockwise": import_source(src, tmp_path, "mh_blockwise"),
-            "per link": import_source(_per_link(sim), tmp_path, "mh_per_link")}
-    ends = {}
-    for name, mod in mods.items():
-        args = [a.copy() for a in sim.args()]
-        f = args[sim.arg_names.index("f")]
-        f[:] = 0.0
-        mod.forces(sim.time, sim.dt, *args)
-        f1 = f.copy()
-        mod.run(30, sim.time, sim.dt, *args)
-        ends[name] = (f1, args[sim.arg_names.index("x")] - sim.arrays["X"],
-                      args[sim.arg_names.index("v")])
-    for a, b in zip(ends["blockwise"], ends["per link"], strict=True):
-        assert np.max(np.abs(a - b)) <= 1e-12 * np.max(np.abs(b))

@@ -104,14 +104,11 @@ def resolve(prefix: str, name: str) -> str:
     return f"{prefix}.{name[5:]}" if name.startswith("self.") else name
 
 
-@attrs.frozen
-class PairPass:
-    """What a blockwise link law reads from, or adds into, the two elements of each link
-    (``Kernel.gather``, ``Kernel.scatter``): an inline numba function and the number of values
-    it returns or takes."""
+class _Function:
+    """The module and name of a ``function`` attribute (a numba dispatcher or a plain one):
+    what the code generator imports."""
 
-    function: Callable = attrs.field()
-    width: int = attrs.field(validator=attrs.validators.ge(1))
+    __slots__ = ()
 
     @property
     def module(self) -> str:
@@ -123,7 +120,17 @@ class PairPass:
 
 
 @attrs.frozen
-class Kernel:
+class PairPass(_Function):
+    """What a blockwise link law reads from, or adds into, the two elements of each link
+    (``Kernel.gather``, ``Kernel.scatter``): an inline numba function and the number of values
+    it returns or takes."""
+
+    function: Callable = attrs.field()
+    width: int = attrs.field(validator=attrs.validators.ge(1))
+
+
+@attrs.frozen
+class Kernel(_Function):
     """One numba function a model adds to the step, and the arrays it is called with."""
 
     phase: str = attrs.field(validator=attrs.validators.in_(PHASES))
@@ -139,8 +146,8 @@ class Kernel:
     """(``link`` phase) the body only reads its arrays at ``l`` (no gathers through i, j) and
     writes nothing: the engine then evaluates it in blocks of links, in a pass of its own that
     LLVM vectorises (packed square roots and divisions), broken links included (their results
-    are dropped); bit-identical to the per-link loop (docs/performance.md, "The link loop in
-    three passes")"""
+    are dropped); bit-identical to the per-link loop (to round-off with ``fastmath``;
+    docs/performance.md, "The link loop in three passes")"""
     gather: PairPass | None = None
     """(``link`` phase) what the body needs from the link's elements: ``gather(i, j, *args) ->
     (g_1, ..., g_width)``, called before the body (in pass 1 when blockwise), whose values the
@@ -152,14 +159,6 @@ class Kernel:
     scope: str = ""
     """Body group the kernel acts on (set by the engine when bodies have their own models,
     engine/bodies.py; models leave it empty)"""
-
-    @property
-    def module(self) -> str:
-        return getattr(self.function, "py_func", self.function).__module__
-
-    @property
-    def name(self) -> str:
-        return getattr(self.function, "py_func", self.function).__name__
 
 
 @attrs.define

@@ -106,8 +106,11 @@ def _link_loop(k: int, prefix: str, kern: Kernel, dim: int, present: set, parall
     A ``blockwise`` body (it reads its arrays at l only and writes nothing) runs in three passes
     over blocks of ``LINK_BLOCK`` links: the link vectors into a buffer, the body over the
     buffer (contiguous: LLVM vectorises it), then the same additions as the per-link loop in
-    the same order; broken links are evaluated too and dropped in pass 3. Bit-identical to the
-    per-link loop (tests/test_link_blocks.py); 0.6-0.8 of its time on the elastic block
+    the same order; broken links are evaluated too and dropped in pass 3. A law's ``gather``
+    runs in pass 1 (its values go to the body after d), its ``scatter`` in pass 3 (the body's
+    values after the energy); the per-link loop calls them around the body. Bit-identical to the
+    per-link loop without fastmath, to round-off with it (tests/test_link_blocks.py); 0.65-0.7
+    of its time on the elastic block, 0.77 on Mode H's
     (docs/performance.md, "The link loop in three passes").
     """
     names = link_loop_params(prefix, kern, present)

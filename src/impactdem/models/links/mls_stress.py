@@ -43,7 +43,7 @@ def stabilisation_link(l, i, j, dx, dy, d, s00, s01, s10, s11, F, dEdF, table):
     F_bar = ½ (F_i + F_j) (s = F_i + F_j from ``stabilisation_gather``; the engine writes the
     loop). table: k_stab [N/m], X0x, X0y (X0 = X_j - X_i). Returns the force on i, the link
     energy [J] and dE_l/dF_bar / 2, which ``stabilisation_scatter`` adds into dEdF of both
-    elements. Reads the table at l only: blockwise (docs/performance.md, "Mode H in three
+    elements. Reads the table at l only: blockwise (docs/performance.md, "The link loop in three
     passes")."""
     ul = np.uint64(l)
     X0 = table[ul, 1]
@@ -150,9 +150,12 @@ class MLSStress(Model):
         arrays = {"table": np.asfortranarray(np.column_stack([k, X0])),
                   "dEdF": np.zeros((n, 2, 2)),
                   "params": np.array([1.0 if lat.axisymmetric else 0.0])}
+        # no fastmath: blockwise, the loop is as fast without it (session 19), bit-identical to
+        # the per-link loop, and exactly force-free at rest (fastmath's contractions rounded
+        # d and |F_bar X0| differently: a body at rest drifted; docs/performance.md)
         kernels = [
             Kernel("link", stabilisation_link, ("F", "self.dEdF", "self.table"),
-                   zero=("self.dEdF",), fastmath=True, blockwise=True,
+                   zero=("self.dEdF",), blockwise=True,
                    gather=PairPass(stabilisation_gather, 4),
                    scatter=PairPass(stabilisation_scatter, 4)),
             Kernel("internal", element_stress_forces,

@@ -17,14 +17,16 @@ variants, imported from throw-away files and timed interleaved (CPU time, best o
 
 Printed per variant: ns per link, the fraction of the triad bound at the bytes the variant
 moves if nothing is reused from cache (``bytes_moved``: the link list, the table columns the law
-reads, x, f and for ``gathered`` X) and at the engine's yardstick ``bench.BYTES_PER_LINK``, the
-ratio to ``gathered``, the whole step (``run`` of 20 steps) per element-step, and whether the
+reads, x, f and for ``gathered`` X; ``bench.BYTES_PER_LINK`` for the others) and at the earlier
+sessions' 77 B yardstick (5 table columns, X gathered), the ratio to ``gathered``, the whole
+step (``run`` of 20 steps) per element-step, and whether the
 link forces, link energy and x, v after 20 steps equal ``gathered``'s bit for bit. ``--asm``
 counts packed and scalar square roots and divisions in each variant's link loop.
 ``--parallel`` renders the parallel step module (set NUMBA_NUM_THREADS). ``--taylor K``: also
 the Taylor bar at K columns, 3 us into the impact (``bench.plastic_taylor``), with Mode H's
 stabilisation link loop per link and blockwise (its law gathers F_i + F_j in pass 1 and adds
-into dE/dF in pass 3: ``Kernel.gather``, ``Kernel.scatter``); 40 steps per step sample.
+into dE/dF in pass 3: ``Kernel.gather``, ``Kernel.scatter``), and blockwise with fastmath (as
+the loop was compiled until session 19); 40 steps per step sample.
 
     NUMBA_NUM_THREADS=1 taskset -c 1 python benchmarks/bench_link_passes.py \\
         [--links 1e4 1e5 1e6] [--blocks 16 32 64] [--repeat 20] [--asm] [--parallel]
@@ -113,12 +115,16 @@ def variants(sim, blocks, tmp, tag, parallel):
 
 def mode_h_variants(sim, tmp, tag, parallel):
     """{name: (module, {})}: the Taylor bar's step with Mode H's stabilisation link loop per
-    link (``per link``: into f per link; ``per link, held``) and as the engine runs it
-    (``B=32, held``: pass 1 gathers F_i + F_j, pass 3 adds into dE/dF)."""
+    link (``per link``: into f per link; ``per link, held``), as the engine runs it
+    (``B=32, held``: pass 1 gathers F_i + F_j, pass 3 adds into dE/dF) and so with fastmath
+    (``B=32, fastmath``: how the loop was compiled until session 19)."""
     dim = sim.arrays["x"].shape[1]
     per_link = [(p, attrs.evolve(k, blockwise=False)) for p, k in sim.kernels]
+    fast = [(p, attrs.evolve(k, fastmath=True) if k.phase == "link" else k)
+            for p, k in sim.kernels]
     kinds = {"per link": (per_link, False), "per link, held": (per_link, True),
-             f"B={codegen.LINK_BLOCK}, held": (sim.kernels, True)}
+             f"B={codegen.LINK_BLOCK}, held": (sim.kernels, True),
+             f"B={codegen.LINK_BLOCK}, fastmath": (fast, True)}
     out = {}
     for n, (name, (kern, hold)) in enumerate(kinds.items()):
         src = codegen.render(kern, sim.arg_names, dim=dim, parallel=parallel, hold=hold)
@@ -171,7 +177,7 @@ def main() -> None:
             best, _, calls = measure(sim, var, opt.repeat, 40)
             nl, ne = sim.arrays["links"].shape[0], sim.arrays["x"].shape[0]
             print(f"Taylor bar K = {k}, 3 us into the impact: {ne} elements, {nl} links "
-                  f"(Mode H stabilisation links, fastmath); CPU time, best of {opt.repeat}")
+                  f"(Mode H stabilisation links); CPU time, best of {opt.repeat}")
             print("  variant          ns/link  ratio | step ns/element-step  ratio | "
                   "against per link (largest differences, relative)")
             t0, s0 = best["per link"]

@@ -110,8 +110,8 @@ def _link_loop(k: int, prefix: str, kern: Kernel, dim: int, present: set, parall
     runs in pass 1 (its values go to the body after d), its ``scatter`` in pass 3 (the body's
     values after the energy); the per-link loop calls them around the body. Bit-identical to the
     per-link loop without fastmath, to round-off with it (tests/test_link_blocks.py); 0.65-0.7
-    of its time on the elastic block, 0.77 on Mode H's
-    (docs/performance.md, "The link loop in three passes").
+    of its time on the elastic block and on Mode H's (docs/performance.md, "The link loop in
+    three passes").
     """
     names = link_loop_params(prefix, kern, present)
     core = _loop_core(kern, present)

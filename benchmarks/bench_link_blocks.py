@@ -83,7 +83,7 @@ def signed(src: str, sim, tmp, tag: str) -> str:
     function, a copy of its source with that one line changed, in a throw-away module)."""
     src = (src.replace(LOOP, "for ul in range(start[c], start[c + 1]):")
            .replace("ui = np.uint64(i)", "ui = i").replace("uj = np.uint64(j)", "uj = j")
-           .replace("np.uint64(0xFFFFFFFFFFFFFFFF)", "-1"))
+           .replace(codegen.NO_ELEMENT, "-1"))
     for _, kern in sim.kernels:
         body = inspect.getsource(kern.function.py_func)
         if kern.phase != "link" or UNSIGNED not in body:

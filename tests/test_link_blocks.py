@@ -49,7 +49,7 @@ def _signed(src: str) -> str:
     assert LOOP in src and "pass 2" not in src
     return (src.replace(LOOP, "for ul in range(start[c], start[c + 1]):")
             .replace("ui = np.uint64(i)", "ui = i").replace("uj = np.uint64(j)", "uj = j")
-            .replace("np.uint64(0xFFFFFFFFFFFFFFFF)", "-1"))
+            .replace(codegen.NO_ELEMENT, "-1"))
 
 
 def _scene(name: str, **edit) -> Simulation:

@@ -16,8 +16,8 @@ plugin files named by a scene still load).
 from __future__ import annotations
 
 import hashlib
+import importlib.machinery
 import importlib.metadata
-import importlib.util
 import os
 import sys
 import warnings
@@ -72,13 +72,11 @@ def _load_file(path: Path):
     name = "impactdem_local_" + hashlib.sha1(str(path).encode()).hexdigest()[:12]
     if name in sys.modules:
         return sys.modules[name]
-    spec = importlib.util.spec_from_file_location(name, path)
-    if spec is None or spec.loader is None:
+    if path.suffix not in importlib.machinery.all_suffixes():  # no loader for the file
         raise SceneError("plugins", "cannot import local plugin file", value=str(path))
-    module = importlib.util.module_from_spec(spec)
-    sys.modules[name] = module
-    spec.loader.exec_module(module)
-    return module
+    from .engine.compile_child import exec_file  # (the engine imports this module)
+
+    return exec_file(name, path)
 
 
 def entry_points() -> list:

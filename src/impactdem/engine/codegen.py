@@ -29,6 +29,8 @@ CORE_ARRAYS = ("x", "X", "v", "f", "mass", "energy")
 SCALARS = ("t", "dt")
 FASTMATH = '{"nsz", "arcp", "contract", "reassoc"}'
 AXES = "xyz"
+#: "No element yet" for the f[i] a link loop holds in a register (pi): no element has this index
+NO_ELEMENT = "np.uint64(0xFFFFFFFFFFFFFFFF)"
 #: Links per block of a blockwise link loop (Kernel.blockwise): measured fastest of 8-128 on
 #: the 1e6-link elastic block (docs/performance.md, "The link loop in three passes").
 LINK_BLOCK = 32
@@ -145,7 +147,7 @@ def _link_loop(k: int, prefix: str, kern: Kernel, dim: int, present: set, parall
     # passes"). Not when the body takes f itself.
     held = hold and "f" not in kern.args
     if held:
-        lines += ["            pi = np.uint64(0xFFFFFFFFFFFFFFFF)",
+        lines += [f"            pi = {NO_ELEMENT}",
                   *(f"            fi{c} = 0.0" for c in range(dim))]
 
     def arg(s):
@@ -178,10 +180,7 @@ def _link_loop(k: int, prefix: str, kern: Kernel, dim: int, present: set, parall
                   "                nb = min(blk, end - ub)",
                   "                for b in range(nb):  # pass 1: link vectors, gathered values",
                   ind + "ul = ub + b"]
-        if ng:
-            lines += [ind + e for e in ends]
-        else:
-            lines += [ind + "ui = np.uint64(links[ul, 0])", ind + "uj = np.uint64(links[ul, 1])"]
+        lines += [ind + e for e in ends]  # (i, j unused without a gather: dead code)
         lines += [ind + f"bd[{c}, b] = x[uj, {c}] - x[ui, {c}]" for c in range(dim)]
         if ng:
             lines += [ind + gather, *(ind + f"bd[{dim + n}, b] = g{n}" for n in range(ng))]
@@ -220,7 +219,7 @@ def _link_loop(k: int, prefix: str, kern: Kernel, dim: int, present: set, parall
         lines += [ind + "s = link_scale[ul]", *(ind + f"f{a} *= s" for a in ax),
                   ind + "el *= s"]
     if held:
-        lines += [ind + "if ui != pi:", ind + "    if pi != np.uint64(0xFFFFFFFFFFFFFFFF):",
+        lines += [ind + "if ui != pi:", ind + f"    if pi != {NO_ELEMENT}:",
                   *(ind + f"        f[pi, {c}] = fi{c}" for c in range(dim)),
                   *(ind + f"    fi{c} = f[ui, {c}]" for c in range(dim)), ind + "    pi = ui"]
         lines += [ind + f"fi{c} += f{a}" for c, a in enumerate(ax)]
@@ -232,7 +231,7 @@ def _link_loop(k: int, prefix: str, kern: Kernel, dim: int, present: set, parall
         lines += [ind + f"link_f[ul, {c}] += f{a}" for c, a in enumerate(ax)]
     lines += [ind + "ec += el"]
     if held:
-        lines += ["            if pi != np.uint64(0xFFFFFFFFFFFFFFFF):",
+        lines += [f"            if pi != {NO_ELEMENT}:",
                   *(f"                f[pi, {c}] = fi{c}" for c in range(dim))]
     lines += ["            echunk[c] = ec"]
     lines += ["    e = 0.0", "    for c in range(echunk.shape[0]):", "        e += echunk[c]"]

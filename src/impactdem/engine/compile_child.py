@@ -197,8 +197,10 @@ def _first_call(module, name, dispatcher):
 
 def exec_file(name: str, path) -> object:
     """Import the Python file ``path`` as module ``name`` (registered in sys.modules): a step
-    module (codegen.build, and the child) or a local plugin file (in the child)."""
+    module (codegen.build, and the child) or a local plugin file (plugins.py, and the child)."""
     spec = importlib.util.spec_from_file_location(name, path)
+    if spec is None or spec.loader is None:
+        raise ImportError(f"no loader for {path}")
     module = importlib.util.module_from_spec(spec)
     sys.modules[name] = module
     spec.loader.exec_module(module)

@@ -24,7 +24,7 @@ from ..interfaces import ENERGY_BUCKETS, POTENTIAL_BUCKETS, Kernel, resolve
 from . import compile_child
 from . import threads as _threads  # noqa: F401 (imported first: sets the OpenMP wait policy)
 
-TEMPLATE_VERSION = "8"
+TEMPLATE_VERSION = "9"
 CORE_ARRAYS = ("x", "X", "v", "f", "mass", "energy")
 SCALARS = ("t", "dt")
 FASTMATH = '{"nsz", "arcp", "contract", "reassoc"}'
@@ -134,7 +134,13 @@ def _link_loop(k: int, prefix: str, kern: Kernel, dim: int, present: set, parall
                          "cannot take 'energy' (set blockwise=False)")
     lines = [f"@njit(cache=True{fm}{par}{em})", f"def _link_loop{k}({', '.join(params)}, lsched):"]
     lines += ["    start, order, cptr, echunk = lsched"]
-    lines += [f"    {ident(resolve(prefix, z))}.fill(0.0)" for z in kern.zero]
+    for z in kern.zero:
+        name = ident(resolve(prefix, z))
+        if parallel:  # by element halves, as the other element loops: a serial fill would pull
+            # the other thread's half of the array across the cores every step
+            lines += [f"    for e in prange({name}.shape[0]):", f"        {name}[e, ...] = 0.0"]
+        else:
+            lines += [f"    {name}.fill(0.0)"]
     if uses_energy:  # a private energy row per chunk, added in chunk order afterwards
         lines += ["    ebuf = np.zeros((echunk.shape[0], energy.shape[0]))"]
     lines += ["    for col in range(cptr.shape[0] - 1):",

@@ -14,6 +14,7 @@ from ..interfaces import Kernel, Model, Setup, SetupContext
 from ..params import finite, non_negative, param, positive
 from . import wall_end_offset
 from .links.elastic import half_link_stiffness, mindlin_ratio
+from .wall_candidates import no_deformation, no_history, touching
 
 
 def _face_elements(ctx: SetupContext, face: str, key: str) -> np.ndarray:
@@ -31,15 +32,14 @@ def _axis_index(ctx: SetupContext, axis: str, key: str) -> int:
     return names.index(axis)
 
 
-@njit(cache=True)
-def wall_forces(x, f, offset, stiffness, params):
-    """Penalty f = k (gap deficit) along the wall normal; params: axis, position, normal sign."""
+@njit
+def _wall_pass(elements, x, f, offset, stiffness, params):
     axis = int(params[0])
     pos = params[1]
     sign = params[2]
     e = 0.0
     total = 0.0
-    for i in range(x.shape[0]):
+    for i in elements:
         pen = sign * (pos - x[i, axis]) + offset[i]
         if pen > 0.0:
             fi = stiffness[i] * pen
@@ -51,12 +51,23 @@ def wall_forces(x, f, offset, stiffness, params):
 
 
 @njit(cache=True)
-def wall_forces_friction(x, v, f, offset, stiffness, slip, energy, params, dt):
-    """Penalty wall with Coulomb friction: an incremental tangential spring per element (slip,
-    the elastic tangential displacement [m]) of stiffness params[5] x the normal penalty, capped
-    at mu f_n (params[4]); friction dissipation goes to energy[7] (in a step that slips, the
-    spring energy lost plus the trapezoidal work on the motion; on lift-off, the energy the
-    spring held). Returns the normal and tangential spring energy [J]."""
+def wall_forces(x, f, offset, stiffness, params):
+    """Penalty f = k (gap deficit) along the wall normal; params: axis, position, normal sign."""
+    return _wall_pass(range(x.shape[0]), x, f, offset, stiffness, params)
+
+
+# Not cached on its own: compiled into the parallel step module (engine/codegen.py).
+@njit
+def wall_forces_parallel(x, f, offset, stiffness, params):
+    """:func:`wall_forces` over the elements near the wall, found on the threads
+    (models/wall_candidates.py): bit-identical."""
+    near = touching(x, offset, no_deformation(x), no_history(), int(params[0]), params[1],
+                    params[2])
+    return _wall_pass(near, x, f, offset, stiffness, params)
+
+
+@njit
+def _friction_pass(elements, x, v, f, offset, stiffness, slip, energy, params, dt):
     axis = int(params[0])
     tang = 1 - axis
     pos = params[1]
@@ -66,7 +77,7 @@ def wall_forces_friction(x, v, f, offset, stiffness, slip, energy, params, dt):
     e = 0.0
     total = 0.0
     fric = 0.0
-    for i in range(x.shape[0]):
+    for i in elements:
         pen = sign * (pos - x[i, axis]) + offset[i]
         if pen > 0.0:
             fn = stiffness[i] * pen
@@ -94,6 +105,27 @@ def wall_forces_friction(x, v, f, offset, stiffness, slip, energy, params, dt):
     params[3] = total
     energy[7] += fric
     return e
+
+
+@njit(cache=True)
+def wall_forces_friction(x, v, f, offset, stiffness, slip, energy, params, dt):
+    """Penalty wall with Coulomb friction: an incremental tangential spring per element (slip,
+    the elastic tangential displacement [m]) of stiffness params[5] x the normal penalty, capped
+    at mu f_n (params[4]); friction dissipation goes to energy[7] (in a step that slips, the
+    spring energy lost plus the trapezoidal work on the motion; on lift-off, the energy the
+    spring held). Returns the normal and tangential spring energy [J]."""
+    return _friction_pass(range(x.shape[0]), x, v, f, offset, stiffness, slip, energy, params,
+                          dt)
+
+
+# Not cached on its own: compiled into the parallel step module (engine/codegen.py).
+@njit
+def wall_forces_friction_parallel(x, v, f, offset, stiffness, slip, energy, params, dt):
+    """:func:`wall_forces_friction` over the elements near the wall or with a friction history,
+    found on the threads (models/wall_candidates.py): bit-identical."""
+    near = touching(x, offset, no_deformation(x), slip.reshape(slip.shape[0], 1), int(params[0]),
+                    params[1], params[2])
+    return _friction_pass(near, x, v, f, offset, stiffness, slip, energy, params, dt)
 
 
 @attrs.frozen

@@ -28,6 +28,7 @@ from .boundaries import (  # dimension-generic: the FCC lattice's axes are named
     wall_forces,
 )
 from .links.elastic import mindlin_ratio
+from .wall_candidates import no_deformation, touching
 
 AXES = ("x", "y", "z")
 
@@ -45,15 +46,8 @@ def _velocity3(inst, attribute, value):
         raise ParamError(attribute.name, value, "must be 3 numbers (x, y, z)")
 
 
-@njit(cache=True)
-def wall_forces_friction3(x, v, f, offset, stiffness, slip, energy, params, dt):
-    """3D penalty wall with Coulomb friction (docs/theory.md §11.8), the 3D counterpart of
-    boundaries.wall_forces_friction: per element a 2-component incremental tangential spring
-    (slip [m], along the two axes in the wall plane, in increasing axis order) of stiffness
-    params[5] x the normal penalty, capped at mu f_n (params[4]). Friction dissipation to
-    energy[7]: in a step that slips, the spring energy lost plus the trapezoidal work of the
-    spring force on the motion; on lift-off, the energy the spring held. params[3] receives the
-    total normal force [N]. Returns the normal and tangential spring energy [J]."""
+@njit
+def _friction_pass3(elements, x, v, f, offset, stiffness, slip, energy, params, dt):
     axis = int(params[0])
     ta = 1 if axis == 0 else 0
     tb = 1 if axis == 2 else 2
@@ -64,7 +58,7 @@ def wall_forces_friction3(x, v, f, offset, stiffness, slip, energy, params, dt):
     e = 0.0
     total = 0.0
     fric = 0.0
-    for i in range(x.shape[0]):
+    for i in elements:
         pen = sign * (pos - x[i, axis]) + offset[i]
         if pen > 0.0:
             fn = stiffness[i] * pen
@@ -103,6 +97,28 @@ def wall_forces_friction3(x, v, f, offset, stiffness, slip, energy, params, dt):
     params[3] = total
     energy[7] += fric
     return e
+
+
+@njit(cache=True)
+def wall_forces_friction3(x, v, f, offset, stiffness, slip, energy, params, dt):
+    """3D penalty wall with Coulomb friction (docs/theory.md §11.8), the 3D counterpart of
+    boundaries.wall_forces_friction: per element a 2-component incremental tangential spring
+    (slip [m], along the two axes in the wall plane, in increasing axis order) of stiffness
+    params[5] x the normal penalty, capped at mu f_n (params[4]). Friction dissipation to
+    energy[7]: in a step that slips, the spring energy lost plus the trapezoidal work of the
+    spring force on the motion; on lift-off, the energy the spring held. params[3] receives the
+    total normal force [N]. Returns the normal and tangential spring energy [J]."""
+    return _friction_pass3(range(x.shape[0]), x, v, f, offset, stiffness, slip, energy, params,
+                           dt)
+
+
+# Not cached on its own: compiled into the parallel step module (engine/codegen.py).
+@njit
+def wall_forces_friction3_parallel(x, v, f, offset, stiffness, slip, energy, params, dt):
+    """:func:`wall_forces_friction3` over the elements near the wall or with a friction
+    history, found on the threads (models/wall_candidates.py): bit-identical."""
+    near = touching(x, offset, no_deformation(x), slip, int(params[0]), params[1], params[2])
+    return _friction_pass3(near, x, v, f, offset, stiffness, slip, energy, params, dt)
 
 
 @njit(cache=True)

@@ -25,6 +25,8 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
+from .wall_candidates import no_history, touching
+
 
 @njit(inline="always")
 def _deformed_penalty(i, x, f, F, offset, stiffness, axis, pos, sign):
@@ -41,16 +43,12 @@ def _deformed_penalty(i, x, f, F, offset, stiffness, axis, pos, sign):
     return fi, t, 0.5 * stiffness[i] * pen * pen
 
 
-@njit(cache=True)
-def wall_forces_deformed(x, f, F, offset, stiffness, ptr, idx, grad, sign_k, params):
-    """Frictionless penalty wall, end offset c F_aa (see the module docstring).
-
-    params: axis, position [m], normal sign, total normal force [N] (out). Returns the penalty
-    energy [J]."""
+@njit
+def _deformed_pass(elements, x, f, F, offset, stiffness, ptr, idx, grad, sign_k, params):
     axis = int(params[0])
     e = 0.0
     total = 0.0
-    for i in range(x.shape[0]):
+    for i in elements:
         fi, t, ei = _deformed_penalty(i, x, f, F, offset, stiffness, axis, params[1], params[2])
         total += fi
         e += ei
@@ -69,6 +67,25 @@ def wall_forces_deformed(x, f, F, offset, stiffness, ptr, idx, grad, sign_k, par
     return e
 
 
+@njit(cache=True)
+def wall_forces_deformed(x, f, F, offset, stiffness, ptr, idx, grad, sign_k, params):
+    """Frictionless penalty wall, end offset c F_aa (see the module docstring).
+
+    params: axis, position [m], normal sign, total normal force [N] (out). Returns the penalty
+    energy [J]."""
+    return _deformed_pass(range(x.shape[0]), x, f, F, offset, stiffness, ptr, idx, grad, sign_k,
+                          params)
+
+
+# Not cached on its own: compiled into the parallel step module (engine/codegen.py).
+@njit
+def wall_forces_deformed_parallel(x, f, F, offset, stiffness, ptr, idx, grad, sign_k, params):
+    """:func:`wall_forces_deformed` over the elements near the wall, found on the threads
+    (models/wall_candidates.py): bit-identical."""
+    near = touching(x, offset, F, no_history(), int(params[0]), params[1], params[2])
+    return _deformed_pass(near, x, f, F, offset, stiffness, ptr, idx, grad, sign_k, params)
+
+
 def omega2_bound(offset, stiffness, mass, ptr, idx, grad, axis: int) -> float:
     """Largest k |d pen/d u|_M^2 over the elements [1/s^2]: for the rank-one stiffness k a a^T of
     one contact, the largest eigenvalue of M^-1 k a a^T is k sum_j a_j^2 / m_j, with
@@ -82,19 +99,12 @@ def omega2_bound(offset, stiffness, mass, ptr, idx, grad, axis: int) -> float:
     return float(w2.max()) if n else 0.0
 
 
-@njit(cache=True)
-def wall_forces_deformed3(x, f, F, offset, stiffness, ptr, idx, grad, sign3, params):
-    """The 3D form of :func:`wall_forces_deformed`: the strain operator of least-squares-3d
-    carries a reflection per entry and component (``sign3`` (nnz, 3): -1 on the components a
-    mirror ghost of a symmetry plane flips, else 1), so F_aa = 1 + sum_k (s_k,a u_j,a - u_i,a)
-    g_k,a and the force on the neighbour j of a ghost entry is -s_k,a dE/dF_aa g_k,a.
-
-    params: axis, position [m], normal sign, total normal force [N] (out). Returns the penalty
-    energy [J]."""
+@njit
+def _deformed_pass3(elements, x, f, F, offset, stiffness, ptr, idx, grad, sign3, params):
     axis = int(params[0])
     e = 0.0
     total = 0.0
-    for i in range(x.shape[0]):
+    for i in elements:
         fi, t, ei = _deformed_penalty(i, x, f, F, offset, stiffness, axis, params[1], params[2])
         total += fi
         e += ei
@@ -107,6 +117,28 @@ def wall_forces_deformed3(x, f, F, offset, stiffness, ptr, idx, grad, sign3, par
             f[i, axis] += s
     params[3] = total
     return e
+
+
+@njit(cache=True)
+def wall_forces_deformed3(x, f, F, offset, stiffness, ptr, idx, grad, sign3, params):
+    """The 3D form of :func:`wall_forces_deformed`: the strain operator of least-squares-3d
+    carries a reflection per entry and component (``sign3`` (nnz, 3): -1 on the components a
+    mirror ghost of a symmetry plane flips, else 1), so F_aa = 1 + sum_k (s_k,a u_j,a - u_i,a)
+    g_k,a and the force on the neighbour j of a ghost entry is -s_k,a dE/dF_aa g_k,a.
+
+    params: axis, position [m], normal sign, total normal force [N] (out). Returns the penalty
+    energy [J]."""
+    return _deformed_pass3(range(x.shape[0]), x, f, F, offset, stiffness, ptr, idx, grad, sign3,
+                           params)
+
+
+# Not cached on its own: compiled into the parallel step module (engine/codegen.py).
+@njit
+def wall_forces_deformed3_parallel(x, f, F, offset, stiffness, ptr, idx, grad, sign3, params):
+    """:func:`wall_forces_deformed3` over the elements near the wall, found on the threads
+    (models/wall_candidates.py): bit-identical."""
+    near = touching(x, offset, F, no_history(), int(params[0]), params[1], params[2])
+    return _deformed_pass3(near, x, f, F, offset, stiffness, ptr, idx, grad, sign3, params)
 
 
 def omega2_bound3(offset, stiffness, mass, ptr, idx, grad, sign3, axis: int) -> float:

@@ -101,3 +101,32 @@ def test_cli_restart_after_a_kill_matches_the_uninterrupted_run(tmp_path, sig):
     assert a.sizes["time"] == b.sizes["time"] == 21
     for name in ("position", "velocity", "energy_total", "time"):
         assert np.array_equal(a[name].values, b[name].values), name
+
+
+def test_checkpoint_without_a_row_schedule_gets_the_restored_operators(tmp_path):
+    """A checkpoint written before a link law shared the race-free row schedule (``elastic`` in
+    axisymmetry, session 20; here the alumina PCFF scene, whose strain operator is state because
+    links fail) has no ``strain.rows``: the restart packs it from the restored operator, not
+    keeps the one the fresh set-up built (a rebuild after failure may have outgrown it), and the
+    run goes on."""
+    from impactdem.engine.schedule import pack_rows_schedule, rows_schedule_fits
+
+    scene = load_scene(EXAMPLES / "alumina_pcff.toml", ["time.end=1e-6",
+                                                       "output.interval=2.5e-7"])
+    first = Simulation(scene)
+    run_path = tmp_path / "run.nc"
+    first.run(checkpoint=lambda s, k, d: ckpt.save(s, run_path, k, d), stop_after_frame=2)
+    path = ckpt.checkpoint_path(run_path)
+    with np.load(path) as z:
+        kept = {k: z[k] for k in z.files if k != "state/strain.rows"}
+    assert len(kept) == len(np.load(path).files) - 1  # the run did save it
+    np.savez(path, **kept)
+    second = Simulation(scene)
+    # the set-up's schedule, made unusable: it must not survive the restart
+    second.arrays["strain.rows"][...] = -1
+    resume = ckpt.load(second, run_path)
+    a = second.arrays
+    assert np.array_equal(a["strain.rows"], pack_rows_schedule(a["strain.ptr"], a["strain.idx"]))
+    assert rows_schedule_fits(a["strain.rows"], a["strain.ptr"], a["strain.idx"])
+    second.run(resume=resume)
+    assert second.time == pytest.approx(scene.time.end)

@@ -98,10 +98,19 @@ def fracture_h():  # Mode H (mls-stress) block whose upper half is stretched 0.0
                                                            a["strain.idx"]))}
     return sim, go
 
+def ring(model):  # axisymmetric elastic rod onto a wall: hoop terms scattered through the
+    # strain operator (elastic: least-squares F; mls-shear: MLS F, Green-Lagrange hoop)
+    def make():
+        sim = Simulation(scene_from_dict(toml("elastic_impact", lattice__elements_across=16,
+                                              link_law__model=model), reg))
+        return sim, lambda: sim.advance(60, sim.dt)
+    return make
+
 from impactdem.engine.schedule import pack_rows_schedule, rows_schedule_fits
 result = {}
 for name, make in (("taylor", taylor), ("elastic", elastic), ("fracture", fracture),
-                   ("fracture_h", fracture_h)):
+                   ("fracture_h", fracture_h), ("ring", ring("elastic")),
+                   ("ring_shear", ring("mls-shear"))):
     runs = {}
     for label, parallel, nthreads in (("serial", False, 1), ("p1", True, 1), ("p2", True, 2),
                                       ("p2again", True, 2)):
@@ -115,7 +124,10 @@ for name, make in (("taylor", taylor), ("elastic", elastic), ("fracture", fractu
         runs[label] = {"x": a["x"].tolist(), "v": a["v"].tolist(),
                        "energy": [e[k] for k in sorted(e)],
                        "events": [list(ev) for ev in getattr(sim, "events", [])],
-                       "rebuilt": getattr(sim, "rebuilt", None)}
+                       "rebuilt": getattr(sim, "rebuilt", None),
+                       "kernels": [line.split(" import ")[1].split(" as ")[0]
+                                   for line in open(sim.module.SOURCE_PATH).read().splitlines()
+                                   if line.startswith("from impactdem.models")]}
     result[name] = runs
 # the run's own thread choice (engine/thread_choice.py), made to probe at every chunk, in pieces
 # of 7 steps cut out of the chunks
@@ -156,7 +168,10 @@ def runs(tmp_path_factory):
     return json.loads(out.read_text())
 
 
-@pytest.mark.parametrize("scene", ["taylor", "elastic", "fracture", "fracture_h"])
+SCENES = ["taylor", "elastic", "fracture", "fracture_h", "ring", "ring_shear"]
+
+
+@pytest.mark.parametrize("scene", SCENES)
 def test_one_and_two_threads_give_bit_identical_motion(runs, scene):
     """Parallel module at 1 and 2 threads, and twice at 2: x, v and the break events equal bit
     for bit; energies (per-thread reductions in the stress update) to 1e-12 of the largest."""
@@ -170,6 +185,19 @@ def test_one_and_two_threads_give_bit_identical_motion(runs, scene):
     assert np.array_equal(r["p2"]["energy"], r["p2again"]["energy"])  # run to run, same count
     if scene.startswith("fracture"):
         assert len(r["p1"]["events"]) > 0  # the comparison did include links breaking
+
+
+@pytest.mark.parametrize("scene, kernels", [
+    ("taylor", {"element_stress_forces_parallel", "wall_forces_deformed_parallel",
+                "j2_hencky_stress_parallel", "apply_gradient_parallel"}),
+    ("ring", {"hoop_forces_parallel", "wall_forces_deformed_parallel"}),
+    ("ring_shear", {"mls_shear_elements_parallel", "wall_forces_deformed_parallel"})])
+def test_parallel_module_runs_the_element_passes_on_the_threads(runs, scene, kernels):
+    """The scenes above compare what the parallel module runs: its element passes (stress
+    scatter, hoop terms, wall) are the kernels' ``_parallel`` variants (no one-thread pass
+    over every element), and the serial module imports none of them."""
+    assert kernels <= set(runs[scene]["p2"]["kernels"])
+    assert not any(k.endswith("_parallel") for k in runs[scene]["serial"]["kernels"])
 
 
 def test_mode_h_row_schedule_survives_the_operator_rebuild(runs):
@@ -194,7 +222,7 @@ def test_thread_count_chosen_between_chunks_keeps_the_motion(runs):
     assert chosen["steps_at"]["1"] > 0 and chosen["steps_at"]["2"] > 0
 
 
-@pytest.mark.parametrize("scene", ["taylor", "elastic", "fracture", "fracture_h"])
+@pytest.mark.parametrize("scene", SCENES)
 def test_serial_module_agrees_with_parallel_to_round_off(runs, scene):
     """The serial module (``--threads 1``) against the parallel one: positions within 1e-9 of
     the largest displacement (round-off, 1e-16 per operation, grown over the runs' 40-400

@@ -82,7 +82,7 @@ def test_parallel_wall_equals_the_serial_kernel_bit_for_bit(case, threads):
         numba.set_num_threads(numba.config.NUMBA_NUM_THREADS)
     assert e_serial > 0.0  # some elements are in contact
     assert e_parallel == e_serial
-    for a, b in zip(args, mine):
+    for a, b in zip(args, mine, strict=True):
         if isinstance(a, np.ndarray):
             np.testing.assert_array_equal(b, a)
 

@@ -20,6 +20,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ..engine.schedule import pack_rows_schedule
 from ..errors import SceneError
 
 
@@ -72,4 +73,11 @@ def load(sim, run_path) -> tuple[dict, dict]:
                 sim.set_state(key[6:], z[key])
             elif key.startswith("driver/"):
                 driver[key[7:]] = z[key].copy()
+        for name in [k for k in sim.arrays if k.split("@")[0] == "strain.rows"
+                     and f"state/{k}" not in z.files]:
+            # a checkpoint from before its link law shared a row schedule (session 20: elastic
+            # and mls-shear in axisymmetry): the schedule of the restored operator
+            scope = name[len("strain.rows"):]
+            sim.arrays[name][...] = pack_rows_schedule(sim.arrays["strain.ptr" + scope],
+                                                       sim.arrays["strain.idx" + scope])
     return meta, driver

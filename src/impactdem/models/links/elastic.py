@@ -21,10 +21,12 @@ import math
 
 import attrs
 import numpy as np
-from numba import njit
+from numba import njit, prange
 
+from ...engine.parallel_scatter import scatter_dEdF_scheduled
+from ...engine.schedule import pack_rows_schedule
 from ...interfaces import Kernel, Model, Setup, SetupContext
-from .hoop import add_hoop
+from .hoop import add_hoop, add_hoop_parallel
 from .scatter import scatter_dEdF
 
 
@@ -69,11 +71,24 @@ def elastic_link(l, i, j, dx, dy, d, table):
 
 
 @njit  # calls helpers from other modules: cached inside the generated step (codegen)
-def hoop_forces(x, X, f, volume, F, ptr, idx, grad, sign, T, params):
-    """Hoop energy of ring elements and its exact gradient; params: lambda, mu [Pa]."""
+def hoop_forces(x, X, f, volume, F, ptr, idx, grad, sign, T, params, rows):
+    """Hoop energy of ring elements and its exact gradient; params: lambda, mu [Pa]. ``rows``:
+    the packed row schedule of the operator (the parallel variant's)."""
     T[:, :, :] = 0.0
     e = add_hoop(x, X, f, volume, F, T, params[0], params[1])
     scatter_dEdF(f, T, ptr, idx, grad, sign)
+    return e
+
+
+@njit(parallel=True)
+def hoop_forces_parallel(x, X, f, volume, F, ptr, idx, grad, sign, T, params, rows):
+    """:func:`hoop_forces` for the parallel step module: the hoop terms element-parallel, the
+    scatter in the race-free row colours of ``rows`` (engine/parallel_scatter.py). Forces
+    bit-identical for any thread count, equal to the serial kernel's to round-off."""
+    for i in prange(T.shape[0]):
+        T[i, ...] = 0.0
+    e = add_hoop_parallel(x, X, f, volume, F, T, params[0], params[1])
+    scatter_dEdF_scheduled(f, T, ptr, idx, grad, sign, rows)
     return e
 
 
@@ -119,15 +134,19 @@ class ElasticLinks(Model):
                                                    d[:, 0] / L0, d[:, 0], d[:, 1]]))
         kernels = [Kernel("link", elastic_link, ("self.table",), blockwise=True)]
         arrays = {"table": table}
+        shared = {}
         if lat.axisymmetric:
             arrays["params"] = np.array([mat.lame_lambda, mat.shear_modulus])
             arrays["dEdF"] = np.zeros((lat.n_elements, 2, 2))
             kernels.append(Kernel("internal", hoop_forces,
                                   ("x", "X", "f", "volume", "F", "strain.ptr", "strain.idx",
                                    "strain.grad", "strain.sign", "self.dEdF",
-                                   "self.params")))
+                                   "self.params", "strain.rows")))
+            # the race-free row schedule of the operator, as mls-stress shares it
+            shared = {"strain.rows": pack_rows_schedule(ctx.arrays["strain.ptr"],
+                                                        ctx.arrays["strain.idx"])}
         derived = {"k_n (link, min/max) [N/m]": (float(kn.min()), float(kn.max()))
                    if kn.size else (0.0, 0.0),
                    "k_s/k_n": 1.0 - 4.0 * nu}
-        return Setup(arrays=arrays, kernels=kernels, derived=derived, state=())
+        return Setup(arrays=arrays, kernels=kernels, derived=derived, state=(), shared=shared)
 MODELS = (ElasticLinks,)

@@ -25,11 +25,13 @@ import attrs
 import numpy as np
 from numba import njit
 
+from ...engine.parallel_scatter import scatter_dEdF_scheduled
+from ...engine.schedule import pack_rows_schedule
 from ...errors import ModelError
 from ...interfaces import Kernel, Model, Setup, SetupContext
 from ..plasticity import INF_YIELD
 from .elastic import link_stiffness
-from .hoop import add_hoop_green_lagrange
+from .hoop import add_hoop_green_lagrange, add_hoop_green_lagrange_parallel
 from .scatter import scatter_dEdF
 
 
@@ -116,13 +118,28 @@ def mls_shear_link(l, i, j, dx, dy, d, F, dEdF, table, ep):
 
 
 @njit  # calls helpers from other modules: not cached on its own (see codegen)
-def mls_shear_elements(x, X, f, volume, F, ptr, idx, grad, sign, dEdF, ep, params):
+def mls_shear_elements(x, X, f, volume, F, ptr, idx, grad, sign, dEdF, ep, params, rows):
     """After the links: the hoop energy (axisymmetry, params[0] > 0; params[1:3] lambda, mu [Pa])
-    in Green-Lagrange strains, then the scatter of dE/dF through the recovery operator."""
+    in Green-Lagrange strains, then the scatter of dE/dF through the recovery operator.
+    ``rows``: the packed row schedule of the operator (the parallel variant's)."""
     e = 0.0
     if params[0] > 0.0:
         e = add_hoop_green_lagrange(x, X, f, volume, F, dEdF, params[1], params[2], ep)
     scatter_dEdF(f, dEdF, ptr, idx, grad, sign)
+    return e
+
+
+@njit
+def mls_shear_elements_parallel(x, X, f, volume, F, ptr, idx, grad, sign, dEdF, ep, params,
+                                rows):
+    """:func:`mls_shear_elements` for the parallel step module: the hoop terms
+    element-parallel, the scatter in the race-free row colours of ``rows``
+    (engine/parallel_scatter.py). Forces bit-identical for any thread count, equal to the
+    serial kernel's to round-off."""
+    e = 0.0
+    if params[0] > 0.0:
+        e = add_hoop_green_lagrange_parallel(x, X, f, volume, F, dEdF, params[1], params[2], ep)
+    scatter_dEdF_scheduled(f, dEdF, ptr, idx, grad, sign, rows)
     return e
 
 
@@ -167,11 +184,14 @@ class MLSShear(Model):
                    zero=("self.dEdF",)),
             Kernel("internal", mls_shear_elements,
                    ("x", "X", "f", "volume", "F", "strain.ptr", "strain.idx", "strain.grad",
-                    "strain.sign", "self.dEdF", "self.ep", "self.params")),
+                    "strain.sign", "self.dEdF", "self.ep", "self.params", "strain.rows")),
         ]
+        # the race-free row schedule of the operator, as mls-stress shares it
+        rows = pack_rows_schedule(ctx.arrays["strain.ptr"], ctx.arrays["strain.idx"])
         outputs = {"plastic_strain": ("self.ep", 4, "1", "equivalent plastic strain")} \
             if y0 < INF_YIELD else {}
         return Setup(arrays=arrays, kernels=kernels, outputs=outputs, state=("ep",),
+                     shared={"strain.rows": rows},
                      derived={"k_n (link, min/max) [N/m]": (float(kn.min()), float(kn.max())),
                               "k_s/k_n": 1.0 - 4.0 * nu})
 

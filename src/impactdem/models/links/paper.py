@@ -98,7 +98,8 @@ class PaperLinks(ElasticLinks):
         fy = np.sqrt(2.0 * cap * table[:, 0] / lam_n)
         base.derived["normal link force at yield, pure stretch (min/max) [N]"] = (
             float(fy.min()), float(fy.max()))
-        return Setup(arrays=arrays, kernels=kernels, derived=base.derived, state=("state",))
+        return Setup(arrays=arrays, kernels=kernels, derived=base.derived, state=("state",),
+                     shared=base.shared)
 
 
 MODELS = (PaperLinks,)

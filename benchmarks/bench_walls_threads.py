@@ -1,0 +1,114 @@
+"""The parallel Taylor step with and without its one-thread passes over every element (issue 12:
+2-thread speed-up >= 1.7 on the Taylor bar at K = 24).
+
+Until session 20 two passes of the parallel step ran on the main thread alone over all elements:
+the wall kernel (it reads x and F of every element to find the few at the wall) and the link
+loop's zeroing of dE/dF. Each reads or writes the other thread's half of the arrays, which that
+thread has just written and writes again in the next phase, so the lines cross between the
+host's two CPUs (160 ns apart) every step. Now the wall finds its elements on the threads
+(models/wall_candidates.py) and the zeroing is a ``prange`` loop. This script renders the step
+as the engine does and, from the same source, the two passes as they were (the serial wall
+kernel's import, ``.fill(0.0)``), and times them in one process on the same arrays: the serial
+module, each variant at 1 and 2 threads, samples of ``--steps`` steps interleaved ``--repeat``
+times, the state restored before each; printed: minimum and median ns per element-step and the
+2-thread speed-up against the serial module. The Taylor bar of examples/taylor_bar.toml at each
+``--across``, 3 us into the impact (``bench.plastic_taylor``).
+
+    NUMBA_NUM_THREADS=2 python benchmarks/bench_walls_threads.py [--across 16 24 32] [--repeat 40]
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import tempfile
+import time
+
+import numba
+import numpy as np
+
+from impactdem.bench import import_source, plastic_taylor
+from impactdem.engine import codegen
+
+ZERO = "link_law__dEdF"
+NEW_ZERO = f"    for e in prange({ZERO}.shape[0]):\n        {ZERO}[e, ...] = 0.0\n"
+OLD_ZERO = f"    {ZERO}.fill(0.0)\n"
+NEW_WALL = "wall_forces_deformed_parallel as"
+OLD_WALL = "wall_forces_deformed as"
+
+
+def variants(source: str) -> dict[str, str]:
+    for piece in (NEW_ZERO, NEW_WALL):
+        if piece not in source:
+            raise SystemExit(f"the parallel step has no {piece!r}: update this script")
+    return {"engine": source,
+            "serial wall": source.replace(NEW_WALL, OLD_WALL),
+            "serial zeroing": source.replace(NEW_ZERO, OLD_ZERO),
+            "both serial (session 19)": source.replace(NEW_WALL, OLD_WALL).replace(NEW_ZERO,
+                                                                                   OLD_ZERO)}
+
+
+def measure(across: int, repeat: int, steps: int) -> None:
+    sim = plastic_taylor(across)
+    a, n = sim.arrays, sim.lattice.n_elements
+    snapshot = {k: v.copy() for k, v in a.items() if isinstance(v, np.ndarray)}
+
+    def restore():
+        for k, v in snapshot.items():
+            a[k][...] = v
+
+    source = codegen.render(sim.kernels, sim.arg_names, dim=2, parallel=True)
+    with tempfile.TemporaryDirectory() as tmp:
+        mods = {name: import_source(src, tmp, f"impactdem_step_walls_{i}")
+                for i, (name, src) in enumerate(variants(source).items())}
+        mods["serial module"] = codegen.build(sim.kernels, sim.arg_names, dim=2, parallel=False)
+        configs = [("serial module", 1)] + [(m, t) for m in mods if m != "serial module"
+                                            for t in (1, 2)]
+        args = sim.args()
+
+        def step(name, threads):
+            numba.set_num_threads(threads)
+            mods[name].run(steps, sim.time, sim.dt, *args)
+
+        x_end = {}
+        for c in configs:  # compile, warm, and the positions after --steps steps
+            restore()
+            step(*c)
+            x_end[c] = a["x"].copy()
+        same = all(np.array_equal(x_end[c], x_end[("engine", 2)]) for c in configs
+                   if c[0] != "serial module")
+        samples = {c: [] for c in configs}
+        for _ in range(repeat):
+            for c in configs:
+                restore()
+                t0 = time.perf_counter()
+                step(*c)
+                samples[c].append((time.perf_counter() - t0) / steps / n)
+        restore()
+    print(f"Taylor bar K = {across} ({n} rings), {steps} steps per sample, {repeat} samples; "
+          f"every parallel variant at 1 and 2 threads moves the elements bit for bit alike: "
+          f"{same}")
+    s1 = np.array(samples[("serial module", 1)])
+    for c in configs:
+        s = np.array(samples[c])
+        print(f"  {c[0]:26s} {c[1]} thread(s): min {1e9 * s.min():6.1f}  median "
+              f"{1e9 * np.median(s):6.1f} ns per element-step; against the serial module: "
+              f"{s1.min() / s.min():.2f} (minima), {np.median(s1 / s):.2f} (paired median)")
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--across", type=int, nargs="+", default=[24])
+    ap.add_argument("--repeat", type=int, default=40)
+    ap.add_argument("--steps", type=int, default=20)
+    opt = ap.parse_args()
+    if numba.config.NUMBA_NUM_THREADS < 2:
+        raise SystemExit("run with NUMBA_NUM_THREADS=2 (or unset) to compare 1 and 2 threads")
+    print(f"load average before: {os.getloadavg()}")
+    for across in opt.across:
+        measure(across, opt.repeat, opt.steps)
+    print(f"load average after: {os.getloadavg()}")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,5 +1,5 @@
-"""The parallel Taylor step with and without its one-thread passes over every element (issue 12:
-2-thread speed-up >= 1.7 on the Taylor bar at K = 24).
+"""The parallel step with and without its one-thread passes over every element (issue 12:
+2-thread speed-up >= 1.7 on the Taylor bar at K = 24; every hot kernel on all cores).
 
 Until session 20 two passes of the parallel step ran on the main thread alone over all elements:
 the wall kernel (it reads x and F of every element to find the few at the wall) and the link
@@ -12,9 +12,12 @@ kernel's import, ``.fill(0.0)``), and times them in one process on the same arra
 module, each variant at 1 and 2 threads, samples of ``--steps`` steps interleaved ``--repeat``
 times, the state restored before each; printed: minimum and median ns per element-step and the
 2-thread speed-up against the serial module. The Taylor bar of examples/taylor_bar.toml at each
-``--across``, 3 us into the impact (``bench.plastic_taylor``).
+``--across``, 3 us into the impact (``bench.plastic_taylor``); with ``--scene ring`` the
+elastic rod of examples/elastic_impact.toml, whose hoop terms and their scatter ran on the main
+thread until session 20 as well (now ``hoop_forces_parallel``).
 
     NUMBA_NUM_THREADS=2 python benchmarks/bench_walls_threads.py [--across 16 24 32] [--repeat 40]
+    NUMBA_NUM_THREADS=2 python benchmarks/bench_walls_threads.py --scene ring --across 24
 """
 
 from __future__ import annotations
@@ -27,29 +30,39 @@ import time
 import numba
 import numpy as np
 
-from impactdem.bench import import_source, plastic_taylor
+from impactdem.bench import example_after, import_source, plastic_taylor
 from impactdem.engine import codegen
 
 ZERO = "link_law__dEdF"
 NEW_ZERO = f"    for e in prange({ZERO}.shape[0]):\n        {ZERO}[e, ...] = 0.0\n"
 OLD_ZERO = f"    {ZERO}.fill(0.0)\n"
-NEW_WALL = "wall_forces_deformed_parallel as"
-OLD_WALL = "wall_forces_deformed as"
+NEW_WALL, OLD_WALL = "wall_forces_deformed_parallel as", "wall_forces_deformed as"
+NEW_HOOP, OLD_HOOP = "hoop_forces_parallel as", "hoop_forces as"
 
 
-def variants(source: str) -> dict[str, str]:
-    for piece in (NEW_ZERO, NEW_WALL):
-        if piece not in source:
-            raise SystemExit(f"the parallel step has no {piece!r}: update this script")
-    return {"engine": source,
-            "serial wall": source.replace(NEW_WALL, OLD_WALL),
-            "serial zeroing": source.replace(NEW_ZERO, OLD_ZERO),
-            "both serial (session 19)": source.replace(NEW_WALL, OLD_WALL).replace(NEW_ZERO,
-                                                                                   OLD_ZERO)}
+def _swap(source: str, *pairs) -> str:
+    for new, old in pairs:
+        if new not in source:
+            raise SystemExit(f"the parallel step has no {new!r}: update this script")
+        source = source.replace(new, old)
+    return source
 
 
-def measure(across: int, repeat: int, steps: int) -> None:
-    sim = plastic_taylor(across)
+def variants(scene: str, source: str) -> dict[str, str]:
+    """The step as the engine renders it and with its passes as they were before session 20."""
+    wall, zero, hoop = (NEW_WALL, OLD_WALL), (NEW_ZERO, OLD_ZERO), (NEW_HOOP, OLD_HOOP)
+    if scene == "taylor":
+        return {"engine": source, "serial wall": _swap(source, wall),
+                "serial zeroing": _swap(source, zero),
+                "both serial (session 19)": _swap(source, wall, zero)}
+    return {"engine": source, "serial hoop": _swap(source, hoop),
+            "hoop, wall serial (s. 19)": _swap(source, hoop, wall)}
+
+
+def measure(scene: str, across: int, repeat: int, steps: int) -> None:
+    # the ring rod: examples/elastic_impact.toml (axisymmetric elastic, onto a wall)
+    sim = plastic_taylor(across) if scene == "taylor" else example_after("elastic_impact",
+                                                                           across, 3e-6)
     a, n = sim.arrays, sim.lattice.n_elements
     snapshot = {k: v.copy() for k, v in a.items() if isinstance(v, np.ndarray)}
 
@@ -60,7 +73,7 @@ def measure(across: int, repeat: int, steps: int) -> None:
     source = codegen.render(sim.kernels, sim.arg_names, dim=2, parallel=True)
     with tempfile.TemporaryDirectory() as tmp:
         mods = {name: import_source(src, tmp, f"impactdem_step_walls_{i}")
-                for i, (name, src) in enumerate(variants(source).items())}
+                for i, (name, src) in enumerate(variants(scene, source).items())}
         mods["serial module"] = codegen.build(sim.kernels, sim.arg_names, dim=2, parallel=False)
         configs = [("serial module", 1)] + [(m, t) for m in mods if m != "serial module"
                                             for t in (1, 2)]
@@ -85,7 +98,8 @@ def measure(across: int, repeat: int, steps: int) -> None:
                 step(*c)
                 samples[c].append((time.perf_counter() - t0) / steps / n)
         restore()
-    print(f"Taylor bar K = {across} ({n} rings), {steps} steps per sample, {repeat} samples; "
+    title = "Taylor bar" if scene == "taylor" else "elastic ring rod (elastic_impact)"
+    print(f"{title} K = {across} ({n} rings), {steps} steps per sample, {repeat} samples; "
           f"every parallel variant at 1 and 2 threads moves the elements bit for bit alike: "
           f"{same}")
     s1 = np.array(samples[("serial module", 1)])
@@ -98,6 +112,7 @@ def measure(across: int, repeat: int, steps: int) -> None:
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--scene", choices=("taylor", "ring"), default="taylor")
     ap.add_argument("--across", type=int, nargs="+", default=[24])
     ap.add_argument("--repeat", type=int, default=40)
     ap.add_argument("--steps", type=int, default=20)
@@ -106,7 +121,7 @@ def main() -> None:
         raise SystemExit("run with NUMBA_NUM_THREADS=2 (or unset) to compare 1 and 2 threads")
     print(f"load average before: {os.getloadavg()}")
     for across in opt.across:
-        measure(across, opt.repeat, opt.steps)
+        measure(opt.scene, across, opt.repeat, opt.steps)
     print(f"load average after: {os.getloadavg()}")
 
 

@@ -73,6 +73,11 @@ def plastic_taylor(across: int, after_s: float = 3e-6):
     """The default Taylor bar (examples/taylor_bar.toml) at ``across`` columns, stepped
     ``after_s`` [s] into the impact (plastic flow at the corner): the state the step-cost
     benchmarks time."""
+    return example_after("taylor_bar", across, after_s)
+
+
+def example_after(example: str, across: int, after_s: float):
+    """examples/``example``.toml at ``across`` columns, stepped ``after_s`` [s]."""
     import tomllib
     from pathlib import Path
 
@@ -81,7 +86,7 @@ def plastic_taylor(across: int, after_s: float = 3e-6):
     from .plugins import get_plugins
 
     root = Path(__file__).resolve().parents[2]
-    data = tomllib.loads((root / "examples" / "taylor_bar.toml").read_text())
+    data = tomllib.loads((root / "examples" / f"{example}.toml").read_text())
     data["lattice"]["elements_across"] = across
     sim = Simulation(scene_from_dict(data, get_plugins().registry))
     sim.advance(max(1, round(after_s / sim.dt)), sim.dt)

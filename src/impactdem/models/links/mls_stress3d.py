@@ -28,8 +28,9 @@ import math
 
 import attrs
 import numpy as np
-from numba import njit
+from numba import njit, prange
 
+from ...engine.schedule import pack_rows_schedule, unpack_rows_schedule
 from ...errors import ModelError
 from ...interfaces import Kernel, Model, Setup, SetupContext
 from ...params import in_range, param
@@ -71,38 +72,61 @@ def stabilisation_link3(l, i, j, dx, dy, dz, d, X, F, dEdF, table):
     return fl * dx / d, fl * dy / d, fl * dz / d, 0.5 * fl * (d - ly)
 
 
+@njit(inline="always")
+def _stress_row3(i, f, volume, P, ptr, idx, grad, sign, dEdF, t):
+    """Row i of the scatter (t: a 3x3 scratch)."""
+    V = volume[i]
+    for a in range(3):
+        for b in range(3):
+            t[a, b] = dEdF[i, a, b] + V * P[i, a, b]
+    s0 = 0.0
+    s1 = 0.0
+    s2 = 0.0
+    for k in range(np.uint64(ptr[i]), np.uint64(ptr[i + 1])):
+        j = np.uint64(idx[k])
+        g0 = grad[k, 0]
+        g1 = grad[k, 1]
+        g2 = grad[k, 2]
+        q0 = t[0, 0] * g0 + t[0, 1] * g1 + t[0, 2] * g2
+        q1 = t[1, 0] * g0 + t[1, 1] * g1 + t[1, 2] * g2
+        q2 = t[2, 0] * g0 + t[2, 1] * g1 + t[2, 2] * g2
+        f[j, 0] -= sign[k, 0] * q0
+        f[j, 1] -= sign[k, 1] * q1
+        f[j, 2] -= sign[k, 2] * q2
+        s0 += q0
+        s1 += q1
+        s2 += q2
+    f[i, 0] += s0
+    f[i, 1] += s1
+    f[i, 2] += s2
+
+
 @njit(cache=True)
-def element_stress_forces3(f, volume, P, ptr, idx, grad, sign, dEdF):
+def element_stress_forces3(f, volume, P, ptr, idx, grad, sign, dEdF, rows):
     """T_i = dEdF_i (stabilisation) + V0_i P_i, scattered through the operator:
     f_j -= s_k T_i g_k (s_k the reflection of a mirror ghost entry), f_i += sum_k T_i g_k.
     Returns 0 (energies are booked by the stress and link kernels). One 3x3 scratch for all
-    elements, unsigned stencil indices (docs/performance.md, "Unsigned indices")."""
+    elements, unsigned stencil indices (docs/performance.md, "Unsigned indices"). ``rows``: the
+    packed row schedule of the operator (the parallel variant's)."""
     t = np.empty((3, 3))
     for i in range(f.shape[0]):
-        V = volume[i]
-        for a in range(3):
-            for b in range(3):
-                t[a, b] = dEdF[i, a, b] + V * P[i, a, b]
-        s0 = 0.0
-        s1 = 0.0
-        s2 = 0.0
-        for k in range(np.uint64(ptr[i]), np.uint64(ptr[i + 1])):
-            j = np.uint64(idx[k])
-            g0 = grad[k, 0]
-            g1 = grad[k, 1]
-            g2 = grad[k, 2]
-            q0 = t[0, 0] * g0 + t[0, 1] * g1 + t[0, 2] * g2
-            q1 = t[1, 0] * g0 + t[1, 1] * g1 + t[1, 2] * g2
-            q2 = t[2, 0] * g0 + t[2, 1] * g1 + t[2, 2] * g2
-            f[j, 0] -= sign[k, 0] * q0
-            f[j, 1] -= sign[k, 1] * q1
-            f[j, 2] -= sign[k, 2] * q2
-            s0 += q0
-            s1 += q1
-            s2 += q2
-        f[i, 0] += s0
-        f[i, 1] += s1
-        f[i, 2] += s2
+        _stress_row3(i, f, volume, P, ptr, idx, grad, sign, dEdF, t)
+    return 0.0
+
+
+# Not cached on its own: compiled into the parallel step module (engine/codegen.py).
+@njit(parallel=True)
+def element_stress_forces3_parallel(f, volume, P, ptr, idx, grad, sign, dEdF, rows):
+    """:func:`element_stress_forces3` for the parallel step module: the rows in the race-free
+    chunk colours of ``rows`` (engine/schedule.py). Bit-identical for any thread count, equal
+    to the serial kernel to round-off (the order between rows of different chunks differs)."""
+    start, order, cptr = unpack_rows_schedule(rows)
+    for col in range(cptr.shape[0] - 1):
+        for q in prange(cptr[col], cptr[col + 1]):
+            c = order[q]
+            t = np.empty((3, 3))
+            for i in range(start[c], start[c + 1]):
+                _stress_row3(i, f, volume, P, ptr, idx, grad, sign, dEdF, t)
     return 0.0
 
 
@@ -168,11 +192,13 @@ class MLSStress3D(Model):
                    zero=("self.dEdF",)),
             Kernel("internal", element_stress_forces3,
                    ("f", "volume", "self.P", "strain.ptr", "strain.idx", "strain.grad",
-                    "strain.sign3", "self.dEdF")),
+                    "strain.sign3", "self.dEdF", "strain.rows")),
         ]
         derived["stabilisation k (full link) [N/m]"] = float(k.max()) if k.size else 0.0
+        # the race-free row schedule of the operator, as mls-stress shares it
+        rows = pack_rows_schedule(ctx.arrays["strain.ptr"], ctx.arrays["strain.idx"])
         return Setup(arrays=arrays, kernels=kernels, state=state, outputs=outputs,
-                     derived=derived)
+                     derived=derived, shared={"strain.rows": rows})
 
 
 def material_stress_3d(material, ctx: SetupContext):

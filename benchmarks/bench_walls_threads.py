@@ -14,10 +14,13 @@ times, the state restored before each; printed: minimum and median ns per elemen
 2-thread speed-up against the serial module. The Taylor bar of examples/taylor_bar.toml at each
 ``--across``, 3 us into the impact (``bench.plastic_taylor``); with ``--scene ring`` the
 elastic rod of examples/elastic_impact.toml, whose hoop terms and their scatter ran on the main
-thread until session 20 as well (now ``hoop_forces_parallel``).
+thread until session 20 as well (now ``hoop_forces_parallel``); with ``--scene quarter`` the 3D
+quarter bar of examples/quarter_bar_3d.toml (Mode H's 3D stress scatter, now
+``element_stress_forces3_parallel``).
 
     NUMBA_NUM_THREADS=2 python benchmarks/bench_walls_threads.py [--across 16 24 32] [--repeat 40]
     NUMBA_NUM_THREADS=2 python benchmarks/bench_walls_threads.py --scene ring --across 24
+    NUMBA_NUM_THREADS=2 python benchmarks/bench_walls_threads.py --scene quarter --across 12
 """
 
 from __future__ import annotations
@@ -30,7 +33,7 @@ import time
 import numba
 import numpy as np
 
-from impactdem.bench import example_after, import_source, plastic_taylor
+from impactdem.bench import example_after, import_source
 from impactdem.engine import codegen
 
 ZERO = "link_law__dEdF"
@@ -38,6 +41,9 @@ NEW_ZERO = f"    for e in prange({ZERO}.shape[0]):\n        {ZERO}[e, ...] = 0.0
 OLD_ZERO = f"    {ZERO}.fill(0.0)\n"
 NEW_WALL, OLD_WALL = "wall_forces_deformed_parallel as", "wall_forces_deformed as"
 NEW_HOOP, OLD_HOOP = "hoop_forces_parallel as", "hoop_forces as"
+NEW_WALL3, OLD_WALL3 = "wall_forces_deformed3_parallel as", "wall_forces_deformed3 as"
+NEW_STRESS3, OLD_STRESS3 = "element_stress_forces3_parallel as", "element_stress_forces3 as"
+EXAMPLES = {"taylor": "taylor_bar", "ring": "elastic_impact", "quarter": "quarter_bar_3d"}
 
 
 def _swap(source: str, *pairs) -> str:
@@ -55,14 +61,17 @@ def variants(scene: str, source: str) -> dict[str, str]:
         return {"engine": source, "serial wall": _swap(source, wall),
                 "serial zeroing": _swap(source, zero),
                 "both serial (session 19)": _swap(source, wall, zero)}
-    return {"engine": source, "serial hoop": _swap(source, hoop),
-            "hoop, wall serial (s. 19)": _swap(source, hoop, wall)}
+    if scene == "ring":
+        return {"engine": source, "serial hoop": _swap(source, hoop),
+                "hoop, wall serial (s. 19)": _swap(source, hoop, wall)}
+    stress3, wall3 = (NEW_STRESS3, OLD_STRESS3), (NEW_WALL3, OLD_WALL3)
+    zero3 = (NEW_ZERO, OLD_ZERO)
+    return {"engine": source, "serial stress scatter": _swap(source, stress3),
+            "all serial (session 19)": _swap(source, stress3, wall3, zero3)}
 
 
 def measure(scene: str, across: int, repeat: int, steps: int) -> None:
-    # the ring rod: examples/elastic_impact.toml (axisymmetric elastic, onto a wall)
-    sim = plastic_taylor(across) if scene == "taylor" else example_after("elastic_impact",
-                                                                           across, 3e-6)
+    sim = example_after(EXAMPLES[scene], across, 3e-6)
     a, n = sim.arrays, sim.lattice.n_elements
     snapshot = {k: v.copy() for k, v in a.items() if isinstance(v, np.ndarray)}
 
@@ -70,11 +79,13 @@ def measure(scene: str, across: int, repeat: int, steps: int) -> None:
         for k, v in snapshot.items():
             a[k][...] = v
 
-    source = codegen.render(sim.kernels, sim.arg_names, dim=2, parallel=True)
+    dim = a["x"].shape[1]
+    source = codegen.render(sim.kernels, sim.arg_names, dim=dim, parallel=True)
     with tempfile.TemporaryDirectory() as tmp:
         mods = {name: import_source(src, tmp, f"impactdem_step_walls_{i}")
                 for i, (name, src) in enumerate(variants(scene, source).items())}
-        mods["serial module"] = codegen.build(sim.kernels, sim.arg_names, dim=2, parallel=False)
+        mods["serial module"] = codegen.build(sim.kernels, sim.arg_names, dim=dim,
+                                             parallel=False)
         configs = [("serial module", 1)] + [(m, t) for m in mods if m != "serial module"
                                             for t in (1, 2)]
         args = sim.args()
@@ -98,8 +109,9 @@ def measure(scene: str, across: int, repeat: int, steps: int) -> None:
                 step(*c)
                 samples[c].append((time.perf_counter() - t0) / steps / n)
         restore()
-    title = "Taylor bar" if scene == "taylor" else "elastic ring rod (elastic_impact)"
-    print(f"{title} K = {across} ({n} rings), {steps} steps per sample, {repeat} samples; "
+    title = {"taylor": "Taylor bar", "ring": "elastic ring rod (elastic_impact)",
+             "quarter": "3D quarter Taylor bar (quarter_bar_3d)"}[scene]
+    print(f"{title} K = {across} ({n} elements), {steps} steps per sample, {repeat} samples; "
           f"every parallel variant at 1 and 2 threads moves the elements bit for bit alike: "
           f"{same}")
     s1 = np.array(samples[("serial module", 1)])
@@ -112,7 +124,7 @@ def measure(scene: str, across: int, repeat: int, steps: int) -> None:
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    ap.add_argument("--scene", choices=("taylor", "ring"), default="taylor")
+    ap.add_argument("--scene", choices=tuple(EXAMPLES), default="taylor")
     ap.add_argument("--across", type=int, nargs="+", default=[24])
     ap.add_argument("--repeat", type=int, default=40)
     ap.add_argument("--steps", type=int, default=20)

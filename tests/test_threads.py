@@ -98,23 +98,15 @@ def fracture_h():  # Mode H (mls-stress) block whose upper half is stretched 0.0
                                                            a["strain.idx"]))}
     return sim, go
 
-def ring(model):  # axisymmetric elastic rod onto a wall: hoop terms scattered through the
-    # strain operator (elastic: least-squares F; mls-shear: MLS F, Green-Lagrange hoop)
-    def make():
-        sim = Simulation(scene_from_dict(toml("elastic_impact", lattice__elements_across=16,
-                                              link_law__model=model), reg))
-        return sim, lambda: sim.advance(60, sim.dt)
-    return make
-
-def quarter_bar():  # the 3D Mode H quarter Taylor bar (mls-stress-3d, mirror ghosts), 40 steps
-    sim = Simulation(scene_from_dict(toml("quarter_bar_3d", lattice__elements_across=8), reg))
-    return sim, lambda: sim.advance(40, sim.dt)
+def ring():  # axisymmetric elastic rod onto a wall: hoop terms scattered through the strain
+    # operator (mls-shear's and mls-stress-3d's scatters: tests/test_parallel_variants.py)
+    sim = Simulation(scene_from_dict(toml("elastic_impact", lattice__elements_across=16), reg))
+    return sim, lambda: sim.advance(60, sim.dt)
 
 from impactdem.engine.schedule import pack_rows_schedule, rows_schedule_fits
 result = {}
 for name, make in (("taylor", taylor), ("elastic", elastic), ("fracture", fracture),
-                   ("fracture_h", fracture_h), ("ring", ring("elastic")),
-                   ("ring_shear", ring("mls-shear")), ("quarter_bar", quarter_bar)):
+                   ("fracture_h", fracture_h), ("ring", ring)):
     runs = {}
     for label, parallel, nthreads in (("serial", False, 1), ("p1", True, 1), ("p2", True, 2),
                                       ("p2again", True, 2)):
@@ -173,7 +165,7 @@ def runs(tmp_path_factory):
     return json.loads(out.read_text())
 
 
-SCENES = ["taylor", "elastic", "fracture", "fracture_h", "ring", "ring_shear", "quarter_bar"]
+SCENES = ["taylor", "elastic", "fracture", "fracture_h", "ring"]
 
 
 @pytest.mark.parametrize("scene", SCENES)
@@ -195,9 +187,7 @@ def test_one_and_two_threads_give_bit_identical_motion(runs, scene):
 @pytest.mark.parametrize("scene, kernels", [
     ("taylor", {"element_stress_forces_parallel", "wall_forces_deformed_parallel",
                 "j2_hencky_stress_parallel", "apply_gradient_parallel"}),
-    ("ring", {"hoop_forces_parallel", "wall_forces_deformed_parallel"}),
-    ("ring_shear", {"mls_shear_elements_parallel", "wall_forces_deformed_parallel"}),
-    ("quarter_bar", {"element_stress_forces3_parallel", "wall_forces_deformed3_parallel"})])
+    ("ring", {"hoop_forces_parallel", "wall_forces_deformed_parallel"})])
 def test_parallel_module_runs_the_element_passes_on_the_threads(runs, scene, kernels):
     """The scenes above compare what the parallel module runs: its element passes (stress
     scatter, hoop terms, wall) are the kernels' ``_parallel`` variants (no one-thread pass

@@ -115,7 +115,8 @@ class _Child:
             self.proc.stdin.close()
             self.proc.wait(timeout=5)
         except Exception:  # noqa: BLE001 - at exit: never raise
-            self.proc.kill()
+            self.proc.kill()  # still busy (a compile under way): reaped, so no zombie is left
+            self.proc.wait()
         self.proc.stdout.close()
 
 

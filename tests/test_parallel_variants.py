@@ -1,0 +1,90 @@
+"""The row-scheduled ``_parallel`` variants of the internal kernels (hoop terms of ``elastic`` and
+``mls-shear``, ``mls-stress-3d``'s stress scatter) against their serial kernels, on a random
+banded strain operator whose row schedule has many chunks in two colours: the forces and dE/dF
+must be bit-identical at 1 and 2 threads (the chunks of a colour touch disjoint elements and
+every element receives its additions in one fixed order), and equal to the serial kernel to
+round-off, 1e-12 of the largest force (a few ulps per addition; a missing or doubled term, or a
+race, is far larger). The energies are summed per thread: equal to round-off.
+tests/test_threads.py runs the whole parallel step of the ring formulation."""
+
+from __future__ import annotations
+
+import numba
+import numpy as np
+import pytest
+
+from impactdem.engine.schedule import pack_rows_schedule, unpack_rows_schedule
+from impactdem.models.links import elastic, mls_shear, mls_stress3d
+
+N = 4000
+BAND = 40  # stencil entries within +-BAND elements: chunks of 3 BAND rows
+THREADS = sorted({1, min(2, numba.config.NUMBA_NUM_THREADS)})
+
+
+def _operator(dim: int, rng):
+    rows = [np.unique(np.clip(i + rng.integers(-BAND, BAND + 1, 10), 0, N - 1)) for i in range(N)]
+    ptr = np.concatenate([[0], np.cumsum([r.size for r in rows])]).astype(np.int64)
+    idx = np.concatenate(rows).astype(np.int64)
+    grad = rng.standard_normal((idx.size, dim))
+    sign = np.where(rng.random(idx.size) < 0.2, -1.0, 1.0)
+    sign3 = np.where(rng.random((idx.size, 3)) < 0.2, -1.0, 1.0)
+    return ptr, idx, grad, sign, sign3, pack_rows_schedule(ptr, idx)
+
+
+def _state(dim: int, seed: int):
+    rng = np.random.default_rng(seed)
+    ptr, idx, grad, sign, sign3, rows = _operator(dim, rng)
+    start, order, cptr = unpack_rows_schedule(rows)
+    assert start.size - 1 >= 8 and cptr.size - 1 == 2  # many chunks, two colours
+    X = np.column_stack([rng.uniform(1e-3, 2e-3, N), rng.uniform(0.0, 1e-2, N)])
+    return dict(X=X, x=X * (1.0 + 1e-3 * rng.standard_normal((N, 2))), f=np.zeros((N, dim)),
+                volume=rng.uniform(1e-12, 2e-12, N),
+                F=np.eye(dim) + 1e-3 * rng.standard_normal((N, dim, dim)),
+                P=1e8 * rng.standard_normal((N, dim, dim)),
+                dEdF=1e-3 * rng.standard_normal((N, dim, dim)),
+                ep=1e-4 * rng.standard_normal((N, 5)), ptr=ptr, idx=idx, grad=grad, sign=sign,
+                sign3=sign3, rows=rows)
+
+
+CASES = {
+    "elastic hoop": (2, lambda s: (s["x"], s["X"], s["f"], s["volume"], s["F"], s["ptr"],
+                                   s["idx"], s["grad"], s["sign"], s["dEdF"],
+                                   np.array([80e9, 40e9]), s["rows"]),
+                     elastic.hoop_forces, elastic.hoop_forces_parallel),
+    "mls-shear hoop": (2, lambda s: (s["x"], s["X"], s["f"], s["volume"], s["F"], s["ptr"],
+                                     s["idx"], s["grad"], s["sign"], s["dEdF"], s["ep"],
+                                     np.array([1.0, 80e9, 40e9]), s["rows"]),
+                       mls_shear.mls_shear_elements, mls_shear.mls_shear_elements_parallel),
+    "mls-stress-3d scatter": (3, lambda s: (s["f"], s["volume"], s["P"], s["ptr"], s["idx"],
+                                            s["grad"], s["sign3"], s["dEdF"], s["rows"]),
+                              mls_stress3d.element_stress_forces3,
+                              mls_stress3d.element_stress_forces3_parallel),
+}
+
+
+def _call(fn, args, threads):
+    mine = [a.copy() if isinstance(a, np.ndarray) else a for a in args]
+    numba.set_num_threads(threads)
+    try:
+        e = fn(*mine)
+    finally:
+        numba.set_num_threads(numba.config.NUMBA_NUM_THREADS)
+    return e, mine
+
+
+@pytest.mark.parametrize("case", sorted(CASES))
+def test_parallel_variant_is_thread_count_independent_and_equals_the_serial_kernel(case):
+    dim, make, serial, parallel = CASES[case]
+    args = make(_state(dim, seed=len(case)))
+    e_s, out_s = _call(serial, args, 1)
+    runs = [_call(parallel, args, t) for t in THREADS]
+    f_s = out_s[2] if dim == 2 else out_s[0]
+    scale = np.abs(f_s).max()
+    assert scale > 0.0
+    for e_p, out_p in runs:
+        for a, b in zip(out_p, runs[0][1], strict=True):  # 1 against 2 threads: bit for bit
+            if isinstance(a, np.ndarray):
+                np.testing.assert_array_equal(a, b)
+        f_p = out_p[2] if dim == 2 else out_p[0]
+        np.testing.assert_allclose(f_p, f_s, rtol=0.0, atol=1e-12 * scale)
+        assert e_p == pytest.approx(e_s, rel=1e-12, abs=1e-300)

@@ -15,7 +15,8 @@ times, the state restored before each; printed: minimum and median ns per elemen
 ``--across``, 3 us into the impact (``bench.plastic_taylor``); with ``--scene ring`` the
 elastic rod of examples/elastic_impact.toml, whose hoop terms and their scatter ran on the main
 thread until session 20 as well (now ``hoop_forces_parallel``); with ``--scene quarter`` the 3D
-quarter bar of examples/quarter_bar_3d.toml (Mode H's 3D stress scatter, now
+quarter bar of examples/quarter_bar_3d.toml (its strain gather, J2 update and stress scatter,
+now ``apply_gradient3_parallel``, ``j2_hencky_stress3_parallel``,
 ``element_stress_forces3_parallel``).
 
     NUMBA_NUM_THREADS=2 python benchmarks/bench_walls_threads.py [--across 16 24 32] [--repeat 40]
@@ -43,6 +44,8 @@ NEW_WALL, OLD_WALL = "wall_forces_deformed_parallel as", "wall_forces_deformed a
 NEW_HOOP, OLD_HOOP = "hoop_forces_parallel as", "hoop_forces as"
 NEW_WALL3, OLD_WALL3 = "wall_forces_deformed3_parallel as", "wall_forces_deformed3 as"
 NEW_STRESS3, OLD_STRESS3 = "element_stress_forces3_parallel as", "element_stress_forces3 as"
+NEW_GRAD3, OLD_GRAD3 = "apply_gradient3_parallel as", "apply_gradient3 as"
+NEW_J23, OLD_J23 = "j2_hencky_stress3_parallel as", "j2_hencky_stress3 as"
 EXAMPLES = {"taylor": "taylor_bar", "ring": "elastic_impact", "quarter": "quarter_bar_3d"}
 
 
@@ -65,9 +68,10 @@ def variants(scene: str, source: str) -> dict[str, str]:
         return {"engine": source, "serial hoop": _swap(source, hoop),
                 "hoop, wall serial (s. 19)": _swap(source, hoop, wall)}
     stress3, wall3 = (NEW_STRESS3, OLD_STRESS3), (NEW_WALL3, OLD_WALL3)
-    zero3 = (NEW_ZERO, OLD_ZERO)
-    return {"engine": source, "serial stress scatter": _swap(source, stress3),
-            "all serial (session 19)": _swap(source, stress3, wall3, zero3)}
+    grad3, j23, zero3 = (NEW_GRAD3, OLD_GRAD3), (NEW_J23, OLD_J23), (NEW_ZERO, OLD_ZERO)
+    return {"engine": source, "serial gradient, J2": _swap(source, grad3, j23),
+            "serial stress scatter": _swap(source, stress3),
+            "all serial (session 19)": _swap(source, grad3, j23, stress3, wall3, zero3)}
 
 
 def measure(scene: str, across: int, repeat: int, steps: int) -> None:

@@ -14,7 +14,9 @@ import numpy as np
 import pytest
 
 from impactdem.engine.schedule import pack_rows_schedule, unpack_rows_schedule
+from impactdem.models import plasticity3d
 from impactdem.models.links import elastic, mls_shear, mls_stress3d
+from impactdem.models.strain import least_squares3d
 
 N = 4000
 BAND = 40  # stencil entries within +-BAND elements: chunks of 3 BAND rows
@@ -37,7 +39,12 @@ def _state(dim: int, seed: int):
     start, order, cptr = unpack_rows_schedule(rows)
     assert start.size - 1 >= 8 and cptr.size - 1 == 2  # many chunks, two colours
     X = np.column_stack([rng.uniform(1e-3, 2e-3, N), rng.uniform(0.0, 1e-2, N)])
+    X3 = np.column_stack([X, rng.uniform(0.0, 1e-2, N)])
     return dict(X=X, x=X * (1.0 + 1e-3 * rng.standard_normal((N, 2))), f=np.zeros((N, dim)),
+                X3=X3, x3=X3 * (1.0 + 1e-3 * rng.standard_normal((N, 3))),
+                flag=np.where(rng.random(N) < 0.05, 2, 0).astype(np.int8),
+                sigma=np.zeros((N, 6)), state=np.tile(np.r_[np.eye(3).ravel(), 0.0], (N, 1)),
+                energy=np.zeros(9),
                 volume=rng.uniform(1e-12, 2e-12, N),
                 F=np.eye(dim) + 1e-3 * rng.standard_normal((N, dim, dim)),
                 P=1e8 * rng.standard_normal((N, dim, dim)),
@@ -59,6 +66,19 @@ CASES = {
                                             s["grad"], s["sign3"], s["dEdF"], s["rows"]),
                               mls_stress3d.element_stress_forces3,
                               mls_stress3d.element_stress_forces3_parallel),
+}
+
+#: element-parallel variants: every output bit for bit (energies to round-off)
+ELEMENTWISE = {
+    "least-squares-3d gradient": (3, lambda s: (s["x3"], s["X3"], np.zeros((N, 3, 3)), s["ptr"],
+                                                s["idx"], s["grad"], s["sign3"]),
+                                  least_squares3d.apply_gradient3,
+                                  least_squares3d.apply_gradient3_parallel),
+    "J2 Hencky 3D": (3, lambda s: (np.eye(3) + 0.02 * np.random.default_rng(5).standard_normal(
+                                       (N, 3, 3)), s["volume"], s["flag"], np.zeros((N, 3, 3)),
+                                   s["sigma"], s["state"], s["energy"],
+                                   np.array([140e9, 45e9, 3e8, 1e9])),
+                     plasticity3d.j2_hencky_stress3, plasticity3d.j2_hencky_stress3_parallel),
 }
 
 
@@ -88,3 +108,19 @@ def test_parallel_variant_is_thread_count_independent_and_equals_the_serial_kern
         f_p = out_p[2] if dim == 2 else out_p[0]
         np.testing.assert_allclose(f_p, f_s, rtol=0.0, atol=1e-12 * scale)
         assert e_p == pytest.approx(e_s, rel=1e-12, abs=1e-300)
+
+
+@pytest.mark.parametrize("case", sorted(ELEMENTWISE))
+def test_elementwise_parallel_variant_equals_the_serial_kernel(case):
+    dim, make, serial, parallel = ELEMENTWISE[case]
+    args = make(_state(dim, seed=len(case)))
+    e_s, out_s = _call(serial, args, 1)
+    for threads in THREADS:
+        e_p, out_p = _call(parallel, args, threads)
+        for a, b, name in zip(out_p, out_s, range(len(args)), strict=True):
+            if isinstance(a, np.ndarray) and a.shape != (9,):  # all but the energy buckets
+                np.testing.assert_array_equal(a, b, err_msg=f"argument {name}")
+        assert e_p == pytest.approx(e_s, rel=1e-12, abs=1e-300)
+        if case.startswith("J2"):  # the plastic work bucket, summed per thread
+            assert out_s[6][4] > 0.0  # elements yielded
+            np.testing.assert_allclose(out_p[6], out_s[6], rtol=1e-12)

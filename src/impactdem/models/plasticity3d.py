@@ -22,7 +22,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
+from numba import njit, prange
 
 
 def initial_state(n: int) -> np.ndarray:
@@ -132,28 +132,51 @@ def j2_hencky_stress3(F, volume, flag, P, sigma, state, energy, params):
     """P (n, 3, 3) and Cauchy sigma (n, 6: xx, yy, zz, xy, yz, xz) from F and the plastic state
     (committed); returns the stored energy sum V0 W [J]. params: K, mu [Pa], sigma_y0 [Pa],
     H [Pa]. Elements without a strain fit (flag >= 2) carry no stress."""
-    K = params[0]
-    mu = params[1]
-    sy0 = params[2]
-    H = params[3]
     e_tot = 0.0
     for i in range(F.shape[0]):
-        if flag[i] >= 2:
-            zero_stress3(P, sigma, i)
-            continue
-        v, m, d0, d1, d2 = hencky_trial3(F, state, i)
-        q = math.sqrt(1.5) * 2.0 * mu * math.sqrt(d0 * d0 + d1 * d1 + d2 * d2)
-        ep = state[i, 9]
-        sy = sy0 + H * ep
-        plastic = q > sy
-        if plastic:
-            dg = (q - sy) / (3.0 * mu + H)
-            fac = 1.0 - 3.0 * mu * dg / q
-            d0 *= fac
-            d1 *= fac
-            d2 *= fac
-            state[i, 9] = ep + dg
-            energy[4] += volume[i] * dg * (sy + 0.5 * H * dg)
-        e_tot += volume[i] * hencky_commit3(F, P, sigma, state, i, K, mu, v, m, d0, d1, d2,
-                                            plastic)
+        e, w = _j2_element3(i, F, volume, flag, P, sigma, state, params)
+        energy[4] += w
+        e_tot += e
     return e_tot
+
+
+# Not cached on its own: compiled into the parallel step module (engine/codegen.py).
+@njit(parallel=True)
+def j2_hencky_stress3_parallel(F, volume, flag, P, sigma, state, energy, params):
+    """:func:`j2_hencky_stress3` on the threads: P, sigma and state do not depend on the
+    thread count; the energies are summed per thread (equal to the serial sums to round-off)."""
+    e_tot = 0.0
+    wp = 0.0
+    for i in prange(F.shape[0]):
+        e, w = _j2_element3(i, F, volume, flag, P, sigma, state, params)
+        wp += w
+        e_tot += e
+    energy[4] += wp
+    return e_tot
+
+
+@njit(inline="always")
+def _j2_element3(i, F, volume, flag, P, sigma, state, params):
+    """Element i: (stored energy V0 W [J], plastic work of the step [J])."""
+    if flag[i] >= 2:
+        zero_stress3(P, sigma, i)
+        return 0.0, 0.0
+    K = params[0]
+    mu = params[1]
+    H = params[3]
+    v, m, d0, d1, d2 = hencky_trial3(F, state, i)
+    q = math.sqrt(1.5) * 2.0 * mu * math.sqrt(d0 * d0 + d1 * d1 + d2 * d2)
+    ep = state[i, 9]
+    sy = params[2] + H * ep
+    plastic = q > sy
+    w = 0.0
+    if plastic:
+        dg = (q - sy) / (3.0 * mu + H)
+        fac = 1.0 - 3.0 * mu * dg / q
+        d0 *= fac
+        d1 *= fac
+        d2 *= fac
+        state[i, 9] = ep + dg
+        w = volume[i] * dg * (sy + 0.5 * H * dg)
+    return volume[i] * hencky_commit3(F, P, sigma, state, i, K, mu, v, m, d0, d1, d2,
+                                      plastic), w

@@ -21,7 +21,7 @@ from __future__ import annotations
 
 import attrs
 import numpy as np
-from numba import njit
+from numba import njit, prange
 
 from ...errors import ModelError
 from ...interfaces import Kernel, Model, Setup, SetupContext
@@ -204,16 +204,30 @@ def apply_gradient3(x, X, F, ptr, idx, grad, sign):
     indices: no negative-index wraparound per access (docs/performance.md, "Unsigned
     indices")."""
     for i in range(x.shape[0]):
-        for a in range(3):
-            for b in range(3):
-                F[i, a, b] = 1.0 if a == b else 0.0
-        for k in range(np.uint64(ptr[i]), np.uint64(ptr[i + 1])):
-            j = np.uint64(idx[k])
-            for a in range(3):
-                du = sign[k, a] * (x[j, a] - X[j, a]) - (x[i, a] - X[i, a])
-                for b in range(3):
-                    F[i, a, b] += du * grad[k, b]
+        _gradient_row3(i, x, X, F, ptr, idx, grad, sign)
     return 0.0
+
+
+# Not cached on its own: compiled into the parallel step module (engine/codegen.py).
+@njit(parallel=True)
+def apply_gradient3_parallel(x, X, F, ptr, idx, grad, sign):
+    """:func:`apply_gradient3` on the threads (each element writes its own F: bit-identical)."""
+    for i in prange(x.shape[0]):
+        _gradient_row3(i, x, X, F, ptr, idx, grad, sign)
+    return 0.0
+
+
+@njit(inline="always")
+def _gradient_row3(i, x, X, F, ptr, idx, grad, sign):
+    for a in range(3):
+        for b in range(3):
+            F[i, a, b] = 1.0 if a == b else 0.0
+    for k in range(np.uint64(ptr[i]), np.uint64(ptr[i + 1])):
+        j = np.uint64(idx[k])
+        for a in range(3):
+            du = sign[k, a] * (x[j, a] - X[j, a]) - (x[i, a] - X[i, a])
+            for b in range(3):
+                F[i, a, b] += du * grad[k, b]
 
 
 @attrs.frozen

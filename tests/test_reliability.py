@@ -519,3 +519,26 @@ def test_health_warns_once_when_breaks_put_energy_in():
         health.check(sim, dict(base, fracture=-0.2), 2e-6)
         health.check(sim, dict(base, fracture=-0.3), 3e-6)  # once
         assert len(caught) == 1 and "fracture energy is negative" in str(caught[0].message)
+
+
+def test_a_signal_while_the_run_file_is_created_waits_for_the_writer():
+    """The run file exists (status ``running``) a moment before the command holds its writer;
+    a signal in that moment used to leave the file ``running`` with no writer (the slow fault
+    campaign hit it under load). Inside ``_Signals.deferred`` the signal is held: the block
+    finishes, then the cleanup runs and the command exits 130."""
+    script = (
+        "import os, signal\n"
+        "from impactdem.cli import _Signals\n"
+        "def cleanup(what):\n"
+        "    print('cleanup', what, flush=True)\n"
+        "    return 'closed'\n"
+        "with _Signals(cleanup) as sig:\n"
+        "    with sig.deferred():\n"
+        "        os.kill(os.getpid(), signal.SIGINT)\n"
+        "        print('inside', flush=True)\n"
+        "    print('after', flush=True)\n")
+    r = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True,
+                       timeout=120)
+    assert r.returncode == 130, r.stderr
+    assert r.stdout.split() == ["inside", "cleanup", "interrupted"]
+    assert "closed" in r.stderr

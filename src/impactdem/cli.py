@@ -6,6 +6,7 @@ Exit status: 0 success, 1 runtime failure (health check), 2 bad scene, path or u
 
 from __future__ import annotations
 
+import contextlib
 import math
 import os
 import signal
@@ -120,7 +121,9 @@ class _Signals:
     or rewrapped (during an import, as a RuntimeError from ``__set_name__``), and then ends in a
     traceback. Python runs the handler between bytecodes, never inside a netCDF or numba call,
     so the file is in a consistent state when ``cleanup`` closes it. While ``busy`` (the command
-    is already finishing) signals are ignored."""
+    is already finishing) signals are ignored. Inside :meth:`deferred` (the run file is being
+    created and not yet in ``cleanup``'s hands) a signal is held and acted on when the block
+    ends, so no run file is left with the status ``running`` by a live-then-gone writer."""
 
     CODES = {signal.SIGINT: (130, "interrupted"), signal.SIGTERM: (143, "terminated")}
 
@@ -128,10 +131,26 @@ class _Signals:
         self.cleanup = cleanup
         self.received = None
         self.busy = False
+        self.holding = False
+        self.held = None
         self._old = {}
+
+    @contextlib.contextmanager
+    def deferred(self):
+        """Hold SIGINT / SIGTERM until the block ends (then act on the first one held)."""
+        self.holding = True
+        try:
+            yield
+        finally:
+            self.holding = False
+            if self.held is not None:
+                self._handle(self.held, None)
 
     def _handle(self, signum, frame):
         if self.busy or self.received is not None:
+            return
+        if self.holding:
+            self.held = self.held or signum
             return
         self.received = signum
         code, what = self.CODES[signum]
@@ -358,7 +377,8 @@ def run(scene_path, out, overrides, progress, overwrite, force, restart, n_threa
                 st["lock"] = lock = OutputLock(path).acquire()
                 st["sim"] = sim = Simulation(scene)
                 resume = ckpt.load(sim, path)
-                st["writer"] = writer = RunWriter.reopen(path, sim, resume[0]["frame"] + 1)
+                with sig.deferred():  # the file is ours again only once st holds it
+                    st["writer"] = writer = RunWriter.reopen(path, sim, resume[0]["frame"] + 1)
                 click.echo(f"note: restarting {path} after frame {resume[0]['frame']} "
                            f"(t = {resume[0]['time']:.6g} s)", err=True)
             else:
@@ -369,8 +389,9 @@ def run(scene_path, out, overrides, progress, overwrite, force, restart, n_threa
                 _check_path(path, overwrite, for_run=True)  # exists? (now no one else writes)
                 _preflight(scene, force, lambda s: click.echo(s, err=True))
                 st["sim"] = sim = Simulation(scene)
-                st["writer"] = writer = RunWriter(path, sim,
-                                                  extra_attrs=provenance(["impactdem", *_ARGV]))
+                with sig.deferred():  # the file exists before st holds its writer
+                    st["writer"] = writer = RunWriter(
+                        path, sim, extra_attrs=provenance(["impactdem", *_ARGV]))
             for note in [*notes, *sim.notes, *writer.notes]:
                 click.echo(f"note: {note}", err=True)
             mode = {None: "auto", True: "bar", False: "none"}[progress]

@@ -68,10 +68,10 @@ def variants(scene: str, source: str) -> dict[str, str]:
         return {"engine": source, "serial hoop": _swap(source, hoop),
                 "hoop, wall serial (s. 19)": _swap(source, hoop, wall)}
     stress3, wall3 = (NEW_STRESS3, OLD_STRESS3), (NEW_WALL3, OLD_WALL3)
-    grad3, j23, zero3 = (NEW_GRAD3, OLD_GRAD3), (NEW_J23, OLD_J23), (NEW_ZERO, OLD_ZERO)
+    grad3, j23 = (NEW_GRAD3, OLD_GRAD3), (NEW_J23, OLD_J23)
     return {"engine": source, "serial gradient, J2": _swap(source, grad3, j23),
             "serial stress scatter": _swap(source, stress3),
-            "all serial (session 19)": _swap(source, grad3, j23, stress3, wall3, zero3)}
+            "all serial (session 19)": _swap(source, grad3, j23, stress3, wall3, zero)}
 
 
 def measure(scene: str, across: int, repeat: int, steps: int) -> None:

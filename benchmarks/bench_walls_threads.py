@@ -17,11 +17,21 @@ elastic rod of examples/elastic_impact.toml, whose hoop terms and their scatter 
 thread until session 20 as well (now ``hoop_forces_parallel``); with ``--scene quarter`` the 3D
 quarter bar of examples/quarter_bar_3d.toml (its strain gather, J2 update and stress scatter,
 now ``apply_gradient3_parallel``, ``j2_hencky_stress3_parallel``,
-``element_stress_forces3_parallel``).
+``element_stress_forces3_parallel``). With ``--scene crush`` a plane-strain block squeezed 1 %
+(``bench.crushed_block``: every link broken in compression, the fragments sliding apart
+through the ``coulomb`` contact law), whose contact pairs ran on the main thread until session
+21 (now ``spring_dashpot_coulomb_parallel``, in the colours of the pair schedule), as did its
+failure checks (now ``virial_stress_parallel``, ``element_stress_check_parallel``). With
+``--scene pcff`` the alumina cylinder of examples/alumina_pcff.toml at a section radius of
+40 um (4,518 rings; ``--across`` not used), 3 us into the loading: its failure checks and the
+controller's relaxation damping (``relaxation_damping_parallel``) ran on the main thread until
+session 21.
 
     NUMBA_NUM_THREADS=2 python benchmarks/bench_walls_threads.py [--across 16 24 32] [--repeat 40]
     NUMBA_NUM_THREADS=2 python benchmarks/bench_walls_threads.py --scene ring --across 24
     NUMBA_NUM_THREADS=2 python benchmarks/bench_walls_threads.py --scene quarter --across 12
+    NUMBA_NUM_THREADS=2 python benchmarks/bench_walls_threads.py --scene crush --across 120
+    NUMBA_NUM_THREADS=2 python benchmarks/bench_walls_threads.py --scene pcff
 """
 
 from __future__ import annotations
@@ -34,7 +44,7 @@ import time
 import numba
 import numpy as np
 
-from impactdem.bench import example_after, import_source
+from impactdem.bench import crushed_block, example_after, import_source
 from impactdem.engine import codegen
 
 ZERO = "link_law__dEdF"
@@ -46,7 +56,14 @@ NEW_WALL3, OLD_WALL3 = "wall_forces_deformed3_parallel as", "wall_forces_deforme
 NEW_STRESS3, OLD_STRESS3 = "element_stress_forces3_parallel as", "element_stress_forces3 as"
 NEW_GRAD3, OLD_GRAD3 = "apply_gradient3_parallel as", "apply_gradient3 as"
 NEW_J23, OLD_J23 = "j2_hencky_stress3_parallel as", "j2_hencky_stress3 as"
-EXAMPLES = {"taylor": "taylor_bar", "ring": "elastic_impact", "quarter": "quarter_bar_3d"}
+NEW_CONTACT, OLD_CONTACT = "spring_dashpot_coulomb_parallel as", "spring_dashpot_coulomb as"
+NEW_VIRIAL, OLD_VIRIAL = "virial_stress_parallel as", "virial_stress as"
+NEW_CHECK, OLD_CHECK = "element_stress_check_parallel as", "element_stress_check as"
+NEW_DAMP, OLD_DAMP = "relaxation_damping_parallel as", "relaxation_damping as"
+EXAMPLES = {"taylor": "taylor_bar", "ring": "elastic_impact", "quarter": "quarter_bar_3d",
+            "crush": None, "pcff": "alumina_pcff"}
+#: section radius of the PCFF cylinder [m] (4,518 rings; --across is not used for it)
+PCFF_SECTION_RADIUS = 40e-6
 
 
 def _swap(source: str, *pairs) -> str:
@@ -67,6 +84,17 @@ def variants(scene: str, source: str) -> dict[str, str]:
     if scene == "ring":
         return {"engine": source, "serial hoop": _swap(source, hoop),
                 "hoop, wall serial (s. 19)": _swap(source, hoop, wall)}
+    contact = (NEW_CONTACT, OLD_CONTACT)
+    checks = (NEW_VIRIAL, OLD_VIRIAL), (NEW_CHECK, OLD_CHECK)
+    if scene == "crush":
+        return {"engine": source, "serial contact": _swap(source, contact),
+                "serial failure checks": _swap(source, *checks),
+                "all serial (session 20)": _swap(source, contact, *checks)}
+    if scene == "pcff":
+        damp = (NEW_DAMP, OLD_DAMP)
+        return {"engine": source, "serial failure checks": _swap(source, *checks),
+                "serial damping": _swap(source, damp),
+                "all serial (session 20)": _swap(source, contact, damp, *checks)}
     stress3, wall3 = (NEW_STRESS3, OLD_STRESS3), (NEW_WALL3, OLD_WALL3)
     grad3, j23 = (NEW_GRAD3, OLD_GRAD3), (NEW_J23, OLD_J23)
     return {"engine": source, "serial gradient, J2": _swap(source, grad3, j23),
@@ -74,8 +102,31 @@ def variants(scene: str, source: str) -> dict[str, str]:
             "all serial (session 19)": _swap(source, grad3, j23, stress3, wall3, zero)}
 
 
+def pcff_after(after_s: float):
+    """examples/alumina_pcff.toml at PCFF_SECTION_RADIUS, stepped ``after_s`` [s] (the platen
+    at speed, damping on, nothing broken yet)."""
+    import tomllib
+    from pathlib import Path
+
+    from impactdem.config import scene_from_dict
+    from impactdem.engine import Simulation
+    from impactdem.plugins import get_plugins
+
+    path = Path(__file__).resolve().parents[1] / "examples" / "alumina_pcff.toml"
+    data = tomllib.loads(path.read_text())
+    data["lattice"]["section_radius"] = PCFF_SECTION_RADIUS
+    sim = Simulation(scene_from_dict(data, get_plugins().registry))
+    sim.advance(max(1, round(after_s / sim.dt)), sim.dt)
+    return sim
+
+
 def measure(scene: str, across: int, repeat: int, steps: int) -> None:
-    sim = example_after(EXAMPLES[scene], across, 3e-6)
+    if scene == "crush":
+        sim = crushed_block(across)
+    elif scene == "pcff":
+        sim = pcff_after(3e-6)
+    else:
+        sim = example_after(EXAMPLES[scene], across, 3e-6)
     a, n = sim.arrays, sim.lattice.n_elements
     snapshot = {k: v.copy() for k, v in a.items() if isinstance(v, np.ndarray)}
 
@@ -114,7 +165,9 @@ def measure(scene: str, across: int, repeat: int, steps: int) -> None:
                 samples[c].append((time.perf_counter() - t0) / steps / n)
         restore()
     title = {"taylor": "Taylor bar", "ring": "elastic ring rod (elastic_impact)",
-             "quarter": "3D quarter Taylor bar (quarter_bar_3d)"}[scene]
+             "quarter": "3D quarter Taylor bar (quarter_bar_3d)",
+             "crush": "crushed block (contact pairs)",
+             "pcff": f"alumina PCFF, R = {PCFF_SECTION_RADIUS * 1e6:.0f} um"}[scene]
     print(f"{title} K = {across} ({n} elements), {steps} steps per sample, {repeat} samples; "
           f"every parallel variant at 1 and 2 threads moves the elements bit for bit alike: "
           f"{same}")

@@ -13,6 +13,7 @@ import numpy as np
 import pytest
 
 from impactdem.analysis import scenes
+from impactdem.engine.schedule import link_schedule
 from impactdem.models.contact.coulomb import (
     damping_ratio,
     fcc_half_link_stiffness,
@@ -58,7 +59,7 @@ def pair_impact(v_rel, normal, mu=0.0, e=1.0, steps_per_contact=30, hertz=False)
         x += dt * v
         f[:] = 0.0
         ep = spring_dashpot_coulomb3(x, v, f, mass, pairs, rng, hist, kappa, energy, params,
-                                     dt)
+                                     dt, link_schedule(pairs))
         v += 0.5 * dt * f / mass[:, None]
         d = np.linalg.norm(x[1] - x[0])
         nc = (x[1] - x[0]) / d
@@ -175,7 +176,8 @@ def test_tangential_spring_follows_a_rigid_rotation_of_the_pair(which):
         f = np.zeros((2, 3))
         hist = xi[None, :].copy()  # stored in the old tangent plane in both cases
         spring_dashpot_coulomb3(x, np.zeros((2, 3)), f, np.full(2, MASS), pairs,
-                                np.array([2 * R]), hist, kappa, np.zeros(9), params, 0.0)
+                                np.array([2 * R]), hist, kappa, np.zeros(9), params, 0.0,
+                                link_schedule(pairs))
         ft = f[1] - (f[1] @ (rot @ n)) * (rot @ n)
         fn = f[1] @ (rot @ n)
         assert np.linalg.norm(ft) < 0.5 * fn  # below the cap: the spring is elastic

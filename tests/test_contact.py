@@ -254,6 +254,7 @@ def test_ring_contact_force_is_the_gradient_of_its_energy(normal):
     axis. Checked against central differences of the kernel's energy in all four coordinates
     (relative 1e-6 of the normal force; the missing term is 2.5e-3 of it here). Without it, a
     crushed zone whose rings moved out at a fixed overlap gained energy no force paid for."""
+    from impactdem.engine.schedule import link_schedule
     from impactdem.models.contact.kernels import spring_dashpot_coulomb
 
     R = 1e-3
@@ -264,9 +265,10 @@ def test_ring_contact_force_is_the_gradient_of_its_energy(normal):
 
     def energy_and_force(x):
         f = np.zeros_like(x)
-        e = spring_dashpot_coulomb(x, np.zeros_like(x), f, np.ones(2), np.array([[0, 1]]),
+        pairs = np.array([[0, 1]])
+        e = spring_dashpot_coulomb(x, np.zeros_like(x), f, np.ones(2), pairs,
                                    np.array([2 * R]), np.zeros((1, 3)), kappa, np.zeros(9),
-                                   params, 0.0)
+                                   params, 0.0, link_schedule(pairs))
         return e, f
 
     e0, f = energy_and_force(x0.copy())

@@ -124,3 +124,105 @@ def test_elementwise_parallel_variant_equals_the_serial_kernel(case):
         if case.startswith("J2"):  # the plastic work bucket, summed per thread
             assert out_s[6][4] > 0.0  # elements yielded
             np.testing.assert_allclose(out_p[6], out_s[6], rtol=1e-12)
+
+
+# -- the failure checks, the contact pairs and the relaxation damping (session 21) ------------
+# Each parallel variant runs the serial kernel's arithmetic in the same order (fixed chunks, the
+# pair schedule's colours, the links of an element in link order), so every output must equal
+# the serial kernel's bit for bit, at 1 and 2 threads: a race, a lost or reordered addition, a
+# break found in another order would show in the last bit.
+
+
+def _kernel_args(sim, name):
+    """The arguments of kernel ``name`` of ``sim`` as the step passes them."""
+    from impactdem.engine.schedule import link_schedule
+    from impactdem.interfaces import resolve
+
+    for prefix, kern in sim.kernels:
+        if kern.name == name:
+            named = {"t": sim.time, "dt": sim.dt,
+                     "pair_schedule": link_schedule(sim.arrays["pairs"])
+                     if "pairs" in sim.arrays else None}
+            return [named[s] if s in named else sim.arrays[resolve(prefix, s)]
+                    for s in kern.args]
+    raise KeyError(name)
+
+
+def _strained_block(across=60):
+    """A plane-strain block (60 columns) with max-stress failure, its elements displaced at
+    random by 1e-3 of the link length: link stresses of +-200 MPa, so that with strengths of
+    150 / 250 MPa some elements crush and some links open."""
+    from impactdem.config import scene_from_dict
+    from impactdem.engine import Simulation
+    from impactdem.plugins import get_plugins
+
+    data = {"body": {"shape": "rectangle", "width": 0.03, "height": 0.03},
+            "lattice": {"elements_across": across}, "link_law": {"model": "elastic"},
+            "material": {"model": "elastic", "density": 7800.0, "youngs_modulus": 200e9,
+                         "poisson_ratio": 0.2},
+            "failure": {"model": "max-stress", "tensile_strength": 150e6,
+                        "compressive_strength": 250e6},
+            "time": {"end": 1e-6}}
+    sim = Simulation(scene_from_dict(data, get_plugins().registry))
+    a, R = sim.arrays, sim.lattice.section_radius
+    a["x"][:] = a["X"] + 2e-3 * R * np.random.default_rng(3).standard_normal(a["X"].shape)
+    sim.module.forces(sim.time, 0.0, *sim.args())  # link_f of this state
+    return sim
+
+
+def _same_outputs(serial, parallel, args):
+    r_s, out_s = _call(serial, args, 1)
+    for threads in THREADS:
+        r_p, out_p = _call(parallel, args, threads)
+        assert r_p == r_s
+        for a, b, k in zip(out_p, out_s, range(len(args)), strict=True):
+            if isinstance(a, np.ndarray):
+                np.testing.assert_array_equal(a, b, err_msg=f"argument {k}")
+    return r_s, out_s
+
+
+def test_failure_checks_on_the_threads_break_the_same_links():
+    """``virial_stress_parallel`` (gathered by element) gives the serial scatter's sigma bit
+    for bit; ``element_stress_check_parallel`` breaks the same links with the same modes and
+    times, in compression (crushed elements) and tension."""
+    from impactdem.models.failure import kernels
+
+    sim = _strained_block()
+    args = _kernel_args(sim, "virial_stress")
+    _, out = _same_outputs(kernels.virial_stress, kernels.virial_stress_parallel, args)
+    sim.arrays["failure.sigma"][:] = out[7]
+    assert np.abs(out[7][:, :3]).max() > 150e6  # stresses past the strengths
+    args = _kernel_args(sim, "element_stress_check")
+    nb, out = _same_outputs(kernels.element_stress_check, kernels.element_stress_check_parallel,
+                            args)
+    modes = out[6]
+    assert nb == np.count_nonzero(modes) and 0 < nb < 0.5 * modes.size
+    assert np.any(modes == kernels.TENSION) and np.any(modes == kernels.COMPRESSION)
+
+
+def test_contact_pairs_on_the_threads_equal_the_serial_kernel():
+    """``spring_dashpot_coulomb_parallel`` on a crushed block (every link broken, the
+    fragments pressed together and sliding: friction 0.3): forces, tangential histories and
+    the energy buckets bit for bit, over a pair schedule of many chunks in two colours."""
+    from impactdem.bench import crushed_block
+    from impactdem.models.contact import kernels
+
+    sim = crushed_block(60, steps=20)
+    args = _kernel_args(sim, "spring_dashpot_coulomb")
+    start, order, cptr, _ = args[-1]
+    assert order.size >= 8 and cptr.size - 1 == 2
+    e, out = _same_outputs(kernels.spring_dashpot_coulomb,
+                           kernels.spring_dashpot_coulomb_parallel, args)
+    assert e > 0.0 and out[8][7] > 0.0  # in contact, and sliding (friction dissipated)
+
+
+def test_relaxation_damping_on_the_threads_equals_the_serial_kernel():
+    from impactdem.models.relaxation import relaxation_damping, relaxation_damping_parallel
+
+    rng = np.random.default_rng(1)
+    control = np.zeros(6)
+    control[4] = 3e6  # [1/s]
+    args = (rng.standard_normal((N + 13, 2)), rng.standard_normal((N + 13, 2)),
+            rng.uniform(1e-6, 2e-6, N + 13), control, 1e-9)
+    w, out = _same_outputs(relaxation_damping, relaxation_damping_parallel, args)
+    assert w > 0.0 and out[3][5] == w

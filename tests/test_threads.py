@@ -38,7 +38,7 @@ ROOT = Path(__file__).resolve().parents[1]
 WORKER = r"""
 import json, sys, tomllib
 import numba, numpy as np
-from impactdem.bench import bench_simulation
+from impactdem.bench import bench_simulation, crushed_block
 from impactdem.config import scene_from_dict
 from impactdem.engine import Simulation, codegen
 from impactdem.plugins import get_plugins
@@ -103,10 +103,25 @@ def ring():  # axisymmetric elastic rod onto a wall: hoop terms scattered throug
     sim = Simulation(scene_from_dict(toml("elastic_impact", lattice__elements_across=16), reg))
     return sim, lambda: sim.advance(60, sim.dt)
 
-from impactdem.engine.schedule import pack_rows_schedule, rows_schedule_fits
+def crush():  # a block squeezed 1 % at t = 0 with contact and friction: the links break in
+    # compression and the broken pairs push apart through the contact law
+    sim = crushed_block(60, steps=0)
+
+    def go():
+        sim.advance(60, sim.dt)
+        a = sim.arrays
+        start, order, cptr, _ = link_schedule(a["pairs"])
+        e = sim.energies()
+        sim.rebuilt = {"pairs": int(a["pairs"].shape[0]), "chunks": int(order.shape[0]),
+                       "colours": int(cptr.shape[0] - 1),
+                       "sliding": int(np.count_nonzero(a["pair_state"][:, 0])),
+                       "friction": float(e["friction"])}
+    return sim, go
+
+from impactdem.engine.schedule import link_schedule, pack_rows_schedule, rows_schedule_fits
 result = {}
 for name, make in (("taylor", taylor), ("elastic", elastic), ("fracture", fracture),
-                   ("fracture_h", fracture_h), ("ring", ring)):
+                   ("fracture_h", fracture_h), ("ring", ring), ("crush", crush)):
     runs = {}
     for label, parallel, nthreads in (("serial", False, 1), ("p1", True, 1), ("p2", True, 2),
                                       ("p2again", True, 2)):
@@ -165,7 +180,7 @@ def runs(tmp_path_factory):
     return json.loads(out.read_text())
 
 
-SCENES = ["taylor", "elastic", "fracture", "fracture_h", "ring"]
+SCENES = ["taylor", "elastic", "fracture", "fracture_h", "ring", "crush"]
 
 
 @pytest.mark.parametrize("scene", SCENES)
@@ -180,18 +195,20 @@ def test_one_and_two_threads_give_bit_identical_motion(runs, scene):
         e1, e2 = np.array(r["p1"]["energy"]), np.array(r[other]["energy"])
         assert np.allclose(e1, e2, rtol=0, atol=1e-12 * np.abs(e1).max())
     assert np.array_equal(r["p2"]["energy"], r["p2again"]["energy"])  # run to run, same count
-    if scene.startswith("fracture"):
+    if scene.startswith("fracture") or scene == "crush":
         assert len(r["p1"]["events"]) > 0  # the comparison did include links breaking
 
 
 @pytest.mark.parametrize("scene, kernels", [
     ("taylor", {"element_stress_forces_parallel", "wall_forces_deformed_parallel",
                 "j2_hencky_stress_parallel", "apply_gradient_parallel"}),
-    ("ring", {"hoop_forces_parallel", "wall_forces_deformed_parallel"})])
+    ("ring", {"hoop_forces_parallel", "wall_forces_deformed_parallel"}),
+    ("crush", {"spring_dashpot_coulomb_parallel"})])
 def test_parallel_module_runs_the_element_passes_on_the_threads(runs, scene, kernels):
     """The scenes above compare what the parallel module runs: its element passes (stress
-    scatter, hoop terms, wall) are the kernels' ``_parallel`` variants (no one-thread pass
-    over every element), and the serial module imports none of them."""
+    scatter, hoop terms, wall) and its contact pairs are the kernels' ``_parallel`` variants
+    (no one-thread pass over every element or pair), and the serial module imports none of
+    them."""
     assert kernels <= set(runs[scene]["p2"]["kernels"])
     assert not any(k.endswith("_parallel") for k in runs[scene]["serial"]["kernels"])
 
@@ -206,6 +223,16 @@ def test_mode_h_row_schedule_survives_the_operator_rebuild(runs):
         rb = runs["fracture_h"][label]["rebuilt"]
         assert rb["nnz_after"] < rb["nnz_before"] and rb["nnz_after"] > 0  # partly broken
         assert rb["rows_fit"] and rb["rows_kept"]
+
+
+def test_contact_pairs_ran_in_chunks_on_both_threads(runs):
+    """The crush scene's bit-identity (above) covers contact as the threads run it: the broken
+    pairs are in contact and sliding (friction dissipated), and the pair schedule had chunks
+    of one colour to share between the threads, in the serial and the parallel runs alike."""
+    for label in ("serial", "p1", "p2"):
+        rb = runs["crush"][label]["rebuilt"]
+        assert rb["pairs"] > 1000 and rb["sliding"] > 100 and rb["friction"] > 0.0
+        assert rb["chunks"] >= 4 and rb["colours"] <= rb["chunks"] // 2
 
 
 def test_thread_count_chosen_between_chunks_keeps_the_motion(runs):

@@ -127,6 +127,30 @@ def bench_simulation(n_links: int):
     return sim
 
 
+def crushed_block(across: int = 60, steps: int = 60):
+    """A plane-strain block 30 mm square at ``across`` columns, squeezed 1 % at t = 0 and
+    stepped ``steps`` steps: its links break in compression at once and the fragments push
+    apart and slide through the ``coulomb`` contact law (friction 0.3). A scene whose step is
+    its contact pairs (tests/test_threads.py, benchmarks/bench_walls_threads.py)."""
+    from .config import scene_from_dict
+    from .engine import Simulation
+    from .plugins import get_plugins
+
+    scene = {"body": {"shape": "rectangle", "width": 0.03, "height": 0.03},
+             "lattice": {"elements_across": across}, "link_law": {"model": "elastic"},
+             "material": {"model": "elastic", "density": 7800.0, "youngs_modulus": 200e9,
+                          "poisson_ratio": 0.2},
+             "failure": {"model": "max-stress", "tensile_strength": 100e6,
+                         "compressive_strength": 1e9},
+             "contact": {"model": "coulomb", "friction": 0.3},
+             "time": {"end": 1e-6}}
+    sim = Simulation(scene_from_dict(scene, get_plugins().registry))
+    sim.arrays["x"][:] = sim.arrays["X"] * 0.99
+    if steps:
+        sim.advance(steps, sim.dt)
+    return sim
+
+
 def run_benchmarks(n_links: int = 100_000, repeat: int = 5, echo=print) -> dict:
     """Time the elastic link kernel and a full step; print them beside the triad bandwidth."""
     sim = bench_simulation(n_links)

@@ -19,6 +19,10 @@ strain recovery; ``"strain.ptr"``, ``"strain.idx"``, ``"strain.grad"`` the linea
 and ``"strain.sign"`` (CSR: for element i, neighbours idx[ptr[i]:ptr[i+1]] with weight vectors
 grad[k] and mirror signs, docs/theory.md §4.1); ``"energy"`` (8,) the energy buckets.
 A name starting with ``"self."`` is one of the model's own arrays (``Setup.arrays``).
+``"pair_schedule"`` (force phases other than ``link``) is not an array but the race-free
+schedule of the contact pairs, ``schedule.link_schedule(pairs)``, made by the step once per
+chunk: a contact law runs its pairs chunk by chunk, colour by colour, and its ``_parallel``
+variant runs the chunks of a colour on the threads (models/contact/kernels.py).
 
 Kernel phases, in the order the step calls them: ``strain`` (recover F), ``stress`` (material
 stress update from F, writes ``"P"`` and ``"sigma"``; only when the link law asks for it with

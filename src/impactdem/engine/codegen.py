@@ -24,9 +24,15 @@ from ..interfaces import ENERGY_BUCKETS, POTENTIAL_BUCKETS, Kernel, resolve
 from . import compile_child
 from . import threads as _threads  # noqa: F401 (imported first: sets the OpenMP wait policy)
 
-TEMPLATE_VERSION = "9"
+TEMPLATE_VERSION = "10"
 CORE_ARRAYS = ("x", "X", "v", "f", "mass", "energy")
 SCALARS = ("t", "dt")
+#: Schedules a non-link kernel may name in its args (tuples, not arrays): the engine makes them
+#: once per call of run (and of forces / internal_forces), from the array named here.
+#: ``pair_schedule`` is ``link_schedule(pairs)`` of the contact list, which changes only between
+#: chunks: the chunks of a colour touch disjoint elements (a contact law's ``_parallel`` variant
+#: runs them on the threads).
+SCHEDULES = {"pair_schedule": "pairs"}
 FASTMATH = '{"nsz", "arcp", "contract", "reassoc"}'
 AXES = "xyz"
 #: "No element yet" for the f[i] a link loop holds in a register (pi): no element has this index
@@ -54,7 +60,8 @@ def scoped(name: str, scope: str) -> str:
 
 
 def _arglist(prefix: str, kernel: Kernel) -> str:
-    return ", ".join(s if s in SCALARS else ident(resolve(prefix, s)) for s in kernel.args)
+    return ", ".join(s if s in SCALARS or s in SCHEDULES else ident(resolve(prefix, s))
+                     for s in kernel.args)
 
 
 def _call(k: int, prefix: str, kernel: Kernel) -> str:
@@ -295,6 +302,13 @@ def render(kernels: list[tuple[str, Kernel]], arg_names: list[str], dim: int = 2
     imports, loops, force_lines, internal_lines, constrain_lines, failure_lines = \
         [], [], [], [], [], []
     present = set(arg_names)
+    schedules = sorted({s for _, kern in kernels for s in kern.args if s in SCHEDULES})
+    for _, kern in kernels:
+        named = [s for s in kern.args if s in SCHEDULES]
+        if named and kern.phase in ("link", "constrain", "failure"):
+            raise ValueError(f"kernel {kern.module}.{kern.name} ({kern.phase} phase) names "
+                             f"{named}: schedules are given to the force phases only "
+                             f"(strain, stress, free, internal, boundary, contact)")
     for k, (prefix, kern) in enumerate(kernels):
         imports.append(f"from {kern.module} import {_variant(kern, parallel)} as k{k}")
         for tag, pp in (("g", kern.gather), ("s", kern.scatter)):
@@ -348,9 +362,10 @@ def render(kernels: list[tuple[str, Kernel]], arg_names: list[str], dim: int = 2
     scopes = sorted({kern.scope for _, kern in kernels if kern.phase == "link"})
     # the link schedule (one per body group with link kernels): computed once per call of run
     # (up to a chunk of steps), or per call of forces / internal_forces from Python
-    sched = "".join(f"{_sched(sc)}, " for sc in scopes)
+    sched = "".join(f"{_sched(sc)}, " for sc in scopes) + "".join(f"{s}, " for s in schedules)
     make_sched = [f"    {_sched(sc)} = link_schedule({ident(scoped('links', sc))})"
                   for sc in scopes]
+    make_sched += [f"    {s} = link_schedule({ident(SCHEDULES[s])})" for s in schedules]
     par = ", parallel=True" if parallel else ""
     rng = "prange" if parallel else "range"
 

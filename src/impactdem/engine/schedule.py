@@ -157,6 +157,20 @@ PACKED_LEN = _CPTR + MAX_CHUNKS + 1
 def pack_rows_schedule(ptr, idx):
     """``rows_schedule(ptr, idx)`` packed (see ``PACKED_LEN``)."""
     start, order, cptr, _ = rows_schedule(ptr, idx)
+    return _pack(start, order, cptr)
+
+
+@njit(cache=True)
+def pack_link_schedule(links):
+    """``link_schedule(links)`` packed as a row schedule (unpack with ``unpack_rows_schedule``):
+    for a kernel that loops over a fixed link list itself, outside the engine-written link
+    loop (the failure checks' virial stress), made once at set-up."""
+    start, order, cptr, _ = link_schedule(links)
+    return _pack(start, order, cptr)
+
+
+@njit(cache=True)
+def _pack(start, order, cptr):
     C = order.shape[0]
     out = np.zeros(PACKED_LEN, dtype=np.int64)
     out[0] = C

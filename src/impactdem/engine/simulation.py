@@ -98,6 +98,8 @@ class Simulation:
             for s in k.args:
                 if s in codegen.SCALARS:
                     continue
+                if s in codegen.SCHEDULES:  # made by the step from an array it must have
+                    s = codegen.SCHEDULES[s]
                 full = resolve(prefix, s)
                 if full not in a:
                     raise ModelError(prefix, f"kernel {k.module}.{k.name} asks for array "
@@ -180,7 +182,8 @@ class Simulation:
             own: set[str] = set()  # the group's model arrays, filled as the models set up
 
             def rename(name, g=g, own=own):
-                if name in codegen.SCALARS or name in bodies.UNSLICED or \
+                if name in codegen.SCALARS or name in codegen.SCHEDULES or \
+                        name in bodies.UNSLICED or \
                         name.startswith("self."):
                     return name
                 return f"{g.scope}_{name}" if name in own else codegen.scoped(name, g.scope)

@@ -24,11 +24,12 @@ import math
 
 import attrs
 import numpy as np
-from numba import njit
+from numba import njit, prange
 
 from ..interfaces import Kernel, Setup, SetupContext
 from ..params import non_negative, param, positive
 from .boundaries import PrescribedVelocity, prescribe_velocity, ramp_factor
+from .wall_candidates import CHUNKS
 
 #: columns of the ``control`` array
 S0, S1, T0, T1, DAMPING, DAMP_WORK = range(6)
@@ -55,21 +56,48 @@ def constrain_velocity_controlled(t, v, mass, elements, params, control):
     return prescribe_velocity(v, mass, elements, params, s)
 
 
+@njit(cache=True, inline="always")
+def _damp_chunk(c, v, f, mass, cm_per_kg):
+    """f_i -= c m_i v_i over the elements of fixed chunk c; returns sum c m_i v_i^2 there."""
+    n = v.shape[0]
+    w = 0.0
+    for i in range(c * n // CHUNKS, (c + 1) * n // CHUNKS):
+        cm = cm_per_kg * mass[i]
+        for k in range(v.shape[1]):
+            f[i, k] -= cm * v[i, k]
+            w += cm * v[i, k] * v[i, k]
+    return w
+
+
 @njit(cache=True)
 def relaxation_damping(v, f, mass, control, dt):
     """f_i -= c m_i v_i for every element while c = control[4] > 0; returns the damping work
     over the step, c sum m v^2 dt [J] (v at the half step the forces are evaluated at), also
-    added to control[5]."""
+    added to control[5]. Summed over fixed chunks of the elements, in chunk order, as the
+    parallel variant sums it."""
     c = control[4]
     if c <= 0.0:
         return 0.0
     w = 0.0
-    d = v.shape[1]
-    for i in range(v.shape[0]):
-        cm = c * mass[i]
-        for k in range(d):
-            f[i, k] -= cm * v[i, k]
-            w += cm * v[i, k] * v[i, k]
+    for k in range(CHUNKS):
+        w += _damp_chunk(k, v, f, mass, c)
+    w *= dt
+    control[5] += w
+    return w
+
+
+@njit(parallel=True)
+def relaxation_damping_parallel(v, f, mass, control, dt):
+    """:func:`relaxation_damping` with its chunks on the threads (the same bits)."""
+    c = control[4]
+    if c <= 0.0:
+        return 0.0
+    part = np.empty(CHUNKS)
+    for k in prange(CHUNKS):
+        part[k] = _damp_chunk(k, v, f, mass, c)
+    w = 0.0
+    for k in range(CHUNKS):
+        w += part[k]
     w *= dt
     control[5] += w
     return w

@@ -162,7 +162,8 @@ class CoulombContact(Model):
                      (2.0 * sf * self.steps_per_contact / math.pi) ** 2 * omega_c2)
         kernel = Kernel("contact", spring_dashpot_coulomb3 if three_d else spring_dashpot_coulomb,
                         ("x", "v", "f", "mass", "pairs", "pair_range", "pair_state", "self.kappa",
-                         "energy", "self.params", "dt"), energy="contact_potential")
+                         "energy", "self.params", "dt", "pair_schedule"),
+                        energy="contact_potential")
         arrays = {"kappa": kappa, "params": params}
         kernels = [kernel]
         if lat.axisymmetric:  # ring self-contact at the axis (module docstring)

@@ -4,7 +4,8 @@ from __future__ import annotations
 
 import math
 
-from numba import njit
+import numpy as np
+from numba import njit, prange
 
 
 @njit(cache=True, inline="always")
@@ -31,25 +32,27 @@ def normal_force(kn, delta, rng, vn, meff, zeta, dt, hertz):
     return fn, kn, e, -(fn - fel) * (vn + 0.5 * dt * fn / meff) * dt
 
 
-@njit(cache=True)
-def spring_dashpot_coulomb(x, v, f, mass, pairs, pair_range, hist, kappa, energy, params,
-                           dt):
-    """Forces of every candidate pair closer than its contact range (pair_range [m], set by the
-    engine at every rebuild, docs/theory.md §10.2); returns the contact potential energy [J].
+@njit(cache=True, inline="always")
+def _book(part, energy):
+    """Add the chunks' (potential, friction, damping) in chunk order (the same sums at any
+    thread count): friction dissipation to energy[7], damping to energy[5]; returns the
+    contact potential [J]."""
+    e = 0.0
+    fric = 0.0
+    damp = 0.0
+    for c in range(part.shape[0]):
+        e += part[c, 0]
+        fric += part[c, 1]
+        damp += part[c, 2]
+    energy[5] += damp
+    energy[7] += fric
+    return e
 
-    params: 0 axisymmetric flag, 1 contact range 2R (centre distance) [m], 2 damping ratio
-    zeta, 3 friction coefficient mu, 4 tangential / normal stiffness, 5 thickness [m], 6 Hertz
-    flag.
-    Normal: f_n = k_n delta (or k_n delta^1.5 / sqrt(delta_ref) with Hertz) - c v_n, never
-    attractive, with k_n the series of the two eq. (1) half-link stiffnesses (kappa, per unit
-    out-of-plane measure) times the measure (2 pi r_mid for rings, the thickness in plane strain)
-    and c = 2 zeta sqrt(k_n m_eff). Tangential: an incremental spring xi (hist, relative
-    tangential displacement of j against i) rotated into the current tangent at every step
-    (objective), capped at mu f_n (Cundall-Strack). Friction dissipation goes to energy[7]: in a
-    step that slips, the spring energy lost plus the trapezoidal work of the spring force on the
-    relative motion (what the step integrates), and the energy a pair's spring holds when the
-    pair lets go (it forgets its spring); damping dissipation to energy[5].
-    """
+
+@njit(cache=True, inline="always")
+def _pairs2(lo, hi, x, v, f, mass, pairs, pair_range, hist, kappa, params, dt):
+    """The 2D law over the pairs lo:hi in order: (contact potential [J], friction dissipation
+    [J], damping dissipation [J]) of those pairs."""
     axisym = params[0] > 0.0
     zeta = params[2]
     mu = params[3]
@@ -59,7 +62,7 @@ def spring_dashpot_coulomb(x, v, f, mass, pairs, pair_range, hist, kappa, energy
     e = 0.0
     fric = 0.0
     damp = 0.0
-    for p in range(pairs.shape[0]):
+    for p in range(lo, hi):
         i = pairs[p, 0]
         j = pairs[p, 1]
         dx = x[j, 0] - x[i, 0]
@@ -146,26 +149,64 @@ def spring_dashpot_coulomb(x, v, f, mass, pairs, pair_range, hist, kappa, energy
             fr = -de / (x[i, 0] + x[j, 0])
             f[i, 0] += fr
             f[j, 0] += fr
-    energy[5] += damp
-    energy[7] += fric
-    return e
+    return e, fric, damp
 
 
 @njit(cache=True)
-def spring_dashpot_coulomb3(x, v, f, mass, pairs, pair_range, hist, kappa, energy, params,
-                            dt):
-    """The 3D law (docs/theory.md §11.8): :func:`spring_dashpot_coulomb` with three components.
+def spring_dashpot_coulomb(x, v, f, mass, pairs, pair_range, hist, kappa, energy, params,
+                           dt, pair_schedule):
+    """Forces of every candidate pair closer than its contact range (pair_range [m], set by the
+    engine at every rebuild, docs/theory.md §10.2); returns the contact potential energy [J].
 
-    params as in 2D (0 axisymmetric flag and 5 thickness unused: the FCC half-link stiffness
-    kappa [N/m] is the whole element's). Normal: f_n = k_n delta (or Hertz) - c v_n, never
-    attractive, k_n = kappa_i kappa_j / (kappa_i + kappa_j). Tangential: a 3-component
-    incremental spring xi (hist[:, 0:3], relative tangential displacement of j against i
-    [m]) projected onto the current tangent plane and rescaled to its old length at every step
-    (objective), incremented by the relative tangential motion, capped at mu f_n. Friction
-    dissipation to energy[7] (what a slipping step integrates, plus the energy a pair's spring
-    holds when the pair lets go), damping dissipation to energy[5]; returns the contact
-    potential 1/2 k_n delta^2 (or 2/5 f_n delta) + 1/2 k_t |xi|^2 [J].
+    params: 0 axisymmetric flag, 1 contact range 2R (centre distance) [m], 2 damping ratio
+    zeta, 3 friction coefficient mu, 4 tangential / normal stiffness, 5 thickness [m], 6 Hertz
+    flag.
+    Normal: f_n = k_n delta (or k_n delta^1.5 / sqrt(delta_ref) with Hertz) - c v_n, never
+    attractive, with k_n the series of the two eq. (1) half-link stiffnesses (kappa, per unit
+    out-of-plane measure) times the measure (2 pi r_mid for rings, the thickness in plane strain)
+    and c = 2 zeta sqrt(k_n m_eff). Tangential: an incremental spring xi (hist, relative
+    tangential displacement of j against i) rotated into the current tangent at every step
+    (objective), capped at mu f_n (Cundall-Strack). Friction dissipation goes to energy[7]: in a
+    step that slips, the spring energy lost plus the trapezoidal work of the spring force on the
+    relative motion (what the step integrates), and the energy a pair's spring holds when the
+    pair lets go (it forgets its spring); damping dissipation to energy[5].
+
+    ``pair_schedule``: ``schedule.link_schedule(pairs)``, which the engine makes at every call of
+    its run (the list changes only between chunks). The pairs run in its chunks, colour by
+    colour, and the energies are added per chunk in chunk order, as in the parallel variant:
+    forces, histories and energies are the same bit for bit at any thread count.
     """
+    start, order, cptr, _ = pair_schedule
+    part = np.zeros((order.shape[0], 3))
+    for col in range(cptr.shape[0] - 1):
+        for q in range(cptr[col], cptr[col + 1]):
+            c = order[q]
+            part[c, 0], part[c, 1], part[c, 2] = _pairs2(start[c], start[c + 1], x, v, f, mass,
+                                                         pairs, pair_range, hist, kappa,
+                                                         params, dt)
+    return _book(part, energy)
+
+
+@njit(cache=True, parallel=True)
+def spring_dashpot_coulomb_parallel(x, v, f, mass, pairs, pair_range, hist, kappa, energy,
+                                    params, dt, pair_schedule):
+    """:func:`spring_dashpot_coulomb` with the chunks of a colour on the threads (bit-identical
+    to it at any thread count: the same additions into every element in the same order)."""
+    start, order, cptr, _ = pair_schedule
+    part = np.zeros((order.shape[0], 3))
+    for col in range(cptr.shape[0] - 1):
+        for q in prange(cptr[col], cptr[col + 1]):
+            c = order[q]
+            part[c, 0], part[c, 1], part[c, 2] = _pairs2(start[c], start[c + 1], x, v, f, mass,
+                                                         pairs, pair_range, hist, kappa,
+                                                         params, dt)
+    return _book(part, energy)
+
+
+@njit(cache=True, inline="always")
+def _pairs3(lo, hi, x, v, f, mass, pairs, pair_range, hist, kappa, params, dt):
+    """The 3D law over the pairs lo:hi in order: (contact potential, friction dissipation,
+    damping dissipation) of those pairs [J]."""
     zeta = params[2]
     mu = params[3]
     kt_ratio = params[4]
@@ -173,7 +214,7 @@ def spring_dashpot_coulomb3(x, v, f, mass, pairs, pair_range, hist, kappa, energ
     e = 0.0
     fric = 0.0
     damp = 0.0
-    for p in range(pairs.shape[0]):
+    for p in range(lo, hi):
         i = pairs[p, 0]
         j = pairs[p, 1]
         dx = x[j, 0] - x[i, 0]
@@ -260,6 +301,46 @@ def spring_dashpot_coulomb3(x, v, f, mass, pairs, pair_range, hist, kappa, energ
         f[j, 0] -= -fn * nx + ft_x
         f[j, 1] -= -fn * ny + ft_y
         f[j, 2] -= -fn * nz + ft_z
-    energy[5] += damp
-    energy[7] += fric
-    return e
+    return e, fric, damp
+
+
+@njit(cache=True)
+def spring_dashpot_coulomb3(x, v, f, mass, pairs, pair_range, hist, kappa, energy, params,
+                            dt, pair_schedule):
+    """The 3D law (docs/theory.md §11.8): :func:`spring_dashpot_coulomb` with three components.
+
+    params as in 2D (0 axisymmetric flag and 5 thickness unused: the FCC half-link stiffness
+    kappa [N/m] is the whole element's). Normal: f_n = k_n delta (or Hertz) - c v_n, never
+    attractive, k_n = kappa_i kappa_j / (kappa_i + kappa_j). Tangential: a 3-component
+    incremental spring xi (hist[:, 0:3], relative tangential displacement of j against i
+    [m]) projected onto the current tangent plane and rescaled to its old length at every step
+    (objective), incremented by the relative tangential motion, capped at mu f_n. Friction
+    dissipation to energy[7] (what a slipping step integrates, plus the energy a pair's spring
+    holds when the pair lets go), damping dissipation to energy[5]; returns the contact
+    potential 1/2 k_n delta^2 (or 2/5 f_n delta) + 1/2 k_t |xi|^2 [J].
+    """
+    start, order, cptr, _ = pair_schedule
+    part = np.zeros((order.shape[0], 3))
+    for col in range(cptr.shape[0] - 1):
+        for q in range(cptr[col], cptr[col + 1]):
+            c = order[q]
+            part[c, 0], part[c, 1], part[c, 2] = _pairs3(start[c], start[c + 1], x, v, f, mass,
+                                                         pairs, pair_range, hist, kappa,
+                                                         params, dt)
+    return _book(part, energy)
+
+
+@njit(cache=True, parallel=True)
+def spring_dashpot_coulomb3_parallel(x, v, f, mass, pairs, pair_range, hist, kappa, energy,
+                                     params, dt, pair_schedule):
+    """:func:`spring_dashpot_coulomb3` with the chunks of a colour on the threads
+    (bit-identical to it at any thread count)."""
+    start, order, cptr, _ = pair_schedule
+    part = np.zeros((order.shape[0], 3))
+    for col in range(cptr.shape[0] - 1):
+        for q in prange(cptr[col], cptr[col + 1]):
+            c = order[q]
+            part[c, 0], part[c, 1], part[c, 2] = _pairs3(start[c], start[c + 1], x, v, f, mass,
+                                                         pairs, pair_range, hist, kappa,
+                                                         params, dt)
+    return _book(part, energy)

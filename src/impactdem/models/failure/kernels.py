@@ -5,7 +5,11 @@ from __future__ import annotations
 
 import math
 
-from numba import njit
+import numpy as np
+from numba import njit, prange
+
+from ...engine.schedule import unpack_rows_schedule
+from ..wall_candidates import CHUNKS
 
 #: Break-mode codes written to ``break_mode`` (0: intact). Hoop cracking is an element event
 #: (``hoop_time``), not a link break.
@@ -37,19 +41,10 @@ def crush(i, t, eptr, elid, intact, break_time, break_mode):
     return nb
 
 
-@njit(cache=True)
-def virial_stress(x, X, links, intact, link_f, volume, F, sigma, params):
-    """Element stress of link-force laws from the link forces (returns 0 breaks):
-    sigma_i = sym(sum_l f_l (x) d_l) / (2 V_i), f_l the link's force on its first element and
-    d_l = x_j - x_i (both ends get the same term), written as (00, 11, 01, out-of-plane). For an
-    affine deformation of the lattice it is the continuum stress the link stiffnesses were
-    derived from (docs/theory.md §9). The links carry the plane-strain part; params = (lambda,
-    mu [Pa], axisymmetric flag) add what they cannot: in plane strain the out-of-plane stress
-    nu (sigma_00 + sigma_11); in axisymmetry the hoop coupling lambda eps_tt on the in-plane
-    diagonal and the hoop stress lambda (tr2 + eps_tt) + 2 mu eps_tt, eps_tt = r/r0 - 1, tr2
-    from F (small strain, as in the link laws' hoop energy)."""
-    sigma[:, :] = 0.0
-    for l in range(links.shape[0]):
+@njit(cache=True, inline="always")
+def _virial_chunk(lo, hi, x, links, intact, link_f, sigma):
+    """Add sym(f_l (x) d_l) of the intact links lo:hi into sigma of both ends, (00, 11, 01)."""
+    for l in range(lo, hi):
         if intact[l] == 0:
             continue
         i = links[l, 0]
@@ -68,10 +63,16 @@ def virial_stress(x, X, links, intact, link_f, volume, F, sigma, params):
         sigma[j, 0] += s00
         sigma[j, 1] += s11
         sigma[j, 2] += s01
+
+
+@njit(cache=True, inline="always")
+def _virial_finish(lo, hi, x, X, volume, F, sigma, params):
+    """sigma of elements lo:hi from their link sums: the 1 / (2 V_i) and the out-of-plane /
+    hoop terms. (Over a range: a call per element cost 5x the loop in the serial kernel.)"""
     lam = params[0]
     mu = params[1]
     axisym = params[2] > 0.0
-    for i in range(sigma.shape[0]):
+    for i in range(lo, hi):
         c = 0.5 / volume[i]
         sigma[i, 0] *= c
         sigma[i, 1] *= c
@@ -84,6 +85,45 @@ def virial_stress(x, X, links, intact, link_f, volume, F, sigma, params):
             sigma[i, 3] = lam * (tr + eth) + 2.0 * mu * eth
         else:  # plane strain: sigma_zz = nu (sigma_xx + sigma_yy)
             sigma[i, 3] = 0.5 * lam / (lam + mu) * (sigma[i, 0] + sigma[i, 1])
+
+
+@njit(cache=True)
+def virial_stress(x, X, links, intact, link_f, volume, F, sigma, params, schedule):
+    """Element stress of link-force laws from the link forces (returns 0 breaks):
+    sigma_i = sym(sum_l f_l (x) d_l) / (2 V_i), f_l the link's force on its first element and
+    d_l = x_j - x_i (both ends get the same term), written as (00, 11, 01, out-of-plane). For an
+    affine deformation of the lattice it is the continuum stress the link stiffnesses were
+    derived from (docs/theory.md §9). The links carry the plane-strain part; params = (lambda,
+    mu [Pa], axisymmetric flag) add what they cannot: in plane strain the out-of-plane stress
+    nu (sigma_00 + sigma_11); in axisymmetry the hoop coupling lambda eps_tt on the in-plane
+    diagonal and the hoop stress lambda (tr2 + eps_tt) + 2 mu eps_tt, eps_tt = r/r0 - 1, tr2
+    from F (small strain, as in the link laws' hoop energy). ``schedule``: the links' race-free
+    schedule (``schedule.pack_link_schedule``), whose chunks run colour by colour here and, the
+    chunks of a colour on the threads, in the parallel variant: the same sigma bit for bit."""
+    start, order, cptr = unpack_rows_schedule(schedule)
+    sigma[:, :] = 0.0
+    for col in range(cptr.shape[0] - 1):
+        for q in range(cptr[col], cptr[col + 1]):
+            c = order[q]
+            _virial_chunk(start[c], start[c + 1], x, links, intact, link_f, sigma)
+    _virial_finish(0, sigma.shape[0], x, X, volume, F, sigma, params)
+    return 0
+
+
+@njit(parallel=True)
+def virial_stress_parallel(x, X, links, intact, link_f, volume, F, sigma, params, schedule):
+    """:func:`virial_stress` with the chunks of a colour and the elements on the threads (the
+    same sigma bit for bit at any thread count)."""
+    start, order, cptr = unpack_rows_schedule(schedule)
+    n = sigma.shape[0]
+    for c in prange(CHUNKS):
+        sigma[c * n // CHUNKS:(c + 1) * n // CHUNKS, :] = 0.0
+    for col in range(cptr.shape[0] - 1):
+        for q in prange(cptr[col], cptr[col + 1]):
+            c = order[q]
+            _virial_chunk(start[c], start[c + 1], x, links, intact, link_f, sigma)
+    for c in prange(CHUNKS):
+        _virial_finish(c * n // CHUNKS, (c + 1) * n // CHUNKS, x, X, volume, F, sigma, params)
     return 0
 
 
@@ -210,6 +250,62 @@ def principal_cos2(sigma, i, j, dx, dy):
     return (dx * math.cos(a) + dy * math.sin(a)) ** 2 / (dx * dx + dy * dy)
 
 
+@njit(cache=True, inline="always")
+def _find_crushed(lo, hi, sigma, free, sc, hit):
+    """Write into hit[lo:] the elements of lo:hi (not free) with a principal stress below
+    -sc [Pa]; returns how many."""
+    k = lo
+    for i in range(lo, hi):
+        if not free[i] and smallest_principal(sigma, i) < -sc:
+            hit[k] = i
+            k += 1
+    return k - lo
+
+
+@njit(cache=True, inline="always")
+def _find_opened(lo, hi, x, X, links, intact, sigma, free, strength, params, hit):
+    """Write into hit[lo:] the intact links of lo:hi that break in tension
+    (:func:`element_stress_check`); returns how many."""
+    k = lo
+    for l in range(lo, hi):
+        if intact[l] == 0:
+            continue
+        i = links[l, 0]
+        j = links[l, 1]
+        dx = x[j, 0] - x[i, 0]
+        dy = x[j, 1] - x[i, 1]
+        d2 = dx * dx + dy * dy
+        if free[i] and free[j]:
+            L0 = math.sqrt((X[j, 0] - X[i, 0]) ** 2 + (X[j, 1] - X[i, 1]) ** 2)
+            opens = math.sqrt(d2) / L0 - 1.0 > strength[l] * params[1]
+        # a link shorter than its rest length is not opened by tension (in Mode H the element
+        # stresses come from F, and a non-affine squeeze can leave a link short while the
+        # elements pull): it would enter contact already overlapping
+        elif d2 < (X[j, 0] - X[i, 0]) ** 2 + (X[j, 1] - X[i, 1]) ** 2:
+            opens = False
+        else:
+            opens = link_tension(sigma, i, j, dx, dy, params[2] > 0.0) > strength[l]
+        if opens:
+            hit[k] = l
+            k += 1
+    return k - lo
+
+
+@njit(cache=True, inline="always")
+def _break_found(t, mode, hit, count, n, eptr, elid, intact, break_time, break_mode):
+    """Break what the CHUNKS chunks of 0:n found (hit, count), in increasing order: crush the
+    elements (mode COMPRESSION) or break the links (TENSION); returns the links broken."""
+    nb = 0
+    for c in range(CHUNKS):
+        for q in range(c * n // CHUNKS, c * n // CHUNKS + count[c]):
+            if mode == COMPRESSION:
+                nb += crush(hit[q], t, eptr, elid, intact, break_time, break_mode)
+            else:
+                _break(hit[q], t, TENSION, intact, break_time, break_mode)
+                nb += 1
+    return nb
+
+
 @njit(cache=True)
 def element_stress_check(t, x, X, links, intact, break_time, break_mode, sigma, free, eptr,
                          elid, strength, params):
@@ -220,37 +316,47 @@ def element_stress_check(t, x, X, links, intact, break_time, break_mode, sigma, 
     ``strength[l]`` [Pa]. Free elements (no strain fit) carry no stress: a link
     between two free elements breaks when its stretch d/L0 - 1 exceeds the failure strain
     strength[l] / E (params[1] = 1/E), so a crack band of free elements separates as it opens
-    (a link from a free to a stressed element keeps the stress criterion: no cascade)."""
-    sc = params[0]
-    nb = 0
-    for i in range(sigma.shape[0]):
-        if free[i]:
-            continue
-        if smallest_principal(sigma, i) < -sc:
-            nb += crush(i, t, eptr, elid, intact, break_time, break_mode)
-    for l in range(links.shape[0]):
-        if intact[l] == 0:
-            continue
-        i = links[l, 0]
-        j = links[l, 1]
-        dx = x[j, 0] - x[i, 0]
-        dy = x[j, 1] - x[i, 1]
-        d2 = dx * dx + dy * dy
-        if free[i] and free[j]:
-            L0 = math.sqrt((X[j, 0] - X[i, 0]) ** 2 + (X[j, 1] - X[i, 1]) ** 2)
-            if math.sqrt(d2) / L0 - 1.0 > strength[l] * params[1]:
-                _break(l, t, TENSION, intact, break_time, break_mode)
-                nb += 1
-            continue
-        # a link shorter than its rest length is not opened by tension (in Mode H the element
-        # stresses come from F, and a non-affine squeeze can leave a link short while the
-        # elements pull): it would enter contact already overlapping
-        if d2 < (X[j, 0] - X[i, 0]) ** 2 + (X[j, 1] - X[i, 1]) ** 2:
-            continue
-        if link_tension(sigma, i, j, dx, dy, params[2] > 0.0) > strength[l]:
-            _break(l, t, TENSION, intact, break_time, break_mode)
-            nb += 1
-    return nb
+    (a link from a free to a stressed element keeps the stress criterion: no cascade).
+
+    The elements that crush, then the intact links that open, are found in CHUNKS fixed chunks
+    (read only) and broken in increasing order; no test reads another link's state, so this is
+    the loop that breaks as it tests. The parallel variant runs the chunks on the threads.
+    """
+    n = sigma.shape[0]
+    m = links.shape[0]
+    count = np.zeros(CHUNKS, dtype=np.int64)
+    hit = np.empty(n, dtype=np.int64)
+    for c in range(CHUNKS):
+        count[c] = _find_crushed(c * n // CHUNKS, (c + 1) * n // CHUNKS, sigma, free, params[0],
+                                 hit)
+    nb = _break_found(t, COMPRESSION, hit, count, n, eptr, elid, intact, break_time, break_mode)
+    hit = np.empty(m, dtype=np.int64)
+    for c in range(CHUNKS):
+        count[c] = _find_opened(c * m // CHUNKS, (c + 1) * m // CHUNKS, x, X, links, intact,
+                                sigma, free, strength, params, hit)
+    return nb + _break_found(t, TENSION, hit, count, m, eptr, elid, intact, break_time,
+                             break_mode)
+
+
+@njit(parallel=True)
+def element_stress_check_parallel(t, x, X, links, intact, break_time, break_mode, sigma, free,
+                                  eptr, elid, strength, params):
+    """:func:`element_stress_check` with the chunks of its two searches on the threads: the
+    same breaks, times and count at any thread count."""
+    n = sigma.shape[0]
+    m = links.shape[0]
+    count = np.zeros(CHUNKS, dtype=np.int64)
+    hit = np.empty(n, dtype=np.int64)
+    for c in prange(CHUNKS):
+        count[c] = _find_crushed(c * n // CHUNKS, (c + 1) * n // CHUNKS, sigma, free, params[0],
+                                 hit)
+    nb = _break_found(t, COMPRESSION, hit, count, n, eptr, elid, intact, break_time, break_mode)
+    hit = np.empty(m, dtype=np.int64)
+    for c in prange(CHUNKS):
+        count[c] = _find_opened(c * m // CHUNKS, (c + 1) * m // CHUNKS, x, X, links, intact,
+                                sigma, free, strength, params, hit)
+    return nb + _break_found(t, TENSION, hit, count, m, eptr, elid, intact, break_time,
+                             break_mode)
 
 
 @njit(cache=True)

@@ -32,6 +32,7 @@ import math
 import attrs
 import numpy as np
 
+from ...engine.schedule import pack_link_schedule
 from ...errors import ModelError
 from ...interfaces import Kernel, Model, Setup, SetupContext
 from ...params import non_negative, param, positive
@@ -148,8 +149,11 @@ class MaxStress(Model):
         if "F" not in ctx.arrays:  # plane strain without a strain recovery: F unused
             arrays["F"] = np.tile(np.eye(3), (1, 1, 1))
         F = "F" if "F" in ctx.arrays else "self.F"
+        # the links' race-free schedule (the list is fixed: made once)
+        arrays["virial_schedule"] = pack_link_schedule(np.ascontiguousarray(lat.links))
         return Kernel("failure", virial_stress, ("x", "X", "links", "intact", "link_f",
-                                                 "volume", F, "self.sigma", "self.virial"))
+                                                 "volume", F, "self.sigma", "self.virial",
+                                                 "self.virial_schedule"))
 
     @staticmethod
     def strength_summary(strength: np.ndarray) -> tuple:

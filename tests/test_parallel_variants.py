@@ -226,3 +226,29 @@ def test_relaxation_damping_on_the_threads_equals_the_serial_kernel():
             rng.uniform(1e-6, 2e-6, N + 13), control, 1e-9)
     w, out = _same_outputs(relaxation_damping, relaxation_damping_parallel, args)
     assert w > 0.0 and out[3][5] == w
+
+
+def test_3d_contact_pairs_on_the_threads_equal_the_serial_kernel():
+    """``spring_dashpot_coulomb3_parallel`` on a cubic grid of 4,096 elements 1.9 R apart
+    (every neighbour pair overlapping by 5 %), with random velocities and tangential springs
+    large enough that some pairs slip: forces, histories and energies bit for bit."""
+    from impactdem.engine.neighbours import candidate_pairs
+    from impactdem.engine.schedule import link_schedule
+    from impactdem.models.contact import kernels
+
+    R, n = 1e-3, 16
+    rng = np.random.default_rng(7)
+    g = np.arange(n) * 1.9 * R
+    x = np.stack(np.meshgrid(g, g, g, indexing="ij"), axis=-1).reshape(-1, 3)
+    none = np.zeros(x.shape[0] + 1, dtype=np.int64)
+    pairs = candidate_pairs(x, 2.0 * R, none, np.zeros(0, dtype=np.int64))
+    m = pairs.shape[0]
+    hist = 0.03 * R * rng.standard_normal((m, 3))  # |k_t xi| > mu f_n for some pairs
+    args = (x, rng.standard_normal(x.shape), np.zeros_like(x), np.full(x.shape[0], 1e-3),
+            pairs, np.full(m, 2.0 * R), hist, np.full(x.shape[0], 1e8), np.zeros(9),
+            np.array([0.0, 2.0 * R, 0.1, 0.3, 0.8, 1.0, 0.0]), 1e-8, link_schedule(pairs))
+    start, order, cptr, _ = args[-1]
+    assert m > 10_000 and order.size >= 8 and cptr.size - 1 == 2
+    e, out = _same_outputs(kernels.spring_dashpot_coulomb3,
+                           kernels.spring_dashpot_coulomb3_parallel, args)
+    assert e > 0.0 and out[8][7] > 0.0 and out[8][5] > 0.0  # slipping, damped

@@ -66,7 +66,7 @@ def costs(law: str, K: int) -> dict:
         s = np.zeros_like(sig)
         out["virial"] = best_seconds(lambda: virial_stress3(
             a["x"], links, a["intact"], a["link_f"], a["volume"], a["failure.halved"],
-            a["failure.T"], a["failure.use_T"], s), 5)
+            a["failure.T"], a["failure.use_T"], s, a["failure.virial_schedule"]), 5)
     plain, dt = loaded(law, K, failure=False)
     out["step"] = best_seconds(lambda: plain.advance(20, dt), 5) / 20
     return out

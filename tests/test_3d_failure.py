@@ -147,7 +147,7 @@ def test_virial_stress_of_an_affine_state_is_the_lattice_stress_everywhere():
     sig = np.zeros((lat.n_elements, 6))
     none = (np.zeros((1, 6, 6)), np.zeros(lat.n_elements, dtype=np.int64))  # no T correction
     virial_stress3(a["x"], a["links"], a["intact"], a["link_f"], a["volume"], halved_axes(lat),
-                   *none, sig)
+                   *none, sig, a["failure.virial_schedule"])
     # what the failure criterion runs (the surface correction of virial3d included): the same
     sim.module.failure(0.0, 0.0, *sim.args())
     assert np.allclose(a["failure.sigma"], sig, rtol=0.0, atol=1e-9 * np.abs(sig).max())
@@ -162,7 +162,8 @@ def test_virial_stress_of_an_affine_state_is_the_lattice_stress_everywhere():
     assert corner.size == 8
     raw = np.zeros_like(sig)
     virial_stress3(a["x"], a["links"], a["intact"], a["link_f"], a["volume"],
-                   np.zeros(lat.n_elements, dtype=np.int64), *none, raw)
+                   np.zeros(lat.n_elements, dtype=np.int64), *none, raw,
+                   a["failure.virial_schedule"])
     assert np.abs(raw[corner, 5]).max() > 0.2 * axial  # what the completion removes
 
 

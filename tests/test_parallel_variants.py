@@ -148,10 +148,11 @@ def _kernel_args(sim, name):
     raise KeyError(name)
 
 
-def _strained_block(across=60):
-    """A plane-strain block (60 columns) with max-stress failure, its elements displaced at
-    random by 1e-3 of the link length: link stresses of +-200 MPa, so that with strengths of
-    150 / 250 MPa some elements crush and some links open."""
+def _strained_block(across=60, dim=2):
+    """A plane-strain block (``across`` columns; with ``dim`` 3 an FCC box of paper-3d links)
+    with max-stress failure, its elements displaced at random by 1e-3 of the link length: link
+    stresses of +-200 MPa, so that with strengths of 150 / 250 MPa some elements crush and some
+    links open."""
     from impactdem.config import scene_from_dict
     from impactdem.engine import Simulation
     from impactdem.plugins import get_plugins
@@ -163,6 +164,10 @@ def _strained_block(across=60):
             "failure": {"model": "max-stress", "tensile_strength": 150e6,
                         "compressive_strength": 250e6},
             "time": {"end": 1e-6}}
+    if dim == 3:
+        data |= {"body": {"shape": "box", "lx": 0.01, "ly": 0.01, "lz": 0.02},
+                 "lattice": {"model": "fcc", "elements_across": across},
+                 "link_law": {"model": "paper-3d"}, "health": {"inversion": "off"}}
     sim = Simulation(scene_from_dict(data, get_plugins().registry))
     a, R = sim.arrays, sim.lattice.section_radius
     a["x"][:] = a["X"] + 2e-3 * R * np.random.default_rng(3).standard_normal(a["X"].shape)
@@ -195,6 +200,24 @@ def test_failure_checks_on_the_threads_break_the_same_links():
     args = _kernel_args(sim, "element_stress_check")
     nb, out = _same_outputs(kernels.element_stress_check, kernels.element_stress_check_parallel,
                             args)
+    modes = out[6]
+    assert nb == np.count_nonzero(modes) and 0 < nb < 0.5 * modes.size
+    assert np.any(modes == kernels.TENSION) and np.any(modes == kernels.COMPRESSION)
+
+
+def test_3d_failure_checks_on_the_threads_break_the_same_links():
+    """``virial_stress3_parallel`` and ``element_stress_check3_parallel``: the 3D counterparts
+    of the test above, on an FCC box (paper-3d links), bit for bit."""
+    from impactdem.models.failure import kernels, kernels3d
+
+    sim = _strained_block(8, dim=3)
+    args = _kernel_args(sim, "virial_stress3")
+    _, out = _same_outputs(kernels3d.virial_stress3, kernels3d.virial_stress3_parallel, args)
+    sim.arrays["failure.sigma"][:] = out[8]
+    assert np.abs(out[8][:, :3]).max() > 150e6
+    args = _kernel_args(sim, "element_stress_check3")
+    nb, out = _same_outputs(kernels3d.element_stress_check3,
+                            kernels3d.element_stress_check3_parallel, args)
     modes = out[6]
     assert nb == np.count_nonzero(modes) and 0 < nb < 0.5 * modes.size
     assert np.any(modes == kernels.TENSION) and np.any(modes == kernels.COMPRESSION)

@@ -14,9 +14,11 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
+from numba import njit, prange
 
-from .kernels import TENSION, _break, crush
+from ...engine.schedule import unpack_rows_schedule
+from ..wall_candidates import CHUNKS
+from .kernels import COMPRESSION, TENSION, _break_found
 
 #: Jacobi sweeps cap (3 x 3 converges quadratically: 4-6 sweeps to round-off).
 MAX_SWEEPS = 30
@@ -113,21 +115,10 @@ def gershgorin_min(s00, s11, s22, s01, s12, s02):
                s22 - abs(s02) - abs(s12))
 
 
-@njit(cache=True)
-def virial_stress3(x, links, intact, link_f, volume, halved, T, use_T, sigma):
-    """Element stress of 3D link-force laws from the link forces (returns 0 breaks):
-    sigma_i = sym(sum_l f_l (x) d_l) / (2 V_i), f_l the link's (weighted) force on its first
-    element and d_l = x_j - x_i (both ends get the same term), written as (xx, yy, zz, xy, yz,
-    xz). For an affine deformation of the lattice it is the lattice's continuum stress. A cell
-    halved by planar faces (``halved``: bit a set for a cut normal to axis a) holds only part of
-    its star; its stress is that of the mirror-completed star (the cell read as the part of a
-    cell symmetric about its faces), which keeps the normal components and has no shear across
-    a cut face (theory §11.7): on a free, frictionless or symmetry face that is the traction
-    condition, and without it an edge or corner cell's partial star (e.g. the corner's three
-    half-weighted links) shows a shear stress of the order of the axial one in uniaxial
-    tension."""
-    sigma[:, :] = 0.0
-    for l in range(links.shape[0]):
+@njit(cache=True, inline="always")
+def _virial_chunk3(lo, hi, x, links, intact, link_f, sigma):
+    """Add sym(f_l (x) d_l) of the intact links lo:hi into sigma of both ends."""
+    for l in range(lo, hi):
         if intact[l] == 0:
             continue
         i = links[l, 0]
@@ -151,7 +142,13 @@ def virial_stress3(x, links, intact, link_f, volume, halved, T, use_T, sigma):
             sigma[e, 3] += s3
             sigma[e, 4] += s4
             sigma[e, 5] += s5
-    for i in range(sigma.shape[0]):
+
+
+@njit(cache=True, inline="always")
+def _virial_finish3(lo, hi, volume, halved, T, use_T, sigma):
+    """sigma of elements lo:hi from their link sums: 1 / (2 V_i), the surface cells' map and
+    the cut faces' shear (:func:`virial_stress3`)."""
+    for i in range(lo, hi):
         c = 0.5 / volume[i]
         for k in range(6):
             sigma[i, k] *= c
@@ -169,6 +166,47 @@ def virial_stress3(x, links, intact, link_f, volume, halved, T, use_T, sigma):
                 sigma[i, 4] = 0.0
             if cut & 5:  # x or z: no xz
                 sigma[i, 5] = 0.0
+
+
+@njit(cache=True)
+def virial_stress3(x, links, intact, link_f, volume, halved, T, use_T, sigma, schedule):
+    """Element stress of 3D link-force laws from the link forces (returns 0 breaks):
+    sigma_i = sym(sum_l f_l (x) d_l) / (2 V_i), f_l the link's (weighted) force on its first
+    element and d_l = x_j - x_i (both ends get the same term), written as (xx, yy, zz, xy, yz,
+    xz). For an affine deformation of the lattice it is the lattice's continuum stress. A cell
+    halved by planar faces (``halved``: bit a set for a cut normal to axis a) holds only part of
+    its star; its stress is that of the mirror-completed star (the cell read as the part of a
+    cell symmetric about its faces), which keeps the normal components and has no shear across
+    a cut face (theory §11.7): on a free, frictionless or symmetry face that is the traction
+    condition, and without it an edge or corner cell's partial star (e.g. the corner's three
+    half-weighted links) shows a shear stress of the order of the axial one in uniaxial
+    tension. ``schedule``: the links' packed race-free schedule (``schedule.pack_link_schedule``),
+    run colour by colour here and on the threads in the parallel variant (the same bits)."""
+    start, order, cptr = unpack_rows_schedule(schedule)
+    sigma[:, :] = 0.0
+    for col in range(cptr.shape[0] - 1):
+        for q in range(cptr[col], cptr[col + 1]):
+            c = order[q]
+            _virial_chunk3(start[c], start[c + 1], x, links, intact, link_f, sigma)
+    _virial_finish3(0, sigma.shape[0], volume, halved, T, use_T, sigma)
+    return 0
+
+
+@njit(parallel=True)
+def virial_stress3_parallel(x, links, intact, link_f, volume, halved, T, use_T, sigma,
+                            schedule):
+    """:func:`virial_stress3` with the chunks of a colour and the elements on the threads (the
+    same sigma bit for bit at any thread count)."""
+    start, order, cptr = unpack_rows_schedule(schedule)
+    n = sigma.shape[0]
+    for c in prange(CHUNKS):
+        sigma[c * n // CHUNKS:(c + 1) * n // CHUNKS, :] = 0.0
+    for col in range(cptr.shape[0] - 1):
+        for q in prange(cptr[col], cptr[col + 1]):
+            c = order[q]
+            _virial_chunk3(start[c], start[c + 1], x, links, intact, link_f, sigma)
+    for c in prange(CHUNKS):
+        _virial_finish3(c * n // CHUNKS, (c + 1) * n // CHUNKS, volume, halved, T, use_T, sigma)
     return 0
 
 
@@ -209,30 +247,34 @@ def link_tension3(sigma, i, j, dx, dy, dz, principal, w, v):
     return -math.inf
 
 
-@njit(cache=True)
-def element_stress_check3(t, x, X, links, intact, break_time, break_mode, sigma, free, eptr,
-                          elid, strength, params):
-    """The 3D counterpart of :func:`kernels.element_stress_check` (same rules, same params:
-    sigma_c [Pa], 1/E [1/Pa], principal flag). Compression first: an element whose smallest
-    principal stress is below -sigma_c loses all its links (mode 2). Tension: a link breaks
-    (mode 1) when :func:`link_tension3` exceeds ``strength[l]`` [Pa]; a link shorter than its
-    rest length is not opened by tension; a link between two free elements breaks when its
-    stretch exceeds strength[l] / E. The Gershgorin bounds skip the eigen-solve where the
-    stress is far from the limit (exact: the bound holds for every eigenvalue)."""
-    sc = params[0]
-    principal = params[2] > 0.0
+@njit(cache=True, inline="always")
+def _find_crushed3(lo, hi, sigma, free, sc, hit):
+    """Write into hit[lo:] the elements of lo:hi (not free) whose smallest principal stress
+    is below -sc [Pa]; returns how many."""
     w = np.empty(3)
     v = np.empty((3, 3))
-    nb = 0
-    for i in range(sigma.shape[0]):
+    k = lo
+    for i in range(lo, hi):
         if free[i]:
             continue
         if gershgorin_min(sigma[i, 0], sigma[i, 1], sigma[i, 2], sigma[i, 3], sigma[i, 4],
                           sigma[i, 5]) >= -sc:
             continue
         if smallest_principal3(sigma, i, w, v) < -sc:
-            nb += crush(i, t, eptr, elid, intact, break_time, break_mode)
-    for l in range(links.shape[0]):
+            hit[k] = i
+            k += 1
+    return k - lo
+
+
+@njit(cache=True, inline="always")
+def _find_opened3(lo, hi, x, X, links, intact, sigma, free, strength, params, hit):
+    """Write into hit[lo:] the intact links of lo:hi that break in tension
+    (:func:`element_stress_check3`); returns how many."""
+    principal = params[2] > 0.0
+    w = np.empty(3)
+    v = np.empty((3, 3))
+    k = lo
+    for l in range(lo, hi):
         if intact[l] == 0:
             continue
         i = links[l, 0]
@@ -246,18 +288,63 @@ def element_stress_check3(t, x, X, links, intact, break_time, break_mode, sigma,
         X2 = X[j, 2] - X[i, 2]
         L2 = X0 * X0 + X1 * X1 + X2 * X2
         if free[i] and free[j]:
-            if math.sqrt(d2 / L2) - 1.0 > strength[l] * params[1]:
-                _break(l, t, TENSION, intact, break_time, break_mode)
-                nb += 1
-            continue
-        if d2 < L2:
-            continue
-        ub = 0.5 * gershgorin_max(sigma[i, 0] + sigma[j, 0], sigma[i, 1] + sigma[j, 1],
-                                  sigma[i, 2] + sigma[j, 2], sigma[i, 3] + sigma[j, 3],
-                                  sigma[i, 4] + sigma[j, 4], sigma[i, 5] + sigma[j, 5])
-        if ub <= strength[l]:
-            continue
-        if link_tension3(sigma, i, j, dx, dy, dz, principal, w, v) > strength[l]:
-            _break(l, t, TENSION, intact, break_time, break_mode)
-            nb += 1
-    return nb
+            opens = math.sqrt(d2 / L2) - 1.0 > strength[l] * params[1]
+        elif d2 < L2:
+            opens = False
+        else:
+            ub = 0.5 * gershgorin_max(sigma[i, 0] + sigma[j, 0], sigma[i, 1] + sigma[j, 1],
+                                      sigma[i, 2] + sigma[j, 2], sigma[i, 3] + sigma[j, 3],
+                                      sigma[i, 4] + sigma[j, 4], sigma[i, 5] + sigma[j, 5])
+            opens = ub > strength[l] and \
+                link_tension3(sigma, i, j, dx, dy, dz, principal, w, v) > strength[l]
+        if opens:
+            hit[k] = l
+            k += 1
+    return k - lo
+
+
+@njit(cache=True)
+def element_stress_check3(t, x, X, links, intact, break_time, break_mode, sigma, free, eptr,
+                          elid, strength, params):
+    """The 3D counterpart of :func:`kernels.element_stress_check` (same rules, same params:
+    sigma_c [Pa], 1/E [1/Pa], principal flag). Compression first: an element whose smallest
+    principal stress is below -sigma_c loses all its links (mode 2). Tension: a link breaks
+    (mode 1) when :func:`link_tension3` exceeds ``strength[l]`` [Pa]; a link shorter than its
+    rest length is not opened by tension; a link between two free elements breaks when its
+    stretch exceeds strength[l] / E. The Gershgorin bounds skip the eigen-solve where the
+    stress is far from the limit (exact: the bound holds for every eigenvalue). Found in fixed
+    chunks, broken in increasing order, as :func:`kernels.element_stress_check`."""
+    n = sigma.shape[0]
+    m = links.shape[0]
+    count = np.zeros(CHUNKS, dtype=np.int64)
+    hit = np.empty(n, dtype=np.int64)
+    for c in range(CHUNKS):
+        count[c] = _find_crushed3(c * n // CHUNKS, (c + 1) * n // CHUNKS, sigma, free,
+                                  params[0], hit)
+    nb = _break_found(t, COMPRESSION, hit, count, n, eptr, elid, intact, break_time, break_mode)
+    hit = np.empty(m, dtype=np.int64)
+    for c in range(CHUNKS):
+        count[c] = _find_opened3(c * m // CHUNKS, (c + 1) * m // CHUNKS, x, X, links, intact,
+                                 sigma, free, strength, params, hit)
+    return nb + _break_found(t, TENSION, hit, count, m, eptr, elid, intact, break_time,
+                             break_mode)
+
+
+@njit(parallel=True)
+def element_stress_check3_parallel(t, x, X, links, intact, break_time, break_mode, sigma, free,
+                                   eptr, elid, strength, params):
+    """:func:`element_stress_check3` with the chunks of its two searches on the threads."""
+    n = sigma.shape[0]
+    m = links.shape[0]
+    count = np.zeros(CHUNKS, dtype=np.int64)
+    hit = np.empty(n, dtype=np.int64)
+    for c in prange(CHUNKS):
+        count[c] = _find_crushed3(c * n // CHUNKS, (c + 1) * n // CHUNKS, sigma, free,
+                                  params[0], hit)
+    nb = _break_found(t, COMPRESSION, hit, count, n, eptr, elid, intact, break_time, break_mode)
+    hit = np.empty(m, dtype=np.int64)
+    for c in prange(CHUNKS):
+        count[c] = _find_opened3(c * m // CHUNKS, (c + 1) * m // CHUNKS, x, X, links, intact,
+                                 sigma, free, strength, params, hit)
+    return nb + _break_found(t, TENSION, hit, count, m, eptr, elid, intact, break_time,
+                             break_mode)

@@ -189,9 +189,10 @@ class MaxStress(Model):
             arrays["T"], arrays["use_T"] = np.zeros((1, 6, 6)), np.zeros(lat.n_elements,
                                                                           dtype=np.int64)
             what += " (the link law gives no affine_link_forces: surface cells uncorrected)"
+        arrays["virial_schedule"] = pack_link_schedule(np.ascontiguousarray(lat.links))
         kernel = Kernel("failure", virial_stress3, ("x", "links", "intact", "link_f", "volume",
                                                     "self.halved", "self.T", "self.use_T",
-                                                    "self.sigma"))
+                                                    "self.sigma", "self.virial_schedule"))
         return "self.sigma", [kernel], what
 
     def setup(self, ctx: SetupContext) -> Setup:

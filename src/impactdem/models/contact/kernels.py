@@ -62,9 +62,9 @@ def _pairs2(lo, hi, x, v, f, mass, pairs, pair_range, hist, kappa, params, dt):
     e = 0.0
     fric = 0.0
     damp = 0.0
-    for p in range(lo, hi):
-        i = pairs[p, 0]
-        j = pairs[p, 1]
+    for p in range(np.uint64(lo), np.uint64(hi)):  # unsigned: no wraparound test per access
+        i = np.uint64(pairs[p, 0])
+        j = np.uint64(pairs[p, 1])
         dx = x[j, 0] - x[i, 0]
         dy = x[j, 1] - x[i, 1]
         d = math.sqrt(dx * dx + dy * dy)
@@ -214,9 +214,9 @@ def _pairs3(lo, hi, x, v, f, mass, pairs, pair_range, hist, kappa, params, dt):
     e = 0.0
     fric = 0.0
     damp = 0.0
-    for p in range(lo, hi):
-        i = pairs[p, 0]
-        j = pairs[p, 1]
+    for p in range(np.uint64(lo), np.uint64(hi)):  # unsigned: no wraparound test per access
+        i = np.uint64(pairs[p, 0])
+        j = np.uint64(pairs[p, 1])
         dx = x[j, 0] - x[i, 0]
         dy = x[j, 1] - x[i, 1]
         dz = x[j, 2] - x[i, 2]

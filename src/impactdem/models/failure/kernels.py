@@ -44,11 +44,11 @@ def crush(i, t, eptr, elid, intact, break_time, break_mode):
 @njit(cache=True, inline="always")
 def _virial_chunk(lo, hi, x, links, intact, link_f, sigma):
     """Add sym(f_l (x) d_l) of the intact links lo:hi into sigma of both ends, (00, 11, 01)."""
-    for l in range(lo, hi):
+    for l in range(np.uint64(lo), np.uint64(hi)):  # unsigned: no wraparound test per access
         if intact[l] == 0:
             continue
-        i = links[l, 0]
-        j = links[l, 1]
+        i = np.uint64(links[l, 0])
+        j = np.uint64(links[l, 1])
         dx = x[j, 0] - x[i, 0]
         dy = x[j, 1] - x[i, 1]
         fx = link_f[l, 0]

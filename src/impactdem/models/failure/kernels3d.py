@@ -118,11 +118,11 @@ def gershgorin_min(s00, s11, s22, s01, s12, s02):
 @njit(cache=True, inline="always")
 def _virial_chunk3(lo, hi, x, links, intact, link_f, sigma):
     """Add sym(f_l (x) d_l) of the intact links lo:hi into sigma of both ends."""
-    for l in range(lo, hi):
+    for l in range(np.uint64(lo), np.uint64(hi)):  # unsigned: no wraparound test per access
         if intact[l] == 0:
             continue
-        i = links[l, 0]
-        j = links[l, 1]
+        i = np.uint64(links[l, 0])
+        j = np.uint64(links[l, 1])
         dx = x[j, 0] - x[i, 0]
         dy = x[j, 1] - x[i, 1]
         dz = x[j, 2] - x[i, 2]

@@ -267,11 +267,11 @@ def _find_opened(lo, hi, x, X, links, intact, sigma, free, strength, params, hit
     """Write into hit[lo:] the intact links of lo:hi that break in tension
     (:func:`element_stress_check`); returns how many."""
     k = lo
-    for l in range(lo, hi):
+    for l in range(np.uint64(lo), np.uint64(hi)):  # unsigned: no wraparound test per access
         if intact[l] == 0:
             continue
-        i = links[l, 0]
-        j = links[l, 1]
+        i = np.uint64(links[l, 0])
+        j = np.uint64(links[l, 1])
         dx = x[j, 0] - x[i, 0]
         dy = x[j, 1] - x[i, 1]
         d2 = dx * dx + dy * dy

@@ -199,8 +199,10 @@ def virial_stress3_parallel(x, links, intact, link_f, volume, halved, T, use_T, 
     same sigma bit for bit at any thread count)."""
     start, order, cptr = unpack_rows_schedule(schedule)
     n = sigma.shape[0]
-    for c in prange(CHUNKS):
-        sigma[c * n // CHUNKS:(c + 1) * n // CHUNKS, :] = 0.0
+    for c in prange(CHUNKS):  # (a slice assignment here cost 15 us per call)
+        for i in range(c * n // CHUNKS, (c + 1) * n // CHUNKS):
+            for k in range(sigma.shape[1]):
+                sigma[i, k] = 0.0
     for col in range(cptr.shape[0] - 1):
         for q in prange(cptr[col], cptr[col + 1]):
             c = order[q]

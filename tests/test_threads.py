@@ -62,18 +62,6 @@ def elastic():  # free elastic block, 2e4 links, randomly strained, 60 steps
     sim = bench_simulation(20_000)
     return sim, lambda: sim.advance(60, sim.dt)
 
-def fracture():  # max-stress failure: a block stretched 0.2 % at t = 0 breaks at once
-    data = {"body": {"shape": "rectangle", "width": 0.03, "height": 0.03},
-            "lattice": {"elements_across": 60}, "link_law": {"model": "elastic"},
-            "material": {"model": "elastic", "density": 7800.0, "youngs_modulus": 200e9,
-                         "poisson_ratio": 0.2},
-            "failure": {"model": "max-stress", "tensile_strength": 100e6,
-                        "compressive_strength": 1e9},
-            "time": {"end": 1e-6}}
-    sim = Simulation(scene_from_dict(data, reg))
-    sim.arrays["x"][:] = sim.arrays["X"] * 1.002
-    return sim, lambda: sim.advance(40, sim.dt)
-
 def fracture_h():  # Mode H (mls-stress) block whose upper half is stretched 0.06 % along x at
     # t = 0: a third of the links break over the steps, so the strain operator is rebuilt
     data = {"body": {"shape": "rectangle", "width": 0.03, "height": 0.03},
@@ -104,8 +92,9 @@ def ring():  # axisymmetric elastic rod onto a wall: hoop terms scattered throug
     return sim, lambda: sim.advance(60, sim.dt)
 
 def crush():  # a block squeezed 1 % at t = 0 with contact and friction: the links break in
-    # compression and the broken pairs push apart through the contact law
-    sim = crushed_block(60, steps=0)
+    # compression (the virial stress's check) and the broken pairs push apart through the
+    # contact law; tension breaks run through the whole step in fracture_h
+    sim = crushed_block(40, steps=0)
 
     def go():
         sim.advance(60, sim.dt)
@@ -120,8 +109,8 @@ def crush():  # a block squeezed 1 % at t = 0 with contact and friction: the lin
 
 from impactdem.engine.schedule import link_schedule, pack_rows_schedule, rows_schedule_fits
 result = {}
-for name, make in (("taylor", taylor), ("elastic", elastic), ("fracture", fracture),
-                   ("fracture_h", fracture_h), ("ring", ring), ("crush", crush)):
+for name, make in (("taylor", taylor), ("elastic", elastic), ("fracture_h", fracture_h),
+                   ("ring", ring), ("crush", crush)):
     runs = {}
     for label, parallel, nthreads in (("serial", False, 1), ("p1", True, 1), ("p2", True, 2),
                                       ("p2again", True, 2)):
@@ -180,7 +169,7 @@ def runs(tmp_path_factory):
     return json.loads(out.read_text())
 
 
-SCENES = ["taylor", "elastic", "fracture", "fracture_h", "ring", "crush"]
+SCENES = ["taylor", "elastic", "fracture_h", "ring", "crush"]
 
 
 @pytest.mark.parametrize("scene", SCENES)

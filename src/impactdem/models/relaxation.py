@@ -56,7 +56,7 @@ def constrain_velocity_controlled(t, v, mass, elements, params, control):
     return prescribe_velocity(v, mass, elements, params, s)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)  # once per chunk: compiled once, shared by both kernels
 def _damp_chunk(c, v, f, mass, cm_per_kg):
     """f_i -= c m_i v_i over the elements of fixed chunk c; returns sum c m_i v_i^2 there."""
     n = v.shape[0]

@@ -32,7 +32,7 @@ def normal_force(kn, delta, rng, vn, meff, zeta, dt, hertz):
     return fn, kn, e, -(fn - fel) * (vn + 0.5 * dt * fn / meff) * dt
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)  # once per chunk: compiled once, shared by both kernels
 def _book(part, energy):
     """Add the chunks' (potential, friction, damping) in chunk order (the same sums at any
     thread count): friction dissipation to energy[7], damping to energy[5]; returns the
@@ -49,7 +49,7 @@ def _book(part, energy):
     return e
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)  # once per chunk: compiled once, shared by both kernels
 def _pairs2(lo, hi, x, v, f, mass, pairs, pair_range, hist, kappa, params, dt):
     """The 2D law over the pairs lo:hi in order: (contact potential [J], friction dissipation
     [J], damping dissipation [J]) of those pairs."""
@@ -203,7 +203,7 @@ def spring_dashpot_coulomb_parallel(x, v, f, mass, pairs, pair_range, hist, kapp
     return _book(part, energy)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)  # once per chunk: compiled once, shared by both kernels
 def _pairs3(lo, hi, x, v, f, mass, pairs, pair_range, hist, kappa, params, dt):
     """The 3D law over the pairs lo:hi in order: (contact potential, friction dissipation,
     damping dissipation) of those pairs [J]."""

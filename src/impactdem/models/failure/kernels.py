@@ -41,7 +41,7 @@ def crush(i, t, eptr, elid, intact, break_time, break_mode):
     return nb
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)  # once per chunk: compiled once, shared by both kernels
 def _virial_chunk(lo, hi, x, links, intact, link_f, sigma):
     """Add sym(f_l (x) d_l) of the intact links lo:hi into sigma of both ends, (00, 11, 01)."""
     for l in range(np.uint64(lo), np.uint64(hi)):  # unsigned: no wraparound test per access
@@ -65,7 +65,7 @@ def _virial_chunk(lo, hi, x, links, intact, link_f, sigma):
         sigma[j, 2] += s01
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)  # once per chunk: compiled once, shared by both kernels
 def _virial_finish(lo, hi, x, X, volume, F, sigma, params):
     """sigma of elements lo:hi from their link sums: the 1 / (2 V_i) and the out-of-plane /
     hoop terms. (Over a range: a call per element cost 5x the loop in the serial kernel.)"""
@@ -252,7 +252,7 @@ def principal_cos2(sigma, i, j, dx, dy):
     return (dx * math.cos(a) + dy * math.sin(a)) ** 2 / (dx * dx + dy * dy)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)  # once per chunk: compiled once, shared by both kernels
 def _find_crushed(lo, hi, sigma, free, sc, hit):
     """Write into hit[lo:] the elements of lo:hi (not free) with a principal stress below
     -sc [Pa]; returns how many."""
@@ -264,7 +264,7 @@ def _find_crushed(lo, hi, sigma, free, sc, hit):
     return k - lo
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)  # once per chunk: compiled once, shared by both kernels
 def _find_opened(lo, hi, x, X, links, intact, sigma, free, strength, params, hit):
     """Write into hit[lo:] the intact links of lo:hi that break in tension
     (:func:`element_stress_check`); returns how many."""
@@ -293,7 +293,7 @@ def _find_opened(lo, hi, x, X, links, intact, sigma, free, strength, params, hit
     return k - lo
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)  # once per chunk: compiled once, shared by both kernels
 def _break_found(t, mode, hit, count, n, eptr, elid, intact, break_time, break_mode):
     """Break what the CHUNKS chunks of 0:n found (hit, count), in increasing order: crush the
     elements (mode COMPRESSION) or break the links (TENSION); returns the links broken."""

@@ -115,7 +115,7 @@ def gershgorin_min(s00, s11, s22, s01, s12, s02):
                s22 - abs(s02) - abs(s12))
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)  # once per chunk: compiled once, shared by both kernels
 def _virial_chunk3(lo, hi, x, links, intact, link_f, sigma):
     """Add sym(f_l (x) d_l) of the intact links lo:hi into sigma of both ends."""
     for l in range(np.uint64(lo), np.uint64(hi)):  # unsigned: no wraparound test per access
@@ -144,7 +144,7 @@ def _virial_chunk3(lo, hi, x, links, intact, link_f, sigma):
             sigma[e, 5] += s5
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)  # once per chunk: compiled once, shared by both kernels
 def _virial_finish3(lo, hi, volume, halved, T, use_T, sigma):
     """sigma of elements lo:hi from their link sums: 1 / (2 V_i), the surface cells' map and
     the cut faces' shear (:func:`virial_stress3`)."""
@@ -249,7 +249,7 @@ def link_tension3(sigma, i, j, dx, dy, dz, principal, w, v):
     return -math.inf
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)  # once per chunk: compiled once, shared by both kernels
 def _find_crushed3(lo, hi, sigma, free, sc, hit):
     """Write into hit[lo:] the elements of lo:hi (not free) whose smallest principal stress
     is below -sc [Pa]; returns how many."""
@@ -268,7 +268,7 @@ def _find_crushed3(lo, hi, sigma, free, sc, hit):
     return k - lo
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)  # once per chunk: compiled once, shared by both kernels
 def _find_opened3(lo, hi, x, X, links, intact, sigma, free, strength, params, hit):
     """Write into hit[lo:] the intact links of lo:hi that break in tension
     (:func:`element_stress_check3`); returns how many."""

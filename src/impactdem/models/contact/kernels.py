@@ -187,7 +187,7 @@ def spring_dashpot_coulomb(x, v, f, mass, pairs, pair_range, hist, kappa, energy
     return _book(part, energy)
 
 
-@njit(cache=True, parallel=True)
+@njit(parallel=True)
 def spring_dashpot_coulomb_parallel(x, v, f, mass, pairs, pair_range, hist, kappa, energy,
                                     params, dt, pair_schedule):
     """:func:`spring_dashpot_coulomb` with the chunks of a colour on the threads (bit-identical
@@ -330,7 +330,7 @@ def spring_dashpot_coulomb3(x, v, f, mass, pairs, pair_range, hist, kappa, energ
     return _book(part, energy)
 
 
-@njit(cache=True, parallel=True)
+@njit(parallel=True)
 def spring_dashpot_coulomb3_parallel(x, v, f, mass, pairs, pair_range, hist, kappa, energy,
                                      params, dt, pair_schedule):
     """:func:`spring_dashpot_coulomb3` with the chunks of a colour on the threads

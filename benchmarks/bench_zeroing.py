@@ -1,7 +1,7 @@
 """Ways to zero an array in numba, timed (issue 12, session 21): ``z.fill(0.0)`` against
 ``z[:] = 0.0`` and an explicit loop, serially and in a ``prange`` over fixed chunks (a slice
 assignment per chunk against an explicit loop per chunk). The serial step module zeroed the link
-law's accumulators with ``.fill``, 8x slower than ``z[:] = 0.0`` on the session's host; the
+law's accumulators with ``.fill``, 8-13x slower than ``z[:] = 0.0`` on the session's host; the
 parallel virial stress zeroed its chunks with slice assignments, 15 us per call.
 
     NUMBA_NUM_THREADS=2 python benchmarks/bench_zeroing.py [--rows 5052 333250] [--repeat 300]

@@ -147,7 +147,7 @@ def _link_loop(k: int, prefix: str, kern: Kernel, dim: int, present: set, parall
             # the other thread's half of the array across the cores every step
             lines += [f"    for e in prange({name}.shape[0]):", f"        {name}[e, ...] = 0.0"]
         else:
-            lines += [f"    {name}[:] = 0.0"]  # (numba's .fill is 8x slower: 2.4 ns per row)
+            lines += [f"    {name}[:] = 0.0"]  # (numba's .fill: 8-13x slower)
     if uses_energy:  # a private energy row per chunk, added in chunk order afterwards
         lines += ["    ebuf = np.zeros((echunk.shape[0], energy.shape[0]))"]
     lines += ["    for col in range(cptr.shape[0] - 1):",
